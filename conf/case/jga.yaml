@@ -1,0 +1,5 @@
+# @package _global_
+# JGA case: as direct, plus an analytic Jupiter gravity assist at the 5.2 AU crossing.
+case: jga
+mission:
+  flyby: true

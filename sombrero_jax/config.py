@@ -1,0 +1,272 @@
+"""Typed structured configs (registered with hydra's ConfigStore) and their validation.
+
+Every field here can be overridden on the command line with the same dotted
+path, e.g. ``spacecraft.alpha_EPS=150`` or ``mission.r_SOM=0.4``.
+Validation runs on the composed config before anything is traced or compiled.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig, OmegaConf
+
+CASES = ("direct", "jga")
+MODES = ("simulate", "optimize", "sensitivity", "refine")
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+
+class ConfigError(ValueError):
+    """An invalid configuration value: names the field, the value and the allowed range."""
+
+
+@dataclass
+class SpacecraftConfig:
+    alpha_EPS: float = 200.0  # W/kg, specific power of arrays + PPU at 1 AU
+    mu_s: float = 0.30  # structure mass fraction of m0
+    kappa: float = 1.5  # effective exponent of P(r) = P0 (1 AU / r)^kappa
+    isp: float = 6000.0  # s
+    eta: float = 0.75  # thruster efficiency
+    p_cap: Optional[float] = None  # W, cap on processed power; null = no cap
+
+
+@dataclass
+class LauncherConfig:
+    m0_max: float = 15189.0  # kg, launch mass at C3 = 0
+    gamma: float = 0.02165  # s^2/km^2, m0 = m0_max exp(-gamma C3)
+
+
+@dataclass
+class MissionConfig:
+    r_SOM: float = 0.30  # AU, targeted perihelion of the solar Oberth manoeuvre
+    t_thrust: float = 141_912_000.0  # s, length of the thrust phase (4.5 yr)
+    t_target_yr: float = 25.0  # yr, time allowed to reach r_target_AU
+    r_target_AU: float = 200.0  # AU
+    flyby: bool = False  # model the Jupiter gravity assist at 5.2 AU
+    r_jupiter_AU: float = 5.2  # AU, terminal event radius and flyby radius
+    r_sundive_AU: float = 0.15  # AU, terminal event: failed (sun dive)
+    flyby_rp_RJ: float = 1.34  # flyby periapsis in Jupiter radii
+    r_min_lo_AU: float = 0.25  # fitness stage 1 passes when r_min_lo < r_min < r_min_hi
+    r_min_hi_AU: float = 0.70
+
+
+@dataclass
+class CutoffConfig:
+    """Thrust is off when any of these holds (MODEL.md section 2)."""
+
+    r_max_AU: float = 5.2  # no thrust beyond this radius
+    m_min_kg: float = 250.0  # remaining payload + propellant floor, kg
+    m_min_frac: float = 0.1  # ... and floor as a fraction of m0
+    p_min_frac: float = 0.01  # no thrust when P(r) < p_min_frac * P(r_SOM)
+
+
+@dataclass
+class InitialConfig:
+    """Launch conditions; null = taken from the genome (and evolved by the optimiser)."""
+
+    c3: Optional[float] = None  # km^2/s^2
+    launch_angle: Optional[float] = None  # rad
+    mu_pp: Optional[float] = None  # payload + propellant fraction of m0
+
+
+@dataclass
+class ControllerConfig:
+    hidden_width: int = 20
+    n_hidden_layers: int = 0
+
+
+@dataclass
+class SolverConfig:
+    """Dopri5 + PID on the scaled state (AU, v_E, TU, m0)."""
+
+    rtol: float = 1e-9
+    atol: float = 1e-9
+    max_steps: int = 20000
+    n_save: int = 512  # save points of the thrust phase for the r(t) filter
+    dense_points: int = 4000  # save points of the reported trajectory
+
+
+@dataclass
+class EvolutionConfig:
+    """The GA of MODEL.md section 7 (a vectorised population)."""
+
+    population_size: int = 1024
+    generations: int = 200
+    p_m: float = 0.1  # exploration: per-gene mutation probability
+    sigma_m: float = 0.1  # exploration: relative mutation size
+    exploit_p_m: float = 0.05
+    exploit_sigma_m: float = 0.05
+    explore_fraction: float = 0.5  # share of generations spent exploring
+    reinit_failed: bool = True  # replace fitness-0 individuals with fresh random ones
+    screen_rtol: float = 1e-7  # solver tolerance while ranking
+    screen_atol: float = 1e-7
+    progress: bool = True
+
+
+@dataclass
+class InitConfig:
+    """Where the first population comes from: cold start (genome=null) or a warm start."""
+
+    genome: Optional[str] = None
+    copy_fraction: float = 0.5  # share of the population that are jittered copies
+    jitter_sigma: float = 0.05
+
+
+@dataclass
+class RefineConfig:
+    steps: int = 100
+    learning_rate: float = 1e-3
+    n_starts: int = 4
+    top_k: int = 0  # optimize mode: refine the top-k genomes at the end (0 = off)
+
+
+@dataclass
+class SensitivityConfig:
+    alpha_min: float = 50.0
+    alpha_max: float = 300.0
+    n_alpha: int = 101
+    mu_s_min: float = 0.15
+    mu_s_max: float = 0.45
+    n_mu_s: int = 61
+
+
+@dataclass
+class Config:
+    case: Optional[str] = None
+    mode: str = "simulate"
+    genome: Optional[str] = None
+    seed: int = 0
+    spacecraft: SpacecraftConfig = field(default_factory=SpacecraftConfig)
+    launcher: LauncherConfig = field(default_factory=LauncherConfig)
+    mission: MissionConfig = field(default_factory=MissionConfig)
+    cutoffs: CutoffConfig = field(default_factory=CutoffConfig)
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    resume: Optional[str] = None  # optimize: path of a run dir to continue
+    checkpoint_every: int = 10  # optimize: generations between checkpoints
+    evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
+    init: InitConfig = field(default_factory=InitConfig)
+    refine: RefineConfig = field(default_factory=RefineConfig)
+    sensitivity: SensitivityConfig = field(default_factory=SensitivityConfig)
+
+
+def register_configs() -> None:
+    """Register the structured schema so that conf/config.yaml is type-checked."""
+    cs = ConfigStore.instance()
+    cs.store(name="sombrero_schema", node=Config)
+
+
+def _fail(path: str, value: Any, allowed: str) -> None:
+    raise ConfigError(f"{path}={value!r} is invalid: allowed {allowed}")
+
+
+def _check_open(path: str, value: float, lo: float, hi: float, lo_incl=False, hi_incl=False):
+    ok_lo = value >= lo if lo_incl else value > lo
+    ok_hi = value <= hi if hi_incl else value < hi
+    if value is None or not isinstance(value, (int, float)) or math.isnan(value) or not (ok_lo and ok_hi):
+        lb = "[" if lo_incl else "("
+        rb = "]" if hi_incl else ")"
+        _fail(path, value, f"{lb}{lo}, {hi}{rb}")
+
+
+def validate(cfg: DictConfig | Any) -> None:
+    """Check every numeric field against its physical range; raise ConfigError naming it."""
+    sc, la, mi, cu, ini, co, so = (
+        cfg.spacecraft, cfg.launcher, cfg.mission, cfg.cutoffs, cfg.initial, cfg.controller, cfg.solver,
+    )
+    if cfg.case is not None and cfg.case not in CASES:
+        _fail("case", cfg.case, f"one of {CASES}")
+    if cfg.mode not in MODES:
+        _fail("mode", cfg.mode, f"one of {MODES}")
+    inf = math.inf
+    _check_open("spacecraft.alpha_EPS", sc.alpha_EPS, 0.0, inf)
+    _check_open("spacecraft.mu_s", sc.mu_s, 0.0, 1.0, lo_incl=True)
+    _check_open("spacecraft.kappa", sc.kappa, 0.0, 10.0, lo_incl=True)
+    _check_open("spacecraft.isp", sc.isp, 0.0, inf)
+    _check_open("spacecraft.eta", sc.eta, 0.0, 1.0, hi_incl=True)
+    if sc.p_cap is not None:
+        _check_open("spacecraft.p_cap", sc.p_cap, 0.0, inf)
+    _check_open("launcher.m0_max", la.m0_max, 0.0, inf)
+    _check_open("launcher.gamma", la.gamma, 0.0, inf, lo_incl=True)
+    _check_open("mission.r_sundive_AU", mi.r_sundive_AU, 0.0, 1.0)
+    _check_open("mission.r_jupiter_AU", mi.r_jupiter_AU, 1.0, inf)
+    _check_open("mission.r_SOM", mi.r_SOM, mi.r_sundive_AU, mi.r_jupiter_AU)
+    _check_open("mission.t_thrust", mi.t_thrust, 0.0, inf)
+    _check_open("mission.t_target_yr", mi.t_target_yr, 0.0, inf)
+    _check_open("mission.r_target_AU", mi.r_target_AU, mi.r_jupiter_AU, inf)
+    _check_open("mission.flyby_rp_RJ", mi.flyby_rp_RJ, 1.0, inf, lo_incl=True)
+    _check_open("mission.r_min_lo_AU", mi.r_min_lo_AU, 0.0, mi.r_SOM)
+    _check_open("mission.r_min_hi_AU", mi.r_min_hi_AU, mi.r_SOM, mi.r_jupiter_AU)
+    _check_open("cutoffs.r_max_AU", cu.r_max_AU, 0.0, inf)
+    _check_open("cutoffs.m_min_kg", cu.m_min_kg, 0.0, inf, lo_incl=True)
+    _check_open("cutoffs.m_min_frac", cu.m_min_frac, 0.0, 1.0, lo_incl=True)
+    _check_open("cutoffs.p_min_frac", cu.p_min_frac, 0.0, 1.0, lo_incl=True)
+    if ini.c3 is not None:
+        _check_open("initial.c3", ini.c3, 0.0, 400.0, lo_incl=True)
+    if ini.launch_angle is not None:
+        _check_open("initial.launch_angle", ini.launch_angle, -math.pi, math.pi, lo_incl=True, hi_incl=True)
+    if ini.mu_pp is not None:
+        _check_open("initial.mu_pp", ini.mu_pp, 0.0, 1.0 - sc.mu_s)
+    if co.hidden_width < 1:
+        _fail("controller.hidden_width", co.hidden_width, "an integer >= 1")
+    if co.n_hidden_layers < 0:
+        _fail("controller.n_hidden_layers", co.n_hidden_layers, "an integer >= 0")
+    _check_open("solver.rtol", so.rtol, 0.0, 1e-2)
+    _check_open("solver.atol", so.atol, 0.0, 1e-2)
+    if so.max_steps < 16:
+        _fail("solver.max_steps", so.max_steps, "an integer >= 16")
+    if so.n_save < 16:
+        _fail("solver.n_save", so.n_save, "an integer >= 16")
+    if so.dense_points < 16:
+        _fail("solver.dense_points", so.dense_points, "an integer >= 16")
+
+
+def to_container(cfg: DictConfig) -> dict:
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def load_config(case: str | None = "direct", overrides: list[str] | None = None) -> DictConfig:
+    """Compose the same hydra config the CLI uses, e.g. ``load_config("jga", ["spacecraft.alpha_EPS=150"])``.
+
+    Raises ConfigError for an unknown case or an invalid value.
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    if case is not None and case not in CASES:
+        _fail("case", case, f"one of {CASES}")
+    register_configs()
+    ov = list(overrides or [])
+    if case is not None:
+        ov = [f"+case={case}"] + ov
+    gh = GlobalHydra.instance()
+    if gh.is_initialized():
+        cfg = compose(config_name="config", overrides=ov)
+    else:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+            cfg = compose(config_name="config", overrides=ov)
+    validate(cfg)
+    return cfg
+
+
+def published_genome_path(case: str) -> Path:
+    return CONF_DIR / "genomes" / f"genome_{case}.json"
+
+
+def resolve_genome_path(cfg, value: str | None = None) -> Path:
+    """The genome file to hot-start: `genome=` (absolute, cwd- or conf-relative) or the published one."""
+    v = cfg.genome if value is None else value
+    if v is None:
+        if cfg.case is None:
+            _fail("case", None, f"one of {CASES} (use +case=direct or +case=jga)")
+        return published_genome_path(cfg.case)
+    p = Path(str(v)).expanduser()
+    for cand in (p, CONF_DIR / p, CONF_DIR / "genomes" / p):
+        if cand.is_file():
+            return cand.resolve()
+    raise ConfigError(f"genome={str(v)!r}: no such file (looked in the working directory and {CONF_DIR})")

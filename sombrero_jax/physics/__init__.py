@@ -1,0 +1,1 @@
+"""Physics of the SEP solar-Oberth mission: constants, launch, dynamics, flyby, coast."""

@@ -1,0 +1,26 @@
+"""Physical constants and the scaled unit system (the one place for numbers of nature).
+
+SI values follow MODEL.md (reference values, not IAU ones). Inside the ODE the
+state is scaled: length in AU, speed in v_E, time in TU = AU / v_E, mass in m0.
+"""
+
+from __future__ import annotations
+
+import math
+
+AU = 1.496e11  # m (the reference value)
+GM_SUN = 1.327e20  # m^3 / s^2
+V_EARTH = 29.78e3  # m / s, Earth's circular speed
+G0 = 9.81  # m / s^2
+YEAR = 365.25 * 86400.0  # s
+AU_PER_YR = 4740.47  # m / s in 1 AU / yr (the paper's conversion)
+
+GM_JUPITER = 1.26686534e17  # m^3 / s^2
+R_JUPITER = 71492e3  # m
+V_JUPITER = 13060.0  # m / s, Jupiter's circular speed
+R_JUPITER_ORBIT_AU = 5.2
+
+TU = AU / V_EARTH  # s, the time unit of the scaled state
+MU_SCALED = GM_SUN / (AU * V_EARTH**2)  # GM_sun in AU^3 / TU^2 (about 1.00025)
+
+TWO_PI = 2.0 * math.pi
