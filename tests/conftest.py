@@ -1,0 +1,41 @@
+"""Shared fixtures: configs and published-genome results are built once per session
+so that the (slow) JAX compiles are shared across tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sombrero_jax import evaluate_population, load_config, load_genome
+from sombrero_jax.config import published_genome_path
+
+
+@pytest.fixture(scope="session")
+def cfg_direct():
+    return load_config("direct")
+
+
+@pytest.fixture(scope="session")
+def cfg_jga():
+    return load_config("jga")
+
+
+@pytest.fixture(scope="session")
+def published_genomes():
+    """{'direct': (L,), 'jga': (L,)} published genomes."""
+    return {c: load_genome(published_genome_path(c))[0] for c in ("direct", "jga")}
+
+
+@pytest.fixture(scope="session")
+def published_results(cfg_direct, cfg_jga, published_genomes):
+    """Converged-tolerance results of the two published genomes: {'direct': {...}, 'jga': {...}}."""
+    out = {}
+    for case, cfg in (("direct", cfg_direct), ("jga", cfg_jga)):
+        res = evaluate_population(cfg, published_genomes[case][None, :])
+        out[case] = {k: v[0] for k, v in res.items()}
+    return out
+
+
+@pytest.fixture(scope="session")
+def rng():
+    return np.random.default_rng(12345)
