@@ -55,7 +55,8 @@ def _events(params: ModelParams):
     )
 
 
-def solve_thrust_phase(static: Static, params: ModelParams, genome, *, save_ts=None):
+def solve_thrust_phase(static: Static, params: ModelParams, genome, *, save_ts=None, vector_field=rhs,
+                       adjoint=None):
     """Integrate one individual's thrust phase.
 
     Returns (craft, controller, ts, ys, sol): ``ts``/``ys`` are the save grid
@@ -68,7 +69,7 @@ def solve_thrust_phase(static: Static, params: ModelParams, genome, *, save_ts=N
     if save_ts is None:
         save_ts = jnp.linspace(0.0, t1, static.n_save + 1)[:-1]
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(rhs),
+        diffrax.ODETerm(vector_field),
         diffrax.Dopri5(),
         t0=0.0,
         t1=t1,
@@ -80,6 +81,7 @@ def solve_thrust_phase(static: Static, params: ModelParams, genome, *, save_ts=N
         event=_events(params),
         max_steps=static.max_steps,
         throw=False,
+        **({} if adjoint is None else {"adjoint": adjoint}),
     )
     return craft, ctrl, sol.ts, sol.ys, sol
 
@@ -241,9 +243,9 @@ def _metrics(static: Static, params: ModelParams, genome, craft: Craft, ctrl, ts
     return m
 
 
-def evaluate_one(static: Static, params: ModelParams, genome):
-    """Metrics of one genome (L,) as a dict of scalars."""
-    craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome)
+def evaluate_one(static: Static, params: ModelParams, genome, **solve_kw):
+    """Metrics of one genome (L,) as a dict of scalars (solve_kw: see solve_thrust_phase)."""
+    craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome, **solve_kw)
     return _metrics(static, params, genome, craft, ctrl, ts, ys, sol)
 
 
