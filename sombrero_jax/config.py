@@ -126,12 +126,35 @@ class RefineConfig:
 
 @dataclass
 class SensitivityConfig:
-    alpha_min: float = 50.0
-    alpha_max: float = 300.0
+    """Closed-form payload map over alpha_EPS x mu_s of one reference trajectory (MODEL.md section 8)."""
+
+    alpha_min: float = 50.0  # W/kg
+    alpha_max: float = 300.0  # W/kg
     n_alpha: int = 101
     mu_s_min: float = 0.15
     mu_s_max: float = 0.45
     n_mu_s: int = 61
+    # "trajectory": evaluate the genome (cfg.solver tolerance); "paper": the published
+    # table's masses of the case's published genome (coarse integration of the paper)
+    reference: str = "trajectory"
+    threshold_mu_s: float = 0.30  # mu_s at which the alpha_EPS thresholds are reported
+    thresholds_kg: list[float] = field(default_factory=lambda: [100.0, 1000.0])  # payloads of the thresholds
+    isoline_step_kg: float = 1000.0  # labelled isolines every this many kg
+
+
+@dataclass
+class SweepConfig:
+    """Re-optimised sweeps (hydra multirun): where each job's first population comes from."""
+
+    # null: off (init.genome / cold start as usual); "published": the case's published
+    # genome; "sweep": the nearest finished job of this multirun (or the published genome);
+    # a directory: the nearest best_genome.json under it (or the published genome); a file: that genome
+    warm_start: Optional[str] = None
+    # distance between sweep points = sqrt(sum((difference / scale)^2))
+    scale_alpha_EPS: float = 50.0  # W/kg
+    scale_mu_s: float = 0.05
+    scale_r_SOM: float = 0.05  # AU
+    scale_t_target_yr: float = 5.0  # yr
 
 
 @dataclass
@@ -153,6 +176,7 @@ class Config:
     init: InitConfig = field(default_factory=InitConfig)
     refine: RefineConfig = field(default_factory=RefineConfig)
     sensitivity: SensitivityConfig = field(default_factory=SensitivityConfig)
+    sweep: SweepConfig = field(default_factory=SweepConfig)
 
 
 def register_configs() -> None:
@@ -224,6 +248,39 @@ def validate(cfg: DictConfig | Any) -> None:
         _fail("solver.n_save", so.n_save, "an integer >= 16")
     if so.dense_points < 16:
         _fail("solver.dense_points", so.dense_points, "an integer >= 16")
+    if "sensitivity" in cfg:
+        _validate_sensitivity(cfg.sensitivity)
+    if "sweep" in cfg:
+        _validate_sweep(cfg.sweep)
+
+
+SENSITIVITY_REFERENCES = ("trajectory", "paper")
+
+
+def _validate_sensitivity(se) -> None:
+    _check_open("sensitivity.alpha_min", se.alpha_min, 0.0, math.inf)
+    _check_open("sensitivity.alpha_max", se.alpha_max, se.alpha_min, math.inf)
+    _check_open("sensitivity.mu_s_min", se.mu_s_min, 0.0, 1.0, lo_incl=True)
+    _check_open("sensitivity.mu_s_max", se.mu_s_max, se.mu_s_min, 1.0)
+    for name in ("n_alpha", "n_mu_s"):
+        n = getattr(se, name)
+        if not isinstance(n, int) or not 2 <= n <= 4001:
+            _fail(f"sensitivity.{name}", n, "an integer in [2, 4001]")
+    if se.reference not in SENSITIVITY_REFERENCES:
+        _fail("sensitivity.reference", se.reference, f"one of {SENSITIVITY_REFERENCES}")
+    _check_open("sensitivity.threshold_mu_s", se.threshold_mu_s, 0.0, 1.0, lo_incl=True)
+    if len(se.thresholds_kg) == 0:
+        _fail("sensitivity.thresholds_kg", list(se.thresholds_kg), "a non-empty list of payloads >= 0 kg")
+    for i, m in enumerate(se.thresholds_kg):
+        _check_open(f"sensitivity.thresholds_kg[{i}]", m, 0.0, math.inf, lo_incl=True)
+    _check_open("sensitivity.isoline_step_kg", se.isoline_step_kg, 0.0, math.inf)
+
+
+def _validate_sweep(sw) -> None:
+    if sw.warm_start is not None and not str(sw.warm_start).strip():
+        _fail("sweep.warm_start", sw.warm_start, "null, 'published', 'sweep' or a path")
+    for name in ("scale_alpha_EPS", "scale_mu_s", "scale_r_SOM", "scale_t_target_yr"):
+        _check_open(f"sweep.{name}", getattr(sw, name), 0.0, math.inf)
 
 
 def to_container(cfg: DictConfig) -> dict:

@@ -1,0 +1,103 @@
+"""Config validation, genome layout and genome files (no ODE compile needed)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from sombrero_jax import ConfigError, GenomeError, Layout, load_config, load_genome
+from sombrero_jax.config import published_genome_path, resolve_genome_path
+from sombrero_jax.controller import Controller, flatten_controller
+from sombrero_jax.genome import save_genome
+
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ("spacecraft.alpha_EPS=0", "spacecraft.alpha_EPS"),
+        ("spacecraft.alpha_EPS=-5", "spacecraft.alpha_EPS"),
+        ("spacecraft.isp=0", "spacecraft.isp"),
+        ("spacecraft.eta=1.2", "spacecraft.eta"),
+        ("spacecraft.eta=0", "spacecraft.eta"),
+        ("spacecraft.mu_s=1.0", "spacecraft.mu_s"),
+        ("spacecraft.mu_s=-0.1", "spacecraft.mu_s"),
+        ("mission.r_SOM=0.15", "mission.r_SOM"),
+        ("mission.r_SOM=5.2", "mission.r_SOM"),
+        ("initial.mu_pp=0.75", "initial.mu_pp"),  # mu_s + mu_pp >= 1
+        ("spacecraft.p_cap=-1", "spacecraft.p_cap"),
+        ("initial.c3=-1", "initial.c3"),
+    ],
+)
+def test_invalid_values_name_field_value_and_range(override, field):
+    with pytest.raises(ConfigError) as exc:
+        load_config("direct", [override])
+    msg = str(exc.value)
+    assert field in msg and "allowed" in msg
+    assert override.split("=")[1].rstrip("0").rstrip(".") in msg or override.split("=")[1] in msg
+
+
+def test_unknown_case():
+    with pytest.raises(ConfigError, match="case"):
+        load_config("venus")
+
+
+def test_valid_overrides_compose():
+    cfg = load_config("jga", ["spacecraft.alpha_EPS=150", "mission.r_SOM=0.4", "spacecraft.p_cap=81540",
+                              "launcher.m0_max=12000", "mission.t_target_yr=30", "initial.c3=5"])
+    assert cfg.mission.flyby is True and cfg.spacecraft.alpha_EPS == 150.0
+    assert cfg.spacecraft.p_cap == 81540 and cfg.initial.c3 == 5.0
+
+
+def test_missing_genome_path(cfg_direct):
+    with pytest.raises(ConfigError, match="genome="):
+        resolve_genome_path(cfg_direct, "does/not/exist.json")
+
+
+def test_genome_length_mismatch(tmp_path):
+    layout = Layout(hidden_width=10)
+    with pytest.raises(GenomeError, match="145 genes.*needs 75"):
+        load_genome(published_genome_path("direct"), layout)
+
+
+def test_layout_length_and_nodes():
+    lay = Layout()
+    assert lay.length == 145
+    assert lay.n_nodes == 22
+    assert Layout(hidden_width=8, n_hidden_layers=2).length == 3 + (8 + 32) + 2 * (8 + 64) + (2 + 16)
+    idx = lay.node_index
+    # neuron j of the first layer: bias at 3 + j, weights at 3 + 20 + 4 j ... + 3
+    assert list(idx[2][:5]) == [5, 23 + 8, 23 + 9, 23 + 10, 23 + 11]
+    # every network gene belongs to exactly one node
+    genes = idx[idx >= 0]
+    assert sorted(genes.tolist()) == list(range(3, 145))
+
+
+def test_controller_genome_roundtrip(published_genomes):
+    g = published_genomes["direct"]
+    lay = Layout()
+    ctrl = Controller.from_genome(lay, jnp.asarray(g))
+    assert ctrl.weights[0].shape == (20, 4) and ctrl.biases[1].shape == (2,)
+    np.testing.assert_array_equal(np.asarray(flatten_controller(ctrl)), g[3:])
+    # row j of W1 holds the incoming weights of hidden neuron j (row-major)
+    assert float(ctrl.weights[0][0, 1]) == g[3 + 20 + 1]
+    theta, u = ctrl(jnp.asarray([1.0, 0.0, -math.pi / 2, 1.0]))
+    assert -math.pi <= float(theta) < 0.0 and 0.0 <= float(u) <= 1.0
+
+
+def test_random_controller_init_bounds():
+    c = Controller(Layout(), key=jax.random.PRNGKey(0))
+    assert float(jnp.max(jnp.abs(c.weights[0]))) <= 0.5
+    assert float(jnp.max(jnp.abs(c.weights[1]))) <= 1 / math.sqrt(20)
+
+
+def test_save_genome_roundtrip(tmp_path, published_genomes):
+    p = tmp_path / "g.json"
+    save_genome(p, published_genomes["jga"], Layout(), case="jga", note="test")
+    g, meta = load_genome(p, Layout())
+    np.testing.assert_array_equal(g, published_genomes["jga"])
+    assert meta["layout"]["hidden_width"] == 20 and json.loads(p.read_text())["case"] == "jga"
