@@ -104,7 +104,8 @@ class EvolutionConfig:
     reinit_failed: bool = True  # replace fitness-0 individuals with fresh random ones
     screen_rtol: float = 1e-7  # solver tolerance while ranking
     screen_atol: float = 1e-7
-    progress: bool = True
+    progress: bool = True  # one line per generation on stdout
+    report: bool = True  # at the end: re-simulate the best genome at solver.rtol and write the report files
 
 
 @dataclass
@@ -252,6 +253,7 @@ def validate(cfg: DictConfig | Any) -> None:
         _validate_sensitivity(cfg.sensitivity)
     if "sweep" in cfg:
         _validate_sweep(cfg.sweep)
+    _validate_evolution(cfg)
 
 
 SENSITIVITY_REFERENCES = ("trajectory", "paper")
@@ -281,6 +283,32 @@ def _validate_sweep(sw) -> None:
         _fail("sweep.warm_start", sw.warm_start, "null, 'published', 'sweep' or a path")
     for name in ("scale_alpha_EPS", "scale_mu_s", "scale_r_SOM", "scale_t_target_yr"):
         _check_open(f"sweep.{name}", getattr(sw, name), 0.0, math.inf)
+
+
+def _check_int(path: str, value: Any, lo: int, allowed: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+        _fail(path, value, allowed)
+
+
+def _validate_evolution(cfg) -> None:
+    """evolution.*, init.*, checkpoint_every (optimize mode)."""
+    ev, ini = cfg.evolution, cfg.init
+    n = ev.population_size
+    if isinstance(n, bool) or not isinstance(n, int) or n < 4 or n % 2:
+        _fail("evolution.population_size", n, "an even integer >= 4 (binary tournaments pair the population)")
+    _check_int("evolution.generations", ev.generations, 0, "an integer >= 0")
+    for name in ("p_m", "exploit_p_m"):
+        _check_open(f"evolution.{name}", getattr(ev, name), 0.0, 1.0, lo_incl=True, hi_incl=True)
+    for name in ("sigma_m", "exploit_sigma_m"):
+        _check_open(f"evolution.{name}", getattr(ev, name), 0.0, 10.0, lo_incl=True, hi_incl=True)
+    _check_open("evolution.explore_fraction", ev.explore_fraction, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    _check_open("evolution.screen_rtol", ev.screen_rtol, 0.0, 1e-2)
+    _check_open("evolution.screen_atol", ev.screen_atol, 0.0, 1e-2)
+    _check_open("init.copy_fraction", ini.copy_fraction, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    _check_open("init.jitter_sigma", ini.jitter_sigma, 0.0, 10.0, lo_incl=True, hi_incl=True)
+    if ini.genome is not None and not str(ini.genome).strip():
+        _fail("init.genome", ini.genome, "null (cold start) or the path of a genome file")
+    _check_int("checkpoint_every", cfg.checkpoint_every, 1, "an integer >= 1 (generations between checkpoints)")
 
 
 def to_container(cfg: DictConfig) -> dict:
@@ -327,3 +355,15 @@ def resolve_genome_path(cfg, value: str | None = None) -> Path:
         if cand.is_file():
             return cand.resolve()
     raise ConfigError(f"genome={str(v)!r}: no such file (looked in the working directory and {CONF_DIR})")
+
+
+def validate_launch_genes(cfg, genome, *, source: str = "genome") -> None:
+    """Check a genome file's C3 / launch angle / mu_pp genes where the config does not fix them."""
+    ini, mu_s = cfg.initial, cfg.spacecraft.mu_s
+    c3, angle, mu_pp = (float(x) for x in genome[:3])
+    if ini.c3 is None:
+        _check_open(f"{source} gene 0 (C3, km^2/s^2)", c3, 0.0, 400.0, lo_incl=True)
+    if ini.launch_angle is None:
+        _check_open(f"{source} gene 1 (launch angle, rad)", angle, -math.pi, math.pi, lo_incl=True, hi_incl=True)
+    if ini.mu_pp is None:
+        _check_open(f"{source} gene 2 (mu_pp; spacecraft.mu_s={mu_s})", mu_pp, 0.0, 1.0 - mu_s)

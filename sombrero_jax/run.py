@@ -13,7 +13,7 @@ from omegaconf import DictConfig
 
 import sombrero_jax  # noqa: F401  (enables float64 before anything is traced)
 
-from .config import CONF_DIR, ConfigError, register_configs, resolve_genome_path, validate
+from .config import CONF_DIR, ConfigError, register_configs, resolve_genome_path, validate, validate_launch_genes
 from .genome import GenomeError, load_genome
 from .params import layout_of
 from .report import print_summary, write_report
@@ -30,6 +30,7 @@ def simulate(cfg: DictConfig, run_dir: Path) -> dict:
     """Hot-start a genome file: print the results table and write the report files."""
     path = resolve_genome_path(cfg)
     genome, _ = load_genome(path, layout_of(cfg))
+    validate_launch_genes(cfg, genome, source=f"genome={path.name}")
     print(f"simulating {path} ({cfg.case}, rtol = atol = {cfg.solver.rtol:g})", flush=True)
     summary = write_report(cfg, genome, run_dir)
     published = path.parent.resolve() == (CONF_DIR / "genomes").resolve()

@@ -140,36 +140,42 @@ def plot_map(ref: Reference, alpha, mu_s, payload, path: str | Path, *, title: s
     feasible = np.ma.masked_less(payload, 0.0)
     cmap = plt.get_cmap("viridis").copy()
     cmap.set_bad("0.85")
-    mesh = ax.pcolormesh(alpha, mu_s, feasible, cmap=cmap, vmin=0.0, vmax=top, shading="auto",
-                         rasterized=True)
+    ax.set_facecolor("0.88")
+    mesh = ax.contourf(alpha, mu_s, feasible, levels=np.linspace(0.0, top, 41), cmap=cmap)
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label("payload at 200 AU (kg)")
-    ax.contourf(alpha, mu_s, payload, levels=[payload.min() - 1.0, 0.0], colors="none", hatches=["//"])
+    if payload.min() < 0.0:
+        ax.contourf(alpha, mu_s, payload, levels=[payload.min() - 1.0, 0.0], colors="none", hatches=["//"])
 
     levels = np.arange(step_kg, top, step_kg)
     if levels.size:
         cs = ax.contour(alpha, mu_s, payload, levels=levels, colors="white", linewidths=1.0)
         ax.clabel(cs, fmt=lambda v: f"{v:,.0f} kg", fontsize=8)
-    c0 = ax.contour(alpha, mu_s, payload, levels=[0.0], colors="black", linewidths=2.0)
-    ax.clabel(c0, fmt=lambda v: "m_pl = 0", fontsize=8)
-    c100 = ax.contour(alpha, mu_s, payload, levels=[100.0], colors="black", linewidths=1.2,
-                      linestyles="--")
-    ax.clabel(c100, fmt=lambda v: "100 kg", fontsize=8)
+    ax.contour(alpha, mu_s, payload, levels=[0.0], colors="black", linewidths=2.0)
+    ax.contour(alpha, mu_s, payload, levels=[100.0], colors="black", linewidths=1.2, linestyles="--")
+    # the two lines run close together: label them by hand, on either side
+    box = dict(boxstyle="round,pad=0.2", fc="white", ec="0.4", alpha=0.9)
+    for level, frac, offset, text in ((0.0, 0.75, (-78, 12), "m_pl = 0"), (100.0, 0.2, (22, -4), "100 kg")):
+        s_lab = mu_s[0] + frac * (mu_s[-1] - mu_s[0])
+        a_lab = alpha_threshold(ref, level, s_lab)
+        if alpha[0] <= a_lab <= alpha[-1]:
+            ax.annotate(text, (a_lab, s_lab), xytext=offset, textcoords="offset points", fontsize=8,
+                        bbox=box, arrowprops=dict(arrowstyle="-", color="0.2", lw=0.8))
 
     if threshold_mu_s is not None:
         ax.axhline(threshold_mu_s, color="0.3", lw=0.6, ls=":")
         for m, a in (threshold_values or {}).items():
             if np.isfinite(a) and alpha[0] <= a <= alpha[-1]:
                 ax.plot(a, threshold_mu_s, marker="o", ms=5, color="tab:red", zorder=6)
-                ax.annotate(f"{a:.2f} W/kg\n({m:g} kg)", (a, threshold_mu_s), xytext=(4, -22),
-                            textcoords="offset points", fontsize=7, color="tab:red")
+                ax.annotate(f"{a:.2f} W/kg\n({m:g} kg)", (a, threshold_mu_s), xytext=(5, -26),
+                            textcoords="offset points", fontsize=7, color="tab:red",
+                            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
     ax.plot(ref.alpha_EPS, ref.mu_s, marker="*", ms=15, color="tab:orange", mec="black", zorder=7,
             label=f"reference: {ref.alpha_EPS:g} W/kg, mu_s = {ref.mu_s:.2f}, {ref.payload_kg:,.0f} kg")
     ax.plot([], [], color="black", lw=2.0, label="m_pl = 0 (feasibility boundary)")
     ax.plot([], [], color="black", lw=1.2, ls="--", label="100 kg")
     ax.plot([], [], color="white", lw=1.0, label=f"every {step_kg:,.0f} kg")
-    leg = ax.legend(loc="upper left", fontsize=7, framealpha=0.85, facecolor="0.6")
-    leg.get_frame().set_edgecolor("0.3")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.9, facecolor="0.7", edgecolor="0.3")
     ax.set_xlabel("specific power alpha_EPS (W/kg)")
     ax.set_ylabel("structure fraction mu_s")
     ax.set_title(title or ref.label, fontsize=9)

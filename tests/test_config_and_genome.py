@@ -101,3 +101,15 @@ def test_save_genome_roundtrip(tmp_path, published_genomes):
     g, meta = load_genome(p, Layout())
     np.testing.assert_array_equal(g, published_genomes["jga"])
     assert meta["layout"]["hidden_width"] == 20 and json.loads(p.read_text())["case"] == "jga"
+
+
+def test_genome_launch_genes_are_checked_against_mu_s(cfg_direct, published_genomes):
+    from sombrero_jax.config import validate_launch_genes
+
+    g = published_genomes["direct"].copy()
+    validate_launch_genes(cfg_direct, g)
+    g[2] = 0.75  # mu_s + mu_pp >= 1
+    with pytest.raises(ConfigError, match=r"gene 2 \(mu_pp; spacecraft.mu_s=0.3\)=0.75 is invalid: allowed \(0.0, 0.7"):
+        validate_launch_genes(cfg_direct, g)
+    fixed = load_config("direct", ["initial.mu_pp=0.5"])
+    validate_launch_genes(fixed, g)  # the config fixes mu_pp: the gene is not used
