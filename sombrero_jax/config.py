@@ -50,8 +50,10 @@ class MissionConfig:
     r_jupiter_AU: float = 5.2  # AU, terminal event radius and flyby radius
     r_sundive_AU: float = 0.15  # AU, terminal event: failed (sun dive)
     flyby_rp_RJ: float = 1.34  # flyby periapsis in Jupiter radii
-    r_min_lo_AU: float = 0.25  # fitness stage 1 passes when r_min_lo < r_min < r_min_hi
-    r_min_hi_AU: float = 0.70
+    # fitness stage 1 passes when r_min_lo < r_min < r_min_hi (AU); null = the published
+    # 0.25 / 0.70, widened to r_SOM - 0.05 / r_SOM + 0.2 when r_SOM lies near or outside them
+    r_min_lo_AU: Optional[float] = None
+    r_min_hi_AU: Optional[float] = None
 
 
 @dataclass
@@ -94,8 +96,10 @@ class SolverConfig:
 class EvolutionConfig:
     """The GA of MODEL.md section 7 (a vectorised population)."""
 
-    population_size: int = 1024
-    generations: int = 200
+    # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well inside
+    # 15 minutes on 2 CPU cores (N/2 new genomes per generation)
+    population_size: int = 512
+    generations: int = 800
     p_m: float = 0.1  # exploration: per-gene mutation probability
     sigma_m: float = 0.1  # exploration: relative mutation size
     exploit_p_m: float = 0.05
@@ -119,10 +123,26 @@ class InitConfig:
 
 @dataclass
 class RefineConfig:
-    steps: int = 100
-    learning_rate: float = 1e-3
-    n_starts: int = 4
+    """Gradient refinement of genomes (sombrero_jax/refine.py): optax on a smoothed, penalised payload."""
+
+    steps: int = 100  # optimiser iterations
+    learning_rate: float = 1e-3  # Adam: peak step per gene (cosine-decayed); L-BFGS: ignored (line search)
+    n_starts: int = 4  # starts per genome: the genome itself plus perturbed copies (vmapped)
     top_k: int = 0  # optimize mode: refine the top-k genomes at the end (0 = off)
+    optimizer: str = "adam"  # adam | lbfgs
+    objective: str = "payload"  # payload (kg) | fitness (payload + j1 of the r_min stage)
+    perturb_sigma: float = 1e-3  # relative size of the perturbations of the extra starts
+    penalty_weight: float = 1000.0  # t per squared normalised constraint violation
+    t_margin_yr: float = 1e-3  # aim at t_200AU <= t_target_yr - margin
+    r_min_margin_AU: float = 1e-3  # aim at r_min inside the band shrunk by this margin
+    throttle_width: float = 0.01  # width of the soft min(u_raw / 0.8, 1); 0 = exact kink
+    cutoff_width: float = 1e-4  # relative width of the logistic thrust cut-offs; 0 = exact switches
+    free_launch: bool = False  # also move the C3 / launch-angle genes (where cfg.initial leaves them free)
+    free_mu_pp: bool = True  # move the mu_pp gene (where cfg.initial leaves it free)
+    rtol: Optional[float] = None  # solver tolerance while refining; null = solver.rtol
+    atol: Optional[float] = None
+    checkpoints: int = 1024  # diffrax RecursiveCheckpointAdjoint checkpoints (>= steps of a solve: no recomputation)
+    progress_every: int = 10  # print a progress line every this many iterations (0 = quiet)
 
 
 @dataclass
@@ -225,8 +245,9 @@ def validate(cfg: DictConfig | Any) -> None:
     _check_open("mission.t_target_yr", mi.t_target_yr, 0.0, inf)
     _check_open("mission.r_target_AU", mi.r_target_AU, mi.r_jupiter_AU, inf)
     _check_open("mission.flyby_rp_RJ", mi.flyby_rp_RJ, 1.0, inf, lo_incl=True)
-    _check_open("mission.r_min_lo_AU", mi.r_min_lo_AU, 0.0, mi.r_SOM)
-    _check_open("mission.r_min_hi_AU", mi.r_min_hi_AU, mi.r_SOM, mi.r_jupiter_AU)
+    lo, hi = r_min_band(cfg)
+    _check_open("mission.r_min_lo_AU", lo, 0.0, mi.r_SOM)
+    _check_open("mission.r_min_hi_AU", hi, mi.r_SOM, mi.r_jupiter_AU)
     _check_open("cutoffs.r_max_AU", cu.r_max_AU, 0.0, inf)
     _check_open("cutoffs.m_min_kg", cu.m_min_kg, 0.0, inf, lo_incl=True)
     _check_open("cutoffs.m_min_frac", cu.m_min_frac, 0.0, 1.0, lo_incl=True)
@@ -254,6 +275,8 @@ def validate(cfg: DictConfig | Any) -> None:
     if "sweep" in cfg:
         _validate_sweep(cfg.sweep)
     _validate_evolution(cfg)
+    if "refine" in cfg:
+        _validate_refine(cfg.refine)
 
 
 SENSITIVITY_REFERENCES = ("trajectory", "paper")
@@ -309,6 +332,41 @@ def _validate_evolution(cfg) -> None:
     if ini.genome is not None and not str(ini.genome).strip():
         _fail("init.genome", ini.genome, "null (cold start) or the path of a genome file")
     _check_int("checkpoint_every", cfg.checkpoint_every, 1, "an integer >= 1 (generations between checkpoints)")
+
+
+REFINE_OPTIMIZERS = ("adam", "lbfgs")
+REFINE_OBJECTIVES = ("payload", "fitness")
+
+
+def _validate_refine(rf) -> None:
+    _check_int("refine.steps", rf.steps, 1, "an integer >= 1")
+    _check_int("refine.n_starts", rf.n_starts, 1, "an integer >= 1")
+    _check_int("refine.top_k", rf.top_k, 0, "an integer >= 0")
+    _check_int("refine.checkpoints", rf.checkpoints, 1, "an integer >= 1")
+    _check_int("refine.progress_every", rf.progress_every, 0, "an integer >= 0")
+    if rf.optimizer not in REFINE_OPTIMIZERS:
+        _fail("refine.optimizer", rf.optimizer, f"one of {REFINE_OPTIMIZERS}")
+    if rf.objective not in REFINE_OBJECTIVES:
+        _fail("refine.objective", rf.objective, f"one of {REFINE_OBJECTIVES}")
+    _check_open("refine.learning_rate", rf.learning_rate, 0.0, 1.0)
+    _check_open("refine.perturb_sigma", rf.perturb_sigma, 0.0, 1.0, lo_incl=True)
+    _check_open("refine.penalty_weight", rf.penalty_weight, 0.0, math.inf)
+    _check_open("refine.t_margin_yr", rf.t_margin_yr, 0.0, 1.0, lo_incl=True)
+    _check_open("refine.r_min_margin_AU", rf.r_min_margin_AU, 0.0, 0.05, lo_incl=True)
+    _check_open("refine.throttle_width", rf.throttle_width, 0.0, 0.2, lo_incl=True)
+    _check_open("refine.cutoff_width", rf.cutoff_width, 0.0, 0.1, lo_incl=True)
+    for name in ("rtol", "atol"):
+        if getattr(rf, name) is not None:
+            _check_open(f"refine.{name}", getattr(rf, name), 0.0, 1e-2)
+
+
+def r_min_band(cfg) -> tuple[float, float]:
+    """The stage-1 window (AU) of r_min: the configured one, or the published 0.25 / 0.70 widened
+    around r_SOM so that a perihelion sweep (e.g. r_SOM = 0.25 or 0.7) keeps a window around it."""
+    mi = cfg.mission
+    lo = min(0.25, mi.r_SOM - 0.05) if mi.r_min_lo_AU is None else mi.r_min_lo_AU
+    hi = max(0.70, mi.r_SOM + 0.20) if mi.r_min_hi_AU is None else mi.r_min_hi_AU
+    return float(lo), float(hi)
 
 
 def to_container(cfg: DictConfig) -> dict:

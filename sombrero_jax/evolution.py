@@ -106,9 +106,8 @@ class GenomeSpec:
         lim = 1.0 / np.sqrt(np.maximum(self.layout.fan_in, 1))
         lo, hi = -lim, lim.copy()
         lo[:N_INITIAL], hi[:N_INITIAL] = IC_INIT_LO, IC_INIT_HI
-        # a small 1 - mu_s: draw mu_pp from the same relative band below the bound
-        hi[2] = min(hi[2], 0.9 * self.mu_pp_max)
-        lo[2] = min(lo[2], 0.75 * hi[2])
+        if hi[2] >= self.mu_pp_max:  # 1 - mu_s <= 0.6: the same band relative to the bound as at mu_s = 0.3
+            lo[2], hi[2] = IC_INIT_LO[2] / 0.7 * self.mu_pp_max, IC_INIT_HI[2] / 0.7 * self.mu_pp_max
         return lo, hi
 
 
@@ -177,7 +176,8 @@ def constrain(spec: GenomeSpec, genomes: Float[Array, "... L"]) -> Float[Array, 
     """Bounds of free initial conditions (C3 >= 0, angle wrapped to [-pi, pi), mu_pp in (0, 1 - mu_s));
     fixed ones overwritten with their configured value."""
     c3 = jnp.maximum(genomes[..., 0], 0.0)
-    angle = jnp.mod(genomes[..., 1] + jnp.pi, 2.0 * jnp.pi) - jnp.pi
+    a = genomes[..., 1]
+    angle = jnp.where((a >= -jnp.pi) & (a < jnp.pi), a, jnp.mod(a + jnp.pi, 2.0 * jnp.pi) - jnp.pi)
     mu_pp = jnp.clip(genomes[..., 2], MU_PP_MARGIN, spec.mu_pp_max - MU_PP_MARGIN)
     ic = jnp.stack([c3, angle, mu_pp], axis=-1)
     ic = jnp.where(jnp.asarray(spec.fixed), jnp.asarray(spec.fixed_value), ic)
@@ -259,9 +259,9 @@ def init(key: UInt32[Array, " 2"], spec: GenomeSpec, n: int, warm: Float[Array, 
         pop = jnp.where(row == 0, exact, jnp.where(row < n_copy, jittered, pop))
     return GAState(
         population=pop,
-        fitness=jnp.full((n,), jnp.nan),
+        fitness=jnp.full((n,), jnp.nan, dtype=jnp.float64),
         best_genome=pop[0],
-        best_fitness=jnp.asarray(-jnp.inf),
+        best_fitness=jnp.asarray(-jnp.inf, dtype=jnp.float64),
         key=jnp.asarray(key, dtype=jnp.uint32).reshape(2),
         generation=jnp.asarray(0, dtype=jnp.int32),
     )
@@ -293,7 +293,7 @@ def ask(state: GAState, spec: GenomeSpec, hyper: Hyper) -> tuple[Float[Array, "M
     offspring = jnp.where(dead[:, None], random_genomes(k_new, spec, m), children)
     nxt = state._replace(
         population=jnp.concatenate([parents_w, offspring]),
-        fitness=jnp.concatenate([fit[win], jnp.full((m,), jnp.nan)]),
+        fitness=jnp.concatenate([fit[win], jnp.full((m,), jnp.nan, dtype=jnp.float64)]),
         generation=gen,
     )
     return offspring, nxt
@@ -306,7 +306,8 @@ def tell(state: GAState, genomes: Float[Array, "M L"], fitness: Float[Array, " M
     Non-finite fitness counts as a failure (0).
     """
     m = genomes.shape[0]
-    fitness = jnp.where(jnp.isfinite(fitness), fitness, 0.0).astype(jnp.float64)
+    fitness = jnp.asarray(fitness, dtype=jnp.float64)
+    fitness = jnp.where(jnp.isfinite(fitness), fitness, jnp.zeros_like(fitness))
     pop = state.population.at[-m:].set(genomes)
     fit = state.fitness.at[-m:].set(fitness)
     i = jnp.argmax(jnp.where(jnp.isnan(fit), -jnp.inf, fit))

@@ -7,6 +7,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .config import r_min_band
 from .genome import Layout
 
 
@@ -45,6 +46,7 @@ def make_params(cfg, *, rtol: float | None = None, atol: float | None = None) ->
     """Build the traced parameters from a validated config (optionally other tolerances)."""
     sc, la, mi, cu, ini, so = cfg.spacecraft, cfg.launcher, cfg.mission, cfg.cutoffs, cfg.initial, cfg.solver
     ic = [ini.c3, ini.launch_angle, ini.mu_pp]
+    band = r_min_band(cfg)
     f = lambda x: jnp.asarray(x, dtype=jnp.float64)  # noqa: E731
     return ModelParams(
         m0_max=f(la.m0_max), gamma=f(la.gamma), alpha_EPS=f(sc.alpha_EPS), mu_s=f(sc.mu_s),
@@ -53,7 +55,7 @@ def make_params(cfg, *, rtol: float | None = None, atol: float | None = None) ->
         r_SOM=f(mi.r_SOM), t_thrust=f(mi.t_thrust), t_target_yr=f(mi.t_target_yr),
         r_target_AU=f(mi.r_target_AU), flyby=f(1.0 if mi.flyby else 0.0),
         r_jupiter_AU=f(mi.r_jupiter_AU), r_sundive_AU=f(mi.r_sundive_AU), flyby_rp_RJ=f(mi.flyby_rp_RJ),
-        r_min_lo_AU=f(mi.r_min_lo_AU), r_min_hi_AU=f(mi.r_min_hi_AU),
+        r_min_lo_AU=f(band[0]), r_min_hi_AU=f(band[1]),
         cut_r_AU=f(cu.r_max_AU), cut_m_kg=f(cu.m_min_kg), cut_m_frac=f(cu.m_min_frac),
         cut_p_frac=f(cu.p_min_frac),
         ic_fixed=f([0.0 if v is None else 1.0 for v in ic]),

@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .config import ConfigError, published_genome_path, resolve_genome_path
+from .config import ConfigError, published_genome_path, resolve_genome_path, validate_launch_genes
 from .io import write_csv, write_json
 from .reference import PAPER
 
@@ -82,7 +82,7 @@ def paper_reference(case: str) -> Reference:
     if case not in PAPER:
         raise ConfigError(f"case={case!r} has no published table: allowed one of {tuple(PAPER)}")
     return reference_from_summary(PAPER[case], alpha_EPS=PAPER_ALPHA_EPS, mu_s=PAPER_MU_S,
-                                  label=f"{case}: published table (paper)")
+                                  label="published table (paper, coarse integration)")
 
 
 def closed_form_payload(ref: Reference, alpha_EPS, mu_s) -> np.ndarray:
@@ -136,12 +136,10 @@ def plot_map(ref: Reference, alpha, mu_s, payload, path: str | Path, *, title: s
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.6, 5.6), constrained_layout=True)
-    top = max(float(np.nanmax(payload)), step_kg)
-    feasible = np.ma.masked_less(payload, 0.0)
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.85")
+    top = float(np.ceil(max(float(np.nanmax(payload)), step_kg) / 500.0) * 500.0)
     ax.set_facecolor("0.88")
-    mesh = ax.contourf(alpha, mu_s, feasible, levels=np.linspace(0.0, top, 41), cmap=cmap)
+    # contourf leaves values below the lowest level (m_pl < 0) unfilled, with an exact boundary
+    mesh = ax.contourf(alpha, mu_s, payload, levels=np.linspace(0.0, top, 41), cmap="viridis")
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label("payload at 200 AU (kg)")
     if payload.min() < 0.0:
@@ -152,7 +150,7 @@ def plot_map(ref: Reference, alpha, mu_s, payload, path: str | Path, *, title: s
         cs = ax.contour(alpha, mu_s, payload, levels=levels, colors="white", linewidths=1.0)
         ax.clabel(cs, fmt=lambda v: f"{v:,.0f} kg", fontsize=8)
     ax.contour(alpha, mu_s, payload, levels=[0.0], colors="black", linewidths=2.0)
-    ax.contour(alpha, mu_s, payload, levels=[100.0], colors="black", linewidths=1.2, linestyles="--")
+    ax.contour(alpha, mu_s, payload, levels=[100.0], colors="aqua", linewidths=1.4, linestyles="--")
     # the two lines run close together: label them by hand, on either side
     box = dict(boxstyle="round,pad=0.2", fc="white", ec="0.4", alpha=0.9)
     for level, frac, offset, text in ((0.0, 0.75, (-78, 12), "m_pl = 0"), (100.0, 0.2, (22, -4), "100 kg")):
@@ -164,16 +162,18 @@ def plot_map(ref: Reference, alpha, mu_s, payload, path: str | Path, *, title: s
 
     if threshold_mu_s is not None:
         ax.axhline(threshold_mu_s, color="0.3", lw=0.6, ls=":")
-        for m, a in (threshold_values or {}).items():
+        for i, (m, a) in enumerate(sorted((threshold_values or {}).items())):
             if np.isfinite(a) and alpha[0] <= a <= alpha[-1]:
                 ax.plot(a, threshold_mu_s, marker="o", ms=5, color="tab:red", zorder=6)
-                ax.annotate(f"{a:.2f} W/kg\n({m:g} kg)", (a, threshold_mu_s), xytext=(5, -26),
+                # alternate below-left / above-right so that close thresholds stay readable
+                xy, ha = ((-6, -28), "right") if i % 2 == 0 else ((6, 8), "left")
+                ax.annotate(f"{a:.2f} W/kg\n({m:g} kg)", (a, threshold_mu_s), xytext=xy, ha=ha,
                             textcoords="offset points", fontsize=7, color="tab:red",
                             bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
     ax.plot(ref.alpha_EPS, ref.mu_s, marker="*", ms=15, color="tab:orange", mec="black", zorder=7,
             label=f"reference: {ref.alpha_EPS:g} W/kg, mu_s = {ref.mu_s:.2f}, {ref.payload_kg:,.0f} kg")
     ax.plot([], [], color="black", lw=2.0, label="m_pl = 0 (feasibility boundary)")
-    ax.plot([], [], color="black", lw=1.2, ls="--", label="100 kg")
+    ax.plot([], [], color="aqua", lw=1.4, ls="--", label="100 kg")
     ax.plot([], [], color="white", lw=1.0, label=f"every {step_kg:,.0f} kg")
     ax.legend(loc="upper left", fontsize=7, framealpha=0.9, facecolor="0.7", edgecolor="0.3")
     ax.set_xlabel("specific power alpha_EPS (W/kg)")
@@ -194,10 +194,28 @@ def trajectory_reference(cfg, genome_path: Path) -> tuple[Reference, dict]:
     from .report import summarize
 
     genome, _ = load_genome(genome_path, layout_of(cfg))
+    validate_launch_genes(cfg, genome, source=f"genome {genome_path.name}")
     summary = summarize(cfg, genome)
     ref = reference_from_summary(summary, alpha_EPS=cfg.spacecraft.alpha_EPS, mu_s=cfg.spacecraft.mu_s,
-                                 label=f"{cfg.case}: {genome_path.name} at rtol = {cfg.solver.rtol:g}")
+                                 label=f"{genome_path.name} evaluated at rtol = {cfg.solver.rtol:g}")
     return ref, summary
+
+
+def _warn_if_other_point(cfg, genome_path: Path) -> None:
+    """A best_genome.json optimised at other parameters flies another trajectory under this config."""
+    from .sweep import _job_config, point_of
+
+    job_cfg = _job_config(genome_path)
+    if job_cfg is None:
+        return
+    try:
+        theirs, ours = point_of(job_cfg), point_of(cfg)
+    except (TypeError, ValueError):
+        return
+    diff = [f"{k}: {theirs[k]:g} there, {ours[k]:g} here" for k in ours if not np.isclose(theirs[k], ours[k])]
+    if diff:
+        print(f"warning: {genome_path} was optimised at other parameters ({'; '.join(diff)}); pass the same "
+              "overrides to evaluate its trajectory as optimised", file=sys.stderr, flush=True)
 
 
 def _rel(a: float, b: float) -> float | None:
@@ -219,12 +237,17 @@ def main(cfg, run_dir: Path) -> dict:
                  "threshold_mu_s": float(se.threshold_mu_s)}
     variants: dict[str, Reference] = {}
     if se.reference == "trajectory" or published:
+        _warn_if_other_point(cfg, genome_path)
         print(f"evaluating the reference trajectory {genome_path} (rtol = {cfg.solver.rtol:g})", flush=True)
         ref_t, summary = trajectory_reference(cfg, genome_path)
         variants["trajectory"] = ref_t
         out["reference_summary"] = {k: summary.get(k) for k in
                                     ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness", "feasible")}
         out["reference_feasible"] = bool(summary.get("feasible"))
+        if not out["reference_feasible"]:
+            print(f"warning: the reference trajectory is not feasible (fitness {summary.get('fitness')} < 4: it "
+                  f"misses {cfg.mission.r_target_AU:g} AU within {cfg.mission.t_target_yr:g} yr); the map "
+                  "rescales it all the same", file=sys.stderr, flush=True)
     if published:
         variants["paper"] = paper_reference(cfg.case)
     ref = variants[se.reference]
@@ -243,10 +266,10 @@ def main(cfg, run_dir: Path) -> dict:
 
     alpha, mu_s, payload = payload_grid(ref, se)
     write_grid_csv(run_dir / "sensitivity_grid.csv", alpha, mu_s, payload)
-    label = {"trajectory": "closed form from the evaluated trajectory",
-             "paper": "closed form from the published table"}[se.reference]
+    case_name = {"direct": "Direct", "jga": "JGA"}.get(cfg.case, str(cfg.case))
     plot_map(ref, alpha, mu_s, payload, run_dir / "sensitivity_map.png",
-             title=f"{cfg.case.upper() if cfg.case == 'jga' else cfg.case}: {label}\n{ref.label}",
+             title=f"{case_name} case: closed-form payload (same trajectory, rescaled masses)\n"
+                   f"reference: {ref.label}",
              step_kg=se.isoline_step_kg, threshold_mu_s=se.threshold_mu_s,
              threshold_values={float(m): ths[threshold_key(float(m))] for m in se.thresholds_kg})
     out["files"] = ["sensitivity_map.png", "sensitivity_grid.csv", "sensitivity.json"]

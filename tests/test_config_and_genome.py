@@ -113,3 +113,14 @@ def test_genome_launch_genes_are_checked_against_mu_s(cfg_direct, published_geno
         validate_launch_genes(cfg_direct, g)
     fixed = load_config("direct", ["initial.mu_pp=0.5"])
     validate_launch_genes(fixed, g)  # the config fixes mu_pp: the gene is not used
+
+
+def test_r_min_band_follows_r_som():
+    from sombrero_jax.config import r_min_band
+
+    assert r_min_band(load_config("direct")) == (0.25, 0.70)
+    assert r_min_band(load_config("direct", ["mission.r_SOM=0.25"])) == pytest.approx((0.2, 0.70))
+    assert r_min_band(load_config("direct", ["mission.r_SOM=0.7"])) == pytest.approx((0.25, 0.9))
+    assert r_min_band(load_config("direct", ["mission.r_min_lo_AU=0.1", "mission.r_min_hi_AU=0.9"])) == (0.1, 0.9)
+    with pytest.raises(ConfigError, match="mission.r_min_lo_AU"):
+        load_config("direct", ["mission.r_min_lo_AU=0.35"])

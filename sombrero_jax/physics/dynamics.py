@@ -11,6 +11,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from ..controller import Controller
+from ..genome import Layout
+from . import fastmath
 from .constants import AU, G0, MU_SCALED, TU, TWO_PI, V_EARTH
 from .launch import initial_state, launch_mass
 
@@ -56,13 +58,18 @@ def make_craft(params, genome) -> tuple[Craft, jnp.ndarray]:
     mu_eps = 1.0 - params.mu_s - mu_pp
     P0 = params.alpha_EPS * mu_eps * m0
     F0 = 2.0 * params.eta * P0 / (G0 * params.isp)  # N at full throttle, 1 AU
+    # a genome with mu_pp >= 1 - mu_s has no power: its thruster stays off (instead of
+    # NaN thrust, which made the solver reject every step up to max_steps)
+    powered = P0 > 0.0
     craft = Craft(
         m0=m0, mu_eps=mu_eps, P0=P0,
         acc0=F0 / m0 * TU / V_EARTH,
         mdot0=F0 / (G0 * params.isp) * TU / m0,
-        cap_rel=params.p_cap / P0,
+        cap_rel=jnp.where(powered, params.p_cap / jnp.where(powered, P0, 1.0), jnp.inf),
         p_min_rel=params.cut_p_frac * params.r_SOM ** (-params.kappa),
-        m_floor=params.mu_s + mu_eps + jnp.maximum(params.cut_m_kg / m0, params.cut_m_frac),
+        m_floor=jnp.where(
+            powered, params.mu_s + mu_eps + jnp.maximum(params.cut_m_kg / m0, params.cut_m_frac), jnp.inf
+        ),
         kappa=params.kappa,
         r_cut=params.cut_r_AU,
     )
@@ -117,3 +124,109 @@ def rhs(t, y, args):
 def to_si(y):
     """Position (m), velocity (m/s) of a scaled state."""
     return y[..., 0:2] * AU, y[..., 2:4] * V_EARTH
+
+
+# --- the fast right-hand side -------------------------------------------------
+#
+# Same model as `thrust` / `rhs`, written for a batch of individuals with the batch
+# ("lane") axes *trailing*: the state is a sequence of 9 arrays of shape B (a (9, *B)
+# array works too), every Craft field has shape B, and the controller is a LaneNet.
+# Every operation is then elementwise over contiguous lanes (vectorised by XLA), the
+# network is unrolled multiply-adds (no batched matvec), atan2 / sin / cos / r^-1.5
+# avoid the scalar float64 library calls, and the derivative comes back as a tuple
+# of 9 arrays: stacking it would let XLA recompute the shared network outputs once
+# per component. With B = () `rhs_fast` is a drop-in single-individual vector field.
+
+
+class LaneNet(NamedTuple):
+    """Controller weights with trailing lane axes: weights[i] (n_out, n_in, *B), biases[i] (n_out, *B)."""
+
+    weights: tuple
+    biases: tuple
+
+
+def lane_net(layout: Layout, genomes_t) -> LaneNet:
+    """LaneNet of genomes stored gene-major, (L, *B) (a single genome (L,) gives B = ())."""
+    ws, bs = [], []
+    for (n_in, n_out), off in zip(layout.layer_sizes, layout.layer_offsets):
+        bs.append(genomes_t[off : off + n_out])
+        w = genomes_t[off + n_out : off + n_out + n_out * n_in]
+        ws.append(w.reshape((n_out, n_in) + w.shape[1:]))
+    return LaneNet(tuple(ws), tuple(bs))
+
+
+def net_of_controller(ctrl: Controller) -> LaneNet:
+    return LaneNet(tuple(ctrl.weights), tuple(ctrl.biases))
+
+
+def _mlp_lanes(net: LaneNet, inputs):
+    """Raw outputs (n_out, *B) of the MLP for a sequence of n_in input arrays (*B)."""
+    h = inputs
+    n = len(net.weights)
+    for li, (w, b) in enumerate(zip(net.weights, net.biases)):
+        out = b
+        for k in range(w.shape[1]):
+            out = out + w[:, k] * h[k]
+        h = jnp.tanh(out) if li < n - 1 else out
+    return h
+
+
+def _power_rel(r, craft: Craft):
+    """min((1 AU / r)^kappa, cap): r^-1.5 by sqrt for the default kappa, exp/log otherwise."""
+    r15 = 1.0 / (r * jnp.sqrt(r))
+    general = jnp.exp(-craft.kappa * jnp.log(r))
+    return jnp.minimum(jnp.where(craft.kappa == 1.5, r15, general), craft.cap_rel)
+
+
+def _steer_lanes(y, craft: Craft, net: LaneNet):
+    """Everything the controller and thruster decide at the lane states y (9 x B)."""
+    x, yy, vx, vy, m, ang = y[0], y[1], y[2], y[3], y[4], y[6]
+    r2 = x * x + yy * yy
+    r = jnp.sqrt(r2)
+    v = jnp.sqrt(vx * vx + vy * vy)
+    phi = fastmath.atan2(vx * yy - vy * x, vx * x + vy * yy)
+    inputs = (r, ang / TWO_PI, phi, v)
+    o = _mlp_lanes(net, inputs)
+    e = jnp.exp(-o[0] ** 2)  # theta = -pi e
+    u = jnp.minimum((1.0 - jnp.exp(-5.0 * o[1] ** 2)) / 0.8, 1.0)
+    p_rel = _power_rel(r, craft)
+    on = (r <= craft.r_cut) & (m >= craft.m_floor) & (p_rel >= craft.p_min_rel)
+    throttle = jnp.where(on, u, 0.0)
+    return dict(r=r, r2=r2, v=v, inputs=inputs, e=e, throttle=throttle, p_rel=p_rel, f=throttle * p_rel)
+
+
+def thrust_lanes(y, craft: Craft, net: LaneNet) -> Thrust:
+    """`thrust` at lane states y (9 x B); Thrust fields have shape B (inputs (4, *B))."""
+    s = _steer_lanes(y, craft, net)
+    return Thrust(jnp.stack(s["inputs"]), -jnp.pi * s["e"], s["throttle"], s["f"],
+                  s["f"] * craft.acc0 * craft.m0 * V_EARTH / TU, s["p_rel"] * craft.P0)
+
+
+def rhs_lanes(y, craft: Craft, net: LaneNet) -> tuple:
+    """dy/dt of the lane states y (9 x B) as a tuple of 9 arrays of shape B."""
+    x, yy, vx, vy, m = y[0], y[1], y[2], y[3], y[4]
+    s = _steer_lanes(y, craft, net)
+    r, r2, v, f = s["r"], s["r2"], s["v"], s["f"]
+    a = f * craft.acc0 / m
+    sin_a, c = fastmath.sincos(jnp.pi * s["e"])  # theta = -pi e: sin(theta) = -sin_a
+    # the velocity direction turned by theta (counter-clockwise), times |v|
+    ux, uy = c * vx + sin_a * vy, c * vy - sin_a * vx
+    g = -MU_SCALED / (r2 * r)
+    av = a / v
+    return (
+        vx,
+        vy,
+        g * x + av * ux,
+        g * yy + av * uy,
+        -f * craft.mdot0,
+        a,
+        (x * vy - yy * vx) / r2,
+        a * v * c,
+        r,
+    )
+
+
+def rhs_fast(t, y, args):
+    """`rhs` through the fast kernels: a drop-in diffrax vector field; args = (craft, controller)."""
+    craft, ctrl = args
+    return jnp.stack(rhs_lanes(y, craft, net_of_controller(ctrl)))

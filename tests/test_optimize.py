@@ -1,0 +1,129 @@
+"""optimize mode: outputs, warm start, Ctrl-C, and resume after SIGKILL (bitwise the same best genome)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sombrero_jax import evaluate_population, evolution, load_config, load_genome, optimize
+from sombrero_jax.config import ConfigError, published_genome_path
+from sombrero_jax.io import read_csv
+
+# one small run shared by the in-process tests and the subprocess (kill / resume) test
+RUN = ["evolution.population_size=16", "evolution.generations=12", "checkpoint_every=2", "seed=3",
+       "evolution.report=false", "initial.c3=0"]
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("opt_a")
+    out = optimize.main(load_config("direct", RUN), run_dir)
+    return run_dir, out
+
+
+def _checkpoint_generation(run_dir: Path) -> int:
+    with np.load(run_dir / optimize.CHECKPOINT) as z:
+        return int(z["generation"])
+
+
+def test_small_run_writes_outputs_and_never_loses_the_best(small_run, cfg_direct):
+    run_dir, out = small_run
+    for name in ("best_genome.json", "history.csv", "history.png", "checkpoint.npz", "optimize_config.yaml"):
+        assert (run_dir / name).is_file(), name
+    hist = read_csv(run_dir / "history.csv")
+    np.testing.assert_array_equal(hist["generation"], np.arange(13))
+    assert np.all(np.diff(hist["best_J"]) >= 0.0)  # elitism with the real evaluator
+    assert np.all(hist["mean_J"] <= hist["best_J"])
+    genome, meta = load_genome(run_dir / "best_genome.json", evolution.spec_of(cfg_direct).layout)
+    assert meta["fitness_screen"] == out["fitness_screen"] == pytest.approx(hist["best_J"][-1], rel=1e-9)
+    assert genome[0] == 0.0 and meta["fixed_initial_conditions"]["C3_km2_s2"] == 0.0  # the C3 used
+    assert _checkpoint_generation(run_dir) == 12
+    # the reported fitness is the genome's: re-evaluate it at the screening tolerance
+    cfg = load_config("direct", ["initial.c3=0"])
+    again = evaluate_population(cfg, genome[None, :], rtol=cfg.evolution.screen_rtol, atol=cfg.evolution.screen_atol)
+    assert again["fitness"][0] == pytest.approx(meta["fitness_screen"], rel=1e-12, abs=1e-300)
+
+
+def test_ctrl_c_writes_checkpoint_and_outputs_then_resume_matches(small_run, tmp_path, monkeypatch):
+    run_dir_a, _ = small_run
+    calls = {"n": 0}
+    real = optimize.evaluate_batch
+
+    def interrupted_at_generation_5(static, params, genomes):
+        calls["n"] += 1
+        if calls["n"] == 2 + 5:  # two calls for the initial population, then one per generation
+            raise KeyboardInterrupt
+        return real(static, params, genomes)
+
+    monkeypatch.setattr(optimize, "evaluate_batch", interrupted_at_generation_5)
+    out = optimize.main(load_config("direct", RUN), tmp_path)
+    assert out["interrupted"] and out["generation"] == 4
+    assert _checkpoint_generation(tmp_path) == 4
+    meta = json.loads((tmp_path / "best_genome.json").read_text())
+    assert meta["interrupted"] is True and meta["generation"] == 4
+    assert len(read_csv(tmp_path / "history.csv")["generation"]) == 5
+    monkeypatch.setattr(optimize, "evaluate_batch", real)
+    out = optimize.main(load_config("direct", RUN + [f"resume={tmp_path}"]), tmp_path / "unused")
+    assert not out["interrupted"] and out["generation"] == 12
+    assert (tmp_path / "best_genome.json").read_bytes() == (run_dir_a / "best_genome.json").read_bytes()
+    np.testing.assert_array_equal(read_csv(tmp_path / "history.csv")["best_J"],
+                                  read_csv(run_dir_a / "history.csv")["best_J"])
+
+
+def _cli(args, log: Path, env) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "sombrero_jax.run", "+case=direct", *args]
+    return subprocess.Popen(cmd, cwd=log.parent, stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env)
+
+
+def test_resume_after_sigkill_gives_bitwise_the_same_best_genome(small_run, tmp_path):
+    run_dir_a, _ = small_run
+    env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(tmp_path / "jax_cache"))
+    killed = tmp_path / "killed"
+    proc = _cli(RUN + [f"hydra.run.dir={killed}"], tmp_path / "killed.log", env)
+    deadline = time.monotonic() + 240
+    try:
+        while True:
+            assert proc.poll() is None, "the run ended before it could be killed:\n" + (tmp_path / "killed.log").read_text()
+            assert time.monotonic() < deadline, "no checkpoint after generation 0 appeared"
+            if (killed / optimize.CHECKPOINT).is_file() and _checkpoint_generation(killed) >= 2:
+                break
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait()
+    g_kill = _checkpoint_generation(killed)
+    assert 2 <= g_kill < 12 and not (killed / "best_genome.json").exists()
+    resumed = _cli([f"resume={killed}", f"hydra.run.dir={tmp_path / 'resumed'}"], tmp_path / "resumed.log", env)
+    assert resumed.wait(timeout=240) == 0, (tmp_path / "resumed.log").read_text()
+    log = (tmp_path / "resumed.log").read_text()
+    assert f"resumed at generation {g_kill}" in log
+    assert (killed / "best_genome.json").read_bytes() == (run_dir_a / "best_genome.json").read_bytes()
+
+
+def test_warm_start_from_published_genome_is_feasible_and_converged(tmp_path, published_genomes):
+    """One exact copy of the published genome (the rest random): J >= 4 from generation 0; its payload at the
+    converged tolerance is within 0.1 % of the screening one."""
+    cfg = load_config("direct", ["evolution.population_size=16", "evolution.generations=0", "init.copy_fraction=0",
+                                 "evolution.report=true", f"init.genome={published_genome_path('direct')}"])
+    out = optimize.main(cfg, tmp_path)
+    assert out["fitness_screen"] >= 5.55
+    genome, meta = load_genome(tmp_path / "best_genome.json")
+    np.testing.assert_array_equal(genome, published_genomes["direct"])
+    assert out["payload_kg"] == pytest.approx(1551.27, abs=0.1)
+    assert abs(out["payload_rel_diff_screen"]) < 1e-3
+    assert (tmp_path / "summary.json").is_file() and (tmp_path / "trajectory.png").is_file()
+
+
+def test_bad_resume_and_init_paths_fail_before_compiling(tmp_path):
+    with pytest.raises(ConfigError, match="resume="):
+        optimize.main(load_config("direct", [f"resume={tmp_path / 'nothing'}"]), tmp_path)
+    with pytest.raises(ConfigError, match="genome="):
+        optimize.main(load_config("direct", ["init.genome=no_such_genome.json"]), tmp_path)
