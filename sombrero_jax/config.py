@@ -90,6 +90,9 @@ class SolverConfig:
     max_steps: int = 20000
     n_save: int = 512  # save points of the thrust phase for the r(t) filter
     dense_points: int = 4000  # save points of the reported trajectory
+    fast: bool = True  # lane-pool Dopri5 + vectorised RHS (same method); false = MODEL.md's vmap(diffeqsolve)
+    lanes: int = 256  # fast path: trajectories integrated at once per CPU device
+    devices: int = 0  # fast path: CPU devices a population is split over (0 = all; see README Performance)
 
 
 @dataclass
@@ -126,16 +129,18 @@ class RefineConfig:
     """Gradient refinement of genomes (sombrero_jax/refine.py): optax on a smoothed, penalised payload."""
 
     steps: int = 100  # optimiser iterations
-    learning_rate: float = 1e-3  # Adam: peak step per gene (cosine-decayed); L-BFGS: ignored (line search)
+    learning_rate: float = 1e-4  # Adam: peak step per gene (cosine-decayed); L-BFGS: ignored (line search)
     n_starts: int = 4  # starts per genome: the genome itself plus perturbed copies (vmapped)
     top_k: int = 0  # optimize mode: refine the top-k genomes at the end (0 = off)
-    optimizer: str = "adam"  # adam | lbfgs
+    optimizer: str = "lbfgs"  # lbfgs | adam
     objective: str = "payload"  # payload (kg) | fitness (payload + j1 of the r_min stage)
     perturb_sigma: float = 1e-3  # relative size of the perturbations of the extra starts
-    penalty_weight: float = 1000.0  # t per squared normalised constraint violation
-    t_margin_yr: float = 1e-3  # aim at t_200AU <= t_target_yr - margin
+    penalty_weight: float = 100.0  # t per squared normalised constraint violation
+    t_margin_yr: float = 5e-3  # aim at t_200AU <= t_target_yr - margin
     r_min_margin_AU: float = 1e-3  # aim at r_min inside the band shrunk by this margin
-    throttle_width: float = 0.01  # width of the soft min(u_raw / 0.8, 1); 0 = exact kink
+    r_min_lo_AU: Optional[float] = None  # band for r_min while refining; null = mission.r_min_lo_AU
+    r_min_hi_AU: Optional[float] = None  # null = mission.r_min_hi_AU
+    throttle_width: float = 1e-3  # width of the soft min(u_raw / 0.8, 1); 0 = exact kink
     cutoff_width: float = 1e-4  # relative width of the logistic thrust cut-offs; 0 = exact switches
     free_launch: bool = False  # also move the C3 / launch-angle genes (where cfg.initial leaves them free)
     free_mu_pp: bool = True  # move the mu_pp gene (where cfg.initial leaves it free)
@@ -270,6 +275,10 @@ def validate(cfg: DictConfig | Any) -> None:
         _fail("solver.n_save", so.n_save, "an integer >= 16")
     if so.dense_points < 16:
         _fail("solver.dense_points", so.dense_points, "an integer >= 16")
+    if getattr(so, "lanes", 256) < 1:
+        _fail("solver.lanes", so.lanes, "an integer >= 1")
+    if getattr(so, "devices", 0) < 0:
+        _fail("solver.devices", so.devices, "an integer >= 0 (0 = all CPU devices)")
     if "sensitivity" in cfg:
         _validate_sensitivity(cfg.sensitivity)
     if "sweep" in cfg:
@@ -358,6 +367,11 @@ def _validate_refine(rf) -> None:
     for name in ("rtol", "atol"):
         if getattr(rf, name) is not None:
             _check_open(f"refine.{name}", getattr(rf, name), 0.0, 1e-2)
+    for name in ("r_min_lo_AU", "r_min_hi_AU"):
+        if getattr(rf, name) is not None:
+            _check_open(f"refine.{name}", getattr(rf, name), 0.0, math.inf)
+    if rf.r_min_lo_AU is not None and rf.r_min_hi_AU is not None and rf.r_min_lo_AU >= rf.r_min_hi_AU:
+        _fail("refine.r_min_lo_AU", rf.r_min_lo_AU, f"< refine.r_min_hi_AU={rf.r_min_hi_AU}")
 
 
 def r_min_band(cfg) -> tuple[float, float]:

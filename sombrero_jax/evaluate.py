@@ -1,44 +1,87 @@
 """Batched evaluation: thrust phase (diffrax Dopri5 + events), flyby, coast, metrics, fitness.
 
-One call of :func:`evaluate_population` integrates the whole population in a
-single ``jit(vmap(...))``. The static shape (controller layout, number of save
-points, step budget) is the jit cache key; every model number is a traced
-parameter, so sweeps and GA generations reuse the compiled evaluator.
+One call of :func:`evaluate_batch` evaluates the whole population in one jitted
+call. The static shape (controller layout, number of save points, step budget,
+solver path) is the jit cache key; every model number is a traced parameter, so
+sweeps and GA generations reuse the compiled evaluator.
+
+Two solver paths give the same numbers (``Static.fast``, config ``solver.fast``):
+
+- published settings (``fast=False``): ``vmap`` of :func:`evaluate_one`, i.e.
+  ``diffrax.diffeqsolve`` with Dopri5, the PID controller and the two terminal
+  events on the MODEL.md right-hand side, exactly as specified;
+- fast (``fast=True``, the default): the same Dopri5 method, step-size control
+  and events driven by :mod:`.lane_pool` (refilled lanes instead of a vmap that
+  waits for its slowest member) on the vectorised right-hand side
+  ``physics.dynamics.rhs_lanes``, with the population split over the host's
+  CPU devices (see ``sombrero_jax/__init__.py``). The metrics are computed by
+  the same code (:func:`_metrics`) from the same save grid.
+
+:func:`evaluate_one` (single genome, differentiable) always takes the diffrax path.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import partial
+from typing import NamedTuple
 
 import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
+from jax.sharding import Mesh
+from jax.sharding import PartitionSpec as P
 
 from .config import validate
 from .controller import Controller
 from .fitness import staged_fitness
 from .genome import GenomeError, Layout
+from .lane_pool import integrate_population
 from .params import ModelParams, layout_of, make_params
 from .physics.coast import hyperbolic_time_to_radius, specific_energy
 from .physics.constants import AU, AU_PER_YR, G0, GM_SUN, R_JUPITER, TU, V_EARTH, YEAR
-from .physics.dynamics import Craft, make_craft, rhs, thrust, to_si
+from .physics.dynamics import Craft, LaneNet, make_craft, net_of_controller, rhs, thrust, thrust_lanes, to_si
 from .physics.flyby import jupiter_flyby
 
 
 @dataclass(frozen=True)
 class Static:
-    """Everything that fixes array shapes / the compiled program."""
+    """Everything that fixes array shapes / the compiled program.
+
+    fast: solve with the lane pool (see module docstring); lanes: its width per
+    device; devices: CPU devices to split a population over (0 = all).
+    """
 
     layout: Layout = Layout()
     n_save: int = 512
     max_steps: int = 20000
+    fast: bool = True
+    lanes: int = 256
+    devices: int = 0
 
 
 def static_of(cfg, *, n_save: int | None = None) -> Static:
-    return Static(layout_of(cfg), int(n_save or cfg.solver.n_save), int(cfg.solver.max_steps))
+    so = cfg.solver
+    return Static(layout_of(cfg), int(n_save or so.n_save), int(so.max_steps), fast=bool(getattr(so, "fast", True)),
+                  lanes=int(getattr(so, "lanes", 256)), devices=int(getattr(so, "devices", 0)))
+
+
+class Outcome(NamedTuple):
+    """How an individual's thrust phase ended (what the metrics need besides the save grid)."""
+
+    event_out: jnp.ndarray  # the outward 5.2 AU event fired
+    event_in: jnp.ndarray  # the sun-dive event fired
+    ok: jnp.ndarray  # solver finished (successfully or by an event)
+    n_steps: jnp.ndarray
+    n_accepted: jnp.ndarray
+    n_rejected: jnp.ndarray
+
+
+def outcome_of(sol) -> Outcome:
+    return Outcome(sol.event_mask[0], sol.event_mask[1], diffrax.is_okay(sol.result), sol.stats["num_steps"],
+                   sol.stats["num_accepted_steps"], sol.stats["num_rejected_steps"])
 
 
 def _events(params: ModelParams):
@@ -119,8 +162,22 @@ def _hermite_state(t0, t1, y0, y1, d0, d1, s):
     return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
 
 
-def _metrics(static: Static, params: ModelParams, genome, craft: Craft, ctrl, ts, ys, sol):
-    """All reported quantities of one individual (SI / AU / yr), plus the fitness."""
+def _grid_thrust(ys, craft: Craft, ctrl, fast: bool):
+    """Thrust (N) at every save-grid state (n, 9)."""
+    if not fast:
+        return jax.vmap(lambda y: thrust(y, craft, ctrl))(ys).thrust_N
+    net = net_of_controller(ctrl)
+    net = LaneNet(tuple(w[..., None] for w in net.weights), tuple(b[..., None] for b in net.biases))
+    return thrust_lanes(ys.T, craft, net).thrust_N
+
+
+def _metrics(static: Static, params: ModelParams, genome, craft: Craft, ctrl, ts, ys, out: Outcome, *,
+             fast: bool = False):
+    """All reported quantities of one individual (SI / AU / yr), plus the fitness.
+
+    ts, ys: the save grid up to the end of the thrust phase, then the final state,
+    then inf padding (diffrax's SaveAt(ts=..., t1=True) layout).
+    """
     nan = jnp.nan
     valid = jnp.isfinite(ts)
     # after an event diffrax writes the final state right after the last used grid
@@ -158,10 +215,10 @@ def _metrics(static: Static, params: ModelParams, genome, craft: Craft, ctrl, ts
     r_max_after = jnp.where(jnp.any(after_min), jnp.max(jnp.where(after_min, r, -jnp.inf)), nan)
 
     # thrust diagnostics on the grid and at the interpolated perihelion
-    th_grid = jax.vmap(lambda y: thrust(y, craft, ctrl))(jnp.where(valid[:, None], ys, ys[0]))
+    th_grid = _grid_thrust(jnp.where(valid[:, None], ys, ys[0]), craft, ctrl, fast)
     y_p = _hermite_state(ts[k], ts[k + 1], ys[k], ys[k + 1], d_k, d_k1, s_p)
     th_p = thrust(y_p, craft, ctrl)
-    thrust_grid = jnp.where(valid, th_grid.thrust_N, 0.0)
+    thrust_grid = jnp.where(valid, th_grid, 0.0)
     max_thrust = jnp.maximum(jnp.max(thrust_grid), jnp.where(has_bracket, th_p.thrust_N, 0.0))
     p_rmin = craft.P0 * jnp.minimum(r_min ** (-craft.kappa), craft.cap_rel)
 
@@ -176,8 +233,8 @@ def _metrics(static: Static, params: ModelParams, genome, craft: Craft, ctrl, ts
     # thrust-phase end state, flyby, coast
     pos, vel = to_si(yf)
     r_f_AU = jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
-    reached = sol.event_mask[0] & (r_f_AU >= params.r_jupiter_AU * (1.0 - 1e-9))
-    sundive = sol.event_mask[1]
+    reached = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - 1e-9))
+    sundive = out.event_in
     do_flyby = reached & (params.flyby > 0.5)
     vel_fb = jupiter_flyby(pos, vel, params.flyby_rp_RJ * R_JUPITER)
     vel_post = jnp.where(do_flyby, vel_fb, vel)
@@ -231,10 +288,10 @@ def _metrics(static: Static, params: ModelParams, genome, craft: Craft, ctrl, ts
         reached_5p2AU=reached,
         sun_dive=sundive,
         hyperbolic=hyperbolic,
-        solver_ok=diffrax.is_okay(sol.result),
-        n_steps=sol.stats["num_steps"],
-        n_accepted=sol.stats["num_accepted_steps"],
-        n_rejected=sol.stats["num_rejected_steps"],
+        solver_ok=out.ok,
+        n_steps=out.n_steps,
+        n_accepted=out.n_accepted,
+        n_rejected=out.n_rejected,
         c3_km2_s2=jnp.where(params.ic_fixed[0] > 0.5, params.ic_value[0], genome[0]),
         launch_angle_rad=jnp.where(params.ic_fixed[1] > 0.5, params.ic_value[1], genome[1]),
         mu_pp=jnp.where(params.ic_fixed[2] > 0.5, params.ic_value[2], genome[2]),
@@ -246,13 +303,74 @@ def _metrics(static: Static, params: ModelParams, genome, craft: Craft, ctrl, ts
 def evaluate_one(static: Static, params: ModelParams, genome, **solve_kw):
     """Metrics of one genome (L,) as a dict of scalars (solve_kw: see solve_thrust_phase)."""
     craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome, **solve_kw)
-    return _metrics(static, params, genome, craft, ctrl, ts, ys, sol)
+    return _metrics(static, params, genome, craft, ctrl, ts, ys, outcome_of(sol))
+
+
+METRICS_BATCH = 256  # genomes per vectorised metrics block (bounds the memory of big populations)
+
+
+def _evaluate_pool(static: Static, params: ModelParams, genomes):
+    """Fast path on one device: lane-pool thrust phases, then the metrics of every genome."""
+    out, stats = integrate_population(static.layout, static.n_save, static.max_steps, params, genomes,
+                                      width=static.lanes)
+    n_save = static.n_save
+    grid_ts = jnp.linspace(0.0, params.t_thrust / TU, n_save + 1)[:-1]
+    idx = jnp.arange(n_save + 1)
+
+    def one(args):
+        genome, grid, n_grid, t_f, y_f, ev, ok, n_steps, n_acc = args
+        # the layout of diffrax's SaveAt(ts=grid, t1=True): grid, final state, inf
+        ts = jnp.where(idx < n_grid, jnp.append(grid_ts, 0.0), jnp.where(idx == n_grid, t_f, jnp.inf))
+        grid_full = jnp.concatenate([grid, jnp.zeros((1, 9))])
+        ys = jnp.where((idx < n_grid)[:, None], grid_full, jnp.where((idx == n_grid)[:, None], y_f, jnp.inf))
+        craft, _ = make_craft(params, genome)
+        ctrl = Controller.from_genome(static.layout, genome)
+        outcome = Outcome(ev[0], ev[1], ok, n_steps, n_acc, n_steps - n_acc)
+        return _metrics(static, params, genome, craft, ctrl, ts, ys, outcome, fast=True)
+
+    m = jax.lax.map(one, (genomes, out.grid, out.n_grid, out.t_final, out.y_final, out.event_mask, out.ok,
+                          out.n_steps, out.n_accepted), batch_size=min(METRICS_BATCH, genomes.shape[0]))
+    return m, stats.lane_steps[None]
+
+
+def _host_devices(static: Static, n: int):
+    devs = jax.devices()
+    if devs[0].platform != "cpu":
+        return devs[:1]
+    k = len(devs) if static.devices <= 0 else min(static.devices, len(devs))
+    return devs[: max(1, min(k, n))]
+
+
+def _evaluate(static: Static, params: ModelParams, genomes):
+    """(metrics, lane-steps paid per device; zeros on the published path)."""
+    if not static.fast:
+        m = jax.vmap(evaluate_one, in_axes=(None, None, 0))(static, params, genomes)
+        return m, jnp.zeros(1, jnp.int32)
+    n = genomes.shape[0]
+    devs = _host_devices(static, n)
+    if len(devs) == 1:
+        return _evaluate_pool(static, params, genomes)
+    # one lane pool per device, each on an equal share (padded with copies of the last genome)
+    k = len(devs)
+    n_pad = -(-n // k) * k
+    padded = jnp.concatenate([genomes, jnp.broadcast_to(genomes[-1:], (n_pad - n, genomes.shape[1]))])
+    mesh = Mesh(np.asarray(devs), ("pop",))
+    sharded = jax.shard_map(partial(_evaluate_pool, static), mesh=mesh, in_specs=(P(), P("pop")),
+                            out_specs=(P("pop"), P("pop")), check_vma=False)
+    m, lane_steps = sharded(params, padded)
+    return {key: v[:n] for key, v in m.items()}, lane_steps
 
 
 @partial(jax.jit, static_argnums=0)
 def evaluate_batch(static: Static, params: ModelParams, genomes):
-    """The whole population (N, L) in one compiled, vmapped call."""
-    return jax.vmap(evaluate_one, in_axes=(None, None, 0))(static, params, genomes)
+    """The whole population (N, L) in one compiled call; returns name -> (N,) arrays."""
+    return _evaluate(static, params, genomes)[0]
+
+
+@partial(jax.jit, static_argnums=0)
+def evaluate_batch_stats(static: Static, params: ModelParams, genomes):
+    """:func:`evaluate_batch` plus the lane-steps each device's pool paid (for benchmarks)."""
+    return _evaluate(static, params, genomes)
 
 
 def check_genomes(layout: Layout, genomes) -> np.ndarray:
@@ -324,4 +442,5 @@ def dense_trajectory(cfg, genome, *, n_points: int | None = None, rtol=None, ato
     }
 
 
-__all__ = ["Static", "evaluate_population", "evaluate_batch", "evaluate_one", "dense_trajectory", "static_of"]
+__all__ = ["Outcome", "Static", "evaluate_population", "evaluate_batch", "evaluate_one", "dense_trajectory",
+           "static_of"]

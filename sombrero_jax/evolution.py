@@ -13,9 +13,14 @@ or, for a pure-JAX fitness function, ``run(state, spec, schedule, fitness_fn, n)
 One generation: the population is split into random pairs, the best individual
 always in the first pair; each pair's winner is copied, its loser replaced by a
 child of (winner, loser) made by one of four node crossovers (equal odds), then
-mutated. A pair of two failures (J = 0) gets a fresh random individual instead.
+mutated. A pair of two failures (J = 0) gets a fresh random individual instead
+of their child (its copied winner, a failure too, is replaced once it loses).
 Winners keep their known fitness, so only the N/2 new genomes are evaluated:
 the population is ``[winners; offspring]``.
+
+Free launch genes are kept in bounds after every operator (C3 >= 0, mu_pp in
+(0, 1 - mu_s), the angle wrapped to [-pi, pi)); fixed ones (cfg.initial) are
+overwritten with their configured value, so genes 0-2 are always the values used.
 
 Genes are grouped into *nodes* for crossover: group 0 is the launch node (the
 three initial-condition genes C3, launch angle, mu_pp, kept together because
@@ -134,7 +139,11 @@ class Hyper(NamedTuple):
 
 
 class Schedule(NamedTuple):
-    """Exploration until generation ``switch`` (exclusive), exploitation from then on."""
+    """Generations 1..``switch`` use ``explore``, later ones ``exploit``.
+
+    The population carries over at the switch (the best individual always survives and
+    breeds); exploitation only narrows the mutation, it does not restart from the best.
+    """
 
     explore: Hyper
     exploit: Hyper

@@ -38,6 +38,7 @@ from .physics.dynamics import Craft, lane_net, make_craft, rhs_lanes
 _TABLEAU = diffrax.Dopri5.tableau
 _A = tuple(tuple(float(v) for v in row) for row in _TABLEAU.a_lower)
 _B_ERR = tuple(float(v) for v in _TABLEAU.b_error)
+_A_SQUARE = np.array([list(row) + [0.0] * (7 - len(row)) for row in _A])  # (6, 7)
 _C_MID = tuple(float(v) for v in diffrax.Dopri5.interpolation_cls.c_mid)
 _PID = diffrax.PIDController(rtol=1.0, atol=1.0)
 _ERROR_ORDER = 5.0  # diffrax: Dopri5().error_order(ODETerm) (order 4 embedded method + 1)
@@ -47,20 +48,19 @@ N_NEWTON = 8
 
 
 class Lanes(NamedTuple):
-    """Integration state of the W lanes: arrays (W,), genes (L, W); y, f are tuples of 9 (W,)."""
+    """Integration state of the W lanes (lane axis last)."""
 
-    gid: jnp.ndarray  # genome index; N = idle
-    t0: jnp.ndarray  # TU, current time
-    t1: jnp.ndarray  # TU, end of the step to try
-    y: tuple  # state at t0
-    f: tuple  # dy/dt at (t0, y) (first same as last)
-    ev0: jnp.ndarray  # event functions at (t0, y): r - r_out
-    ev1: jnp.ndarray  # r - r_in
-    save_i: jnp.ndarray  # next save-grid index
-    n_steps: jnp.ndarray  # int32
+    gid: jnp.ndarray  # (W,) genome index; N = idle
+    t0: jnp.ndarray  # (W,) TU, current time
+    t1: jnp.ndarray  # (W,) TU, end of the step to try
+    y: jnp.ndarray  # (9, W) state at t0
+    f: jnp.ndarray  # (9, W) dy/dt at (t0, y) (first same as last)
+    ev: jnp.ndarray  # (2, W) event functions at (t0, y): r - r_out, r - r_in
+    save_i: jnp.ndarray  # (W,) next save-grid index
+    n_steps: jnp.ndarray  # (W,) int32
     n_acc: jnp.ndarray
     genes: jnp.ndarray  # (L, W)
-    craft: Craft
+    craft: Craft  # fields (W,)
 
 
 class PoolOut(NamedTuple):
@@ -81,25 +81,23 @@ class PoolStats(NamedTuple):
     iterations: jnp.ndarray
 
 
-def _combine(y, terms):
-    """y + sum_j a_j k_j for states stored as tuples of components (zero coefficients skipped)."""
-    out = list(y)
-    for coef, k in terms:
-        if coef != 0.0:
-            out = [o + coef * kc for o, kc in zip(out, k)]
-    return tuple(out)
+def _dot_rows(coeffs, k):
+    """sum_j coeffs[j] k[:, j] for k (9, S, W), skipping zero coefficients."""
+    out = None
+    for j, c in enumerate(coeffs):
+        if c != 0.0:
+            out = c * k[:, j] if out is None else out + c * k[:, j]
+    return out
 
 
 def _interp_coeffs(y0, y1, ks):
-    """diffrax's Dopri5 dense output, per component, as polynomial coefficients in s in [0, 1]."""
-    ymid = _combine(y0, zip(_C_MID, ks))
-    coeffs = []
-    for c0, c1, cm, f0, f1 in zip(y0, y1, ymid, ks[0], ks[-1]):
-        a = 2.0 * (f1 - f0) - 8.0 * (c1 + c0) + 16.0 * cm
-        b = 5.0 * f0 - 3.0 * f1 + 18.0 * c0 + 14.0 * c1 - 32.0 * cm
-        c = f1 - 4.0 * f0 - 11.0 * c0 - 5.0 * c1 + 16.0 * cm
-        coeffs.append((a, b, c, f0, c0))
-    return coeffs
+    """diffrax's Dopri5 dense output as polynomial coefficients [a, b, c, f0, y0] in s in [0, 1]."""
+    ymid = y0 + _dot_rows(_C_MID, ks)
+    f0, f1 = ks[:, 0], ks[:, -1]
+    a = 2.0 * (f1 - f0) - 8.0 * (y1 + y0) + 16.0 * ymid
+    b = 5.0 * f0 - 3.0 * f1 + 18.0 * y0 + 14.0 * y1 - 32.0 * ymid
+    c = f1 - 4.0 * f0 - 11.0 * y0 - 5.0 * y1 + 16.0 * ymid
+    return a, b, c, f0, y0
 
 
 def _interp(coeffs, s):
@@ -114,14 +112,16 @@ def _interp_dot(coeffs, s):
 
 def _event_root(coeffs, g0, g1, radius):
     """Fraction s in [0, 1] of the step where |position(s)| = radius (Newton from the secant guess)."""
-    s = jnp.clip(g0 / jnp.where(g0 != g1, g0 - g1, 1.0), 0.0, 1.0)
-    for _ in range(N_NEWTON):
-        px, py = _interp(coeffs[0], s), _interp(coeffs[1], s)
-        dx, dy = _interp_dot(coeffs[0], s), _interp_dot(coeffs[1], s)
-        r = jnp.sqrt(px * px + py * py)
-        dr = (px * dx + py * dy) / r
-        s = jnp.clip(s - (r - radius) / jnp.where(dr != 0.0, dr, 1.0), 0.0, 1.0)
-    return s
+    pos = tuple(q[0:2] for q in coeffs)
+
+    def newton(_, s):
+        p, dp = _interp(pos, s), _interp_dot(pos, s)
+        r = jnp.sqrt(p[0] ** 2 + p[1] ** 2)
+        dr = (p[0] * dp[0] + p[1] * dp[1]) / r
+        return jnp.clip(s - (r - radius) / jnp.where(dr != 0.0, dr, 1.0), 0.0, 1.0)
+
+    s0 = jnp.clip(g0 / jnp.where(g0 != g1, g0 - g1, 1.0), 0.0, 1.0)
+    return jax.lax.fori_loop(0, N_NEWTON, newton, s0)
 
 
 def _take(tree, idx):
@@ -139,12 +139,34 @@ def _prev_floats(x, n: int = 100):
     return x
 
 
+def _stages(y0, f0, h, craft, net):
+    """The six new Dopri5 stages: (ks (9, 7, W) stage increments h f_i, f(t1, y1) (9, W)).
+
+    A loop, so that the program holds one copy of the right-hand side (compile
+    time); inside it the state is a tuple of components, which keeps XLA from
+    re-evaluating the shared network outputs once per component.
+    """
+    a_mat = jnp.asarray(_A_SQUARE)
+    ks0 = tuple(jnp.zeros((7,) + h.shape).at[0].set(h * f0[c]) for c in range(f0.shape[0]))
+
+    def stage(i, carry):
+        ks, _ = carry
+        a = a_mat[i - 1][:, None]
+        yi = tuple(y0[c] + jnp.sum(a * kc, axis=0) for c, kc in enumerate(ks))
+        f = rhs_lanes(yi, craft, net)
+        return tuple(kc.at[i].set(h * fc) for kc, fc in zip(ks, f)), jnp.stack(f)
+
+    ks, f1 = jax.lax.fori_loop(1, 7, stage, (ks0, f0))
+    return jnp.stack(ks), f1
+
+
 def integrate_population(layout: Layout, n_save: int, max_steps: int, params, genomes, *,
-                         width: int = 256, min_width: int = 16, save_chunk: int = 8):
+                         width: int = 256, tail_widths: tuple[int, ...] = (32,), save_chunk: int = 8):
     """Thrust phases of genomes (N, L); returns (PoolOut, PoolStats).
 
-    width: lanes integrated at once; once the queue is empty the live lanes are
-    compacted into pools of width/2, width/4, ... (not below min_width).
+    width: lanes integrated at once; once the queue is empty and fewer than
+    tail_widths[0] lanes are live, they are compacted into a pool of that width,
+    and so on (each width compiles one more copy of the step).
     """
     n = genomes.shape[0]
     width = int(max(1, min(width, n)))
@@ -157,19 +179,18 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
     # everything a lane needs when it picks up genome q, for all q at once
     crafts, y0s = jax.vmap(make_craft, in_axes=(None, 0))(params, genomes)
     genes_all = genomes.T  # (L, N)
-    y0s = tuple(y0s[:, i] for i in range(y0s.shape[1]))
-    f0s = rhs_lanes(y0s, crafts, lane_net(layout, genes_all))
+    y0s = y0s.T  # (9, N)
+    f0s = jnp.stack(rhs_lanes(y0s, crafts, lane_net(layout, genes_all)))
     r0 = jnp.sqrt(y0s[0] ** 2 + y0s[1] ** 2)
-    queue = dict(y=y0s, f=f0s, ev0=r0 - r_out, ev1=r0 - r_in, genes=genes_all, craft=crafts)
+    queue = dict(y=y0s, f=f0s, ev=jnp.stack([r0 - r_out, r0 - r_in]), genes=genes_all, craft=crafts)
 
     def load(q):
         """Fresh lanes for genome ids q (W,) (ids >= N give idle lanes)."""
         src = _take(queue, q)
         zero_i = jnp.zeros(q.shape, jnp.int32)
         return Lanes(gid=jnp.where(q < n, q, n).astype(jnp.int32), t0=jnp.zeros(q.shape),
-                     t1=jnp.full(q.shape, jnp.minimum(DT0, t_end)), y=src["y"], f=src["f"], ev0=src["ev0"],
-                     ev1=src["ev1"], save_i=zero_i, n_steps=zero_i, n_acc=zero_i, genes=src["genes"],
-                     craft=src["craft"])
+                     t1=jnp.full(q.shape, jnp.minimum(DT0, t_end)), y=src["y"], f=src["f"], ev=src["ev"],
+                     save_i=zero_i, n_steps=zero_i, n_acc=zero_i, genes=src["genes"], craft=src["craft"])
 
     out = PoolOut(
         grid=jnp.full((n, n_save, 9), jnp.inf), n_grid=jnp.zeros(n, jnp.int32), t_final=jnp.zeros(n),
@@ -180,26 +201,17 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
     def step(lanes: Lanes, out: PoolOut, next_q):
         """One Dopri5 step of every lane, then saving, termination and refill."""
         active = lanes.gid < n
-        net = lane_net(layout, lanes.genes)
         h = lanes.t1 - lanes.t0
         y0 = lanes.y
-        ks = [tuple(h * fc for fc in lanes.f)]
-        for row in _A:
-            yi = _combine(y0, zip(row, ks))
-            f1 = rhs_lanes(yi, lanes.craft, net)
-            ks.append(tuple(h * fc for fc in f1))
-        y1 = yi  # the last stage is evaluated at the 5th-order solution: f1 = f(t1, y1) (FSAL)
-        y_err = _combine([jnp.zeros_like(h)] * len(y0), zip(_B_ERR, ks))
+        ks, f1 = _stages(y0, lanes.f, h, lanes.craft, lane_net(layout, lanes.genes))
+        y1 = y0 + _dot_rows(_A[-1], ks)  # the 5th-order solution (where f1 was evaluated: FSAL)
+        y_err = _dot_rows(_B_ERR, ks)
 
         # diffrax.PIDController.adapt_step_size with the default (I-control) coefficients
-        y1_nan = jnp.zeros(h.shape, bool)
-        for c in y1:
-            y1_nan = y1_nan | jnp.isnan(c)
-        sq = jnp.zeros_like(h)
-        for e, c0, c1 in zip(y_err, y0, y1):
-            e = jnp.where(jnp.isnan(e), jnp.inf, e)
-            sq = sq + (e / (atol + rtol * jnp.maximum(jnp.abs(c0), jnp.abs(jnp.where(y1_nan, c0, c1))))) ** 2
-        err = jnp.sqrt(sq / len(y0))
+        y_err = jnp.where(jnp.isnan(y_err), jnp.inf, y_err)
+        y1_safe = jnp.where(jnp.any(jnp.isnan(y1), axis=0), y0, y1)
+        scale = atol + rtol * jnp.maximum(jnp.abs(y0), jnp.abs(y1_safe))
+        err = jnp.sqrt(jnp.mean((y_err / scale) ** 2, axis=0))
         keep = err < 1.0
         factor = jnp.clip(_PID.safety * (1.0 / err) ** (1.0 / _ERROR_ORDER),
                           jnp.where(keep, 1.0, _PID.factormin), jnp.where(keep, _PID.factormax, _PID.safety))
@@ -211,15 +223,15 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
 
         # terminal events (diffrax.Event sign tests: outward crossing, then sun dive)
         r1 = jnp.sqrt(y1[0] ** 2 + y1[1] ** 2)
-        ev0n, ev1n = r1 - r_out, r1 - r_in
-        ev_out = keep & (jnp.sign(lanes.ev0) <= 0) & (jnp.sign(ev0n) > 0)
-        ev_in = keep & (jnp.sign(lanes.ev1) > 0) & (jnp.sign(ev1n) <= 0) & ~ev_out
+        ev1 = jnp.stack([r1 - r_out, r1 - r_in])
+        ev_out = keep & (jnp.sign(lanes.ev[0]) <= 0) & (jnp.sign(ev1[0]) > 0)
+        ev_in = keep & (jnp.sign(lanes.ev[1]) > 0) & (jnp.sign(ev1[1]) <= 0) & ~ev_out
         fired = ev_out | ev_in
         coeffs = _interp_coeffs(y0, y1, ks)
 
         def root():
-            g0 = jnp.where(ev_out, lanes.ev0, lanes.ev1)
-            g1 = jnp.where(ev_out, ev0n, ev1n)
+            g0 = jnp.where(ev_out, lanes.ev[0], lanes.ev[1])
+            g1 = jnp.where(ev_out, ev1[0], ev1[1])
             return _event_root(coeffs, g0, g1, jnp.where(ev_out, r_out, r_in))
 
         s_ev = jax.lax.cond(jnp.any(fired & active), root, lambda: jnp.ones_like(h))
@@ -231,12 +243,13 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
         pending = jnp.where(keep & active, jnp.maximum(n_le - lanes.save_i, 0), 0)
         inv_h = 1.0 / jnp.where(h != 0.0, h, 1.0)
         j = jnp.arange(save_chunk, dtype=jnp.int32)[:, None]
+        coeffs_k = tuple(q[:, None, :] for q in coeffs)
 
         def save_body(c):
             grid, save_i, pend = c
             idx = save_i[None, :] + j  # (K, W)
             s = (grid_ts[jnp.minimum(idx, n_save - 1)] - lanes.t0[None, :]) * inv_h[None, :]
-            vals = jnp.stack([_interp(tuple(q[None, :] for q in cf), s) for cf in coeffs], axis=-1)
+            vals = jnp.moveaxis(_interp(coeffs_k, s[None]), 0, -1)  # (K, W, 9)
             rows = jnp.where(j < pend[None, :], lanes.gid[None, :], n)
             grid = grid.at[rows, idx].set(vals, mode="drop")
             taken = jnp.minimum(pend, save_chunk)
@@ -247,26 +260,26 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
 
         n_steps = lanes.n_steps + 1
         n_acc = lanes.n_acc + keep.astype(jnp.int32)
-        y_new = _select(keep, y1, y0)
+        y_new = jnp.where(keep, y1, y0)
         reached_end = t0n >= t_end
         stuck = ~reached_end & (dt <= STUCK_FRACTION * t_end)
         done = active & (fired | reached_end | (n_steps >= max_steps) | stuck)
         rows = jnp.where(done, lanes.gid, n)
         t_fin = jnp.where(fired, t_ev, t0n)
-        y_fin = jnp.stack([jnp.where(fired, _interp(cf, s_ev), c) for cf, c in zip(coeffs, y_new)], axis=-1)
+        y_fin = jnp.where(fired, _interp(coeffs, s_ev), y_new)
         out = PoolOut(
             grid=grid,
             n_grid=out.n_grid.at[rows].set(save_i, mode="drop"),
             t_final=out.t_final.at[rows].set(t_fin, mode="drop"),
-            y_final=out.y_final.at[rows].set(y_fin, mode="drop"),
+            y_final=out.y_final.at[rows].set(y_fin.T, mode="drop"),
             event_mask=out.event_mask.at[rows].set(jnp.stack([ev_out, ev_in], axis=-1), mode="drop"),
             ok=out.ok.at[rows].set(fired | reached_end, mode="drop"),
             n_steps=out.n_steps.at[rows].set(n_steps, mode="drop"),
             n_accepted=out.n_accepted.at[rows].set(n_acc, mode="drop"),
         )
-        lanes = Lanes(gid=lanes.gid, t0=t0n, t1=t1n, y=y_new, f=_select(keep, f1, lanes.f),
-                      ev0=jnp.where(keep, ev0n, lanes.ev0), ev1=jnp.where(keep, ev1n, lanes.ev1),
-                      save_i=save_i, n_steps=n_steps, n_acc=n_acc, genes=lanes.genes, craft=lanes.craft)
+        lanes = Lanes(gid=lanes.gid, t0=t0n, t1=t1n, y=y_new, f=jnp.where(keep, f1, lanes.f),
+                      ev=jnp.where(keep, ev1, lanes.ev), save_i=save_i, n_steps=n_steps, n_acc=n_acc,
+                      genes=lanes.genes, craft=lanes.craft)
 
         # refill finished lanes from the queue, in genome order
         def refill(args):
@@ -295,19 +308,16 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
         lanes, out, next_q, it = jax.lax.while_loop(cond, body, (lanes, out, next_q, jnp.int32(0)))
         return lanes, out, next_q, it, it * w
 
+    widths = [width] + [w for w in tail_widths if w < width]
     lanes = load(jnp.arange(width, dtype=jnp.int32))
     next_q = jnp.int32(width)
     iters, paid = jnp.int32(0), jnp.int32(0)
-    w = width
-    while True:
-        half = w // 2
-        last = half < min_width
-        lanes, out, next_q, it, lane_steps = run_phase(lanes, out, next_q, 1 if last else half)
+    for k, w in enumerate(widths):
+        if k > 0:
+            # compact: the (fewer than w) live lanes go first, into a pool of width w
+            order = jnp.argsort(lanes.gid >= n, stable=True)[:w]
+            lanes = jax.tree_util.tree_map(lambda a: jnp.take(a, order, axis=-1), lanes)
+        stop_live = widths[k + 1] if k + 1 < len(widths) else 1
+        lanes, out, next_q, it, lane_steps = run_phase(lanes, out, next_q, stop_live)
         iters, paid = iters + it, paid + lane_steps
-        if last:
-            break
-        # compact: the (fewer than half) live lanes go first, into a pool of width half
-        order = jnp.argsort(lanes.gid >= n, stable=True)[:half]
-        lanes = jax.tree_util.tree_map(lambda a: jnp.take(a, order, axis=-1), lanes)
-        w = half
     return out, PoolStats(lane_steps=paid, iterations=iters)

@@ -21,11 +21,12 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from . import evolution as ev
-from .config import ConfigError, resolve_genome_path, validate
+from .config import ConfigError, validate
 from .evaluate import evaluate_batch, static_of
 from .genome import load_genome, save_genome
 from .io import atomic_write_text, write_csv
 from .params import make_params
+from .sweep import choose_warm_start
 
 CHECKPOINT = "checkpoint.npz"
 CONFIG_FILE = "optimize_config.yaml"
@@ -197,9 +198,9 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
     run_dir.mkdir(parents=True, exist_ok=True)
     evo = cfg.evolution
     spec = ev.spec_of(cfg)
-    warm = None
-    if not resuming and cfg.init.genome is not None:
-        warm, _ = load_genome(resolve_genome_path(cfg, cfg.init.genome), spec.layout)
+    # init.genome, else sweep.warm_start (re-optimised sweeps), else a cold start
+    warm_path = None if resuming else choose_warm_start(cfg, run_dir)
+    warm = None if warm_path is None else load_genome(warm_path, spec.layout)[0]
     schedule = ev.schedule_of(evo)
     static = static_of(cfg)
     params = make_params(cfg, rtol=evo.screen_rtol, atol=evo.screen_atol)
@@ -216,6 +217,7 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
     def checkpoint():
         save_checkpoint(run_dir / CHECKPOINT, state, best_payload=best_payload, history=history,
                         elapsed_s=elapsed())
+        write_csv(run_dir / "history.csv", _history_dict(history))  # to follow a long run
 
     def advance(state, genomes, fit, pay, best_payload, dt):
         """tell + bookkeeping: (state, best payload, history row)."""
@@ -230,7 +232,7 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
         return told, best_payload
 
     free = [name for name, f in zip(("C3", "launch angle", "mu_pp"), spec.fixed) if not f]
-    start = f"warm start from {cfg.init.genome}" if warm is not None else "cold start"
+    start = f"warm start from {warm_path}" if warm is not None else "cold start"
     print(f"optimize {cfg.case}: population {n}, {G} generations ({m} new genomes each), seed {cfg.seed}, "
           f"screening rtol {evo.screen_rtol:g} atol {evo.screen_atol:g}, evolved launch genes: "
           f"{', '.join(free) or 'none'}, {'resuming' if resuming else start}; run dir {run_dir}", flush=True)

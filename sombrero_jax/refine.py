@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from .config import ConfigError, resolve_genome_path, validate, validate_launch_genes
+from .config import ConfigError, r_min_band, resolve_genome_path, validate, validate_launch_genes
 from .controller import Controller
 from .evaluate import Static, check_genomes, evaluate_one, evaluate_population, static_of
 from .genome import N_INITIAL, load_genome, save_genome
@@ -64,9 +64,16 @@ class Spec:
     """The penalised objective (static numbers: a jit key)."""
 
     objective: str = "payload"
-    penalty_weight: float = 1000.0
-    t_margin_yr: float = 1e-3
+    penalty_weight: float = 100.0
+    t_margin_yr: float = 5e-3
     r_min_margin_AU: float = 1e-3
+    r_lo_AU: float | None = None  # r_min band while refining; None = the mission's
+    r_hi_AU: float | None = None
+
+    def band(self, params: ModelParams):
+        lo = params.r_min_lo_AU if self.r_lo_AU is None else self.r_lo_AU
+        hi = params.r_min_hi_AU if self.r_hi_AU is None else self.r_hi_AU
+        return lo, hi
 
 
 def soft_min_one(a, width: float):
@@ -142,8 +149,9 @@ def penalised_objective(m: dict, params: ModelParams, spec: Spec):
 
     r_min = safe(m["r_min_AU"], 0.0)
     mr = spec.r_min_margin_AU
-    v_lo = relu(params.r_min_lo_AU + mr - r_min) / R_SCALE_AU
-    v_hi = relu(r_min - (params.r_min_hi_AU - mr)) / R_SCALE_AU
+    lo, hi = spec.band(params)
+    v_lo = relu(lo + mr - r_min) / R_SCALE_AU
+    v_hi = relu(r_min - (hi - mr)) / R_SCALE_AU
     v_reach = relu(params.r_jupiter_AU - safe(m["r_max_after_rmin_AU"], 0.0)) / R_SCALE_AU
 
     speed = jnp.where(params.flyby > 0.5, safe(m["speed_after_flyby_ms"], 0.0), m["speed_end_thrust_ms"])
@@ -158,13 +166,15 @@ def penalised_objective(m: dict, params: ModelParams, spec: Spec):
     return score, dict(payload_t=payload_t, penalty=penalty, j1=j1)
 
 
-def exact_score(m: dict, spec: Spec):
+def exact_score(m: dict, params: ModelParams, spec: Spec):
     """(score, feasible) of the exact model's metrics: payload (kg) or J; -inf when infeasible.
 
-    Feasible: every fitness gate passed and t_200AU <= target (stage 4 scores exactly 1).
+    Feasible: every fitness gate passed, t_200AU <= target (stage 4 scores exactly 1)
+    and r_min inside the refinement's band.
     """
     stages = m["fitness_stages"]
-    feasible = (stages[3] == 1.0) & jnp.isfinite(m["fitness"])
+    lo, hi = spec.band(params)
+    feasible = (stages[3] == 1.0) & jnp.isfinite(m["fitness"]) & (m["r_min_AU"] > lo) & (m["r_min_AU"] < hi)
     value = m["payload_kg"] if spec.objective == "payload" else m["fitness"]
     return jnp.where(feasible, value, -jnp.inf), feasible
 
@@ -216,7 +226,7 @@ def _programs(static: Static, static_exact: Static, sm: Smoothing, spec: Spec, o
 
     def exact(z, base, idx, params):
         m = evaluate_one(static_exact, params, genome_of(z, base, idx))
-        score, feasible = exact_score(m, spec)
+        score, feasible = exact_score(m, params, spec)
         keys = ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness")
         return score, feasible, {k: m[k] for k in keys}
 
@@ -251,7 +261,14 @@ def refine_settings(cfg, *, rtol=None, atol=None):
         throttle_width=float(rf.throttle_width), cutoff_width=float(rf.cutoff_width),
         drop_r_cut=bool(cfg.cutoffs.r_max_AU >= cfg.mission.r_jupiter_AU),
     )
-    spec = Spec(str(rf.objective), float(rf.penalty_weight), float(rf.t_margin_yr), float(rf.r_min_margin_AU))
+    m_lo, m_hi = r_min_band(cfg)
+    lo = max(m_lo, float(rf.r_min_lo_AU if rf.r_min_lo_AU is not None else -math.inf))
+    hi = min(m_hi, float(rf.r_min_hi_AU if rf.r_min_hi_AU is not None else math.inf))
+    if lo >= hi:
+        raise ConfigError(f"refine.r_min_lo_AU / r_min_hi_AU: the band ({lo}, {hi}) inside the mission's "
+                          f"({m_lo}, {m_hi}) is empty")
+    spec = Spec(str(rf.objective), float(rf.penalty_weight), float(rf.t_margin_yr), float(rf.r_min_margin_AU),
+                lo, hi)
     rt = rtol if rtol is not None else (rf.rtol if rf.rtol is not None else cfg.solver.rtol)
     at = atol if atol is not None else (rf.atol if rf.atol is not None else cfg.solver.atol)
     return static, static_exact, sm, spec, float(rt), float(at)
@@ -304,7 +321,8 @@ def refine_genomes(cfg, genomes, *, steps: int | None = None, n_starts: int | No
                                   steps, int(rf.checkpoints))
     args = (base, jnp.asarray(idx), jnp.asarray(lo), jnp.asarray(hi), params, params_exact)
 
-    opt_state = init(z)
+    # strong-typed leaves, as the step returns them (else the step compiles twice)
+    opt_state = jax.tree.map(lambda x: jnp.asarray(x, dtype=x.dtype), init(z))
     S = z.shape[0]
     best_z = np.asarray(z)
     best = np.full(S, -np.inf)
@@ -337,7 +355,8 @@ def refine_genomes(cfg, genomes, *, steps: int | None = None, n_starts: int | No
     cand[:, idx] = best_z
     pool = np.concatenate([g, cand])
     res = evaluate_population(cfg, pool)
-    feas = (res["fitness_stages"][:, 3] == 1.0) & np.isfinite(res["fitness"])
+    feas = ((res["fitness_stages"][:, 3] == 1.0) & np.isfinite(res["fitness"])
+            & (res["r_min_AU"] > spec.r_lo_AU) & (res["r_min_AU"] < spec.r_hi_AU))
     val = res["payload_kg"] if spec.objective == "payload" else res["fitness"]
     val = np.where(feas, val, -np.inf)
     refined = g.copy()
@@ -355,6 +374,7 @@ def refine_genomes(cfg, genomes, *, steps: int | None = None, n_starts: int | No
         "after": {key: res[key][chosen] for key in ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness")},
         "improved": chosen >= K,
         "rtol_refine": rt, "rtol_final": float(cfg.solver.rtol), "free_genes": int(idx.size),
+        "r_min_band_AU": (spec.r_lo_AU, spec.r_hi_AU),
         "seconds": time.time() - t0,
     }
     return refined, hist
@@ -402,7 +422,10 @@ def plot_refine_history(hist: dict, path, *, target_yr: float, band: tuple[float
         ax[0].axhline(p0, color="k", lw=0.6, ls=":")
     ax[0].set_ylabel("payload, exact model [kg] (dots: infeasible)")
     ax[1].axhline(target_yr, color="r", lw=0.8, ls="--", label="target")
-    ax[1].set_ylabel("t_200AU [yr]")
+    t_all = hist["t_200AU_yr"][np.isfinite(hist["t_200AU_yr"])]
+    if t_all.size:  # zoom on the constraint; far-off early iterates leave the frame
+        ax[1].set_ylim(max(float(t_all.min()), target_yr - 0.1) - 0.005, min(float(t_all.max()), target_yr + 0.05) + 0.005)
+    ax[1].set_ylabel("t_200AU [yr] (zoomed on the target)")
     for b in band:
         ax[2].axhline(b, color="r", lw=0.8, ls="--")
     ax[2].set_ylabel("r_min after aphelion [AU]")
@@ -414,6 +437,41 @@ def plot_refine_history(hist: dict, path, *, target_yr: float, band: tuple[float
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def refine_top_k(cfg, population, fitness, run_dir=None, *, k: int | None = None):
+    """Refinement stage of mode=optimize: refine the top-k feasible genomes (J >= 4) of a population.
+
+    Returns (best genome (L,) of the refined and unrefined ones, its exact-model payload (kg),
+    the history); with `run_dir` also writes refine_history.csv / .png there.
+    Returns (None, nan, {}) when k = 0 or no genome is feasible.
+    """
+    k = int(cfg.refine.top_k if k is None else k)
+    pop = np.asarray(population, dtype=np.float64)
+    fit = np.asarray(fitness, dtype=np.float64)
+    order = [int(i) for i in np.argsort(-fit) if fit[i] >= 4.0]
+    # distinct genomes only (the GA keeps copies of its best)
+    chosen: list[int] = []
+    for i in order:
+        if len(chosen) == k:
+            break
+        if not any(np.array_equal(pop[i], pop[j]) for j in chosen):
+            chosen.append(i)
+    if not chosen:
+        return None, math.nan, {}
+    refined, hist = refine_genomes(cfg, pop[chosen])
+    fin = hist.pop("final")
+    score = fin["after"]["payload_kg"] if cfg.refine.objective == "payload" else fin["after"]["fitness"]
+    best = int(np.argmax(score))
+    if run_dir is not None:
+        from .io import write_csv
+
+        run_dir = Path(run_dir)
+        write_csv(run_dir / "refine_history.csv", hist)
+        plot_refine_history(hist, run_dir / "refine_history.png", target_yr=float(cfg.mission.t_target_yr),
+                            band=fin["r_min_band_AU"], title=f"{cfg.case}: refinement of the top {len(chosen)}")
+    hist["final"] = fin
+    return refined[best], float(fin["after"]["payload_kg"][best]), hist
 
 
 def main(cfg, run_dir: Path) -> dict:
@@ -444,7 +502,7 @@ def main(cfg, run_dir: Path) -> dict:
     save_genome(run_dir / "refined_genome.json", refined[0], layout, case=cfg.case, note=note,
                 fixed_initial_conditions=ic, extra={"refined_from": str(path), "before": b, "after": a})
     write_csv(run_dir / "refine_history.csv", hist)
-    band = (float(cfg.mission.r_min_lo_AU), float(cfg.mission.r_min_hi_AU))
+    band = fin["r_min_band_AU"]
     plot_refine_history(hist, run_dir / "refine_history.png", target_yr=float(cfg.mission.t_target_yr),
                         band=band, title=f"{cfg.case}: refinement of {path.name} "
                         f"({b['payload_kg']:.1f} -> {a['payload_kg']:.1f} kg)")
@@ -464,4 +522,4 @@ def main(cfg, run_dir: Path) -> dict:
     return out
 
 
-__all__ = ["Smoothing", "Spec", "smooth_vector_field", "penalised_objective", "refine_genomes", "main"]
+__all__ = ["Smoothing", "Spec", "smooth_vector_field", "penalised_objective", "refine_genomes", "refine_top_k", "main"]

@@ -142,7 +142,7 @@ def test_gradients_match_central_differences_of_the_exact_model(cfg_direct, publ
     assert np.all(res["fitness"] >= 4.0)  # a smooth, feasible neighbourhood
     for j, k in enumerate(KEYS):
         fd = (res[k][:n] - res[k][n:]) / (2 * FD_STEP)
-        ad = dirs @ exact_jacobian[j]
+        ad = dirs[:, 2:] @ exact_jacobian[j, 2:]  # the C3 column is NaN at C3 = 0 (sqrt)
         scale = np.max(np.abs(fd))
         np.testing.assert_allclose(ad, fd, rtol=0.02, atol=0.01 * scale, err_msg=k)
     # mu_pp and the network (C3 = 0 sits on the kink of sqrt(C3): refine never moves it there)
