@@ -18,7 +18,12 @@ Non-smooth parts of the model and how they are treated while refining:
   it only switches thrust off inside the event's last step, which corrupts
   the gradient of the final mass (the step sees a jump it cannot resolve).
 - the events: exact (diffrax differentiates the event time).
+- r_min (argmin over the save grid, then the extremum of a Hermite cubic found
+  by bisection): piecewise smooth; holding the bisected point fixed gives the
+  envelope-theorem derivative, which is the right one at an extremum.
 - stage gates of the fitness (booleans): replaced by the penalties.
+- C3 = 0 sits on the kink of sqrt(C3): C3 and the launch angle stay fixed
+  unless ``refine.free_launch``.
 """
 
 from __future__ import annotations
@@ -209,8 +214,7 @@ def _optimizer(name: str, lr: float, steps: int) -> optax.GradientTransformation
 
 
 @lru_cache(maxsize=16)
-def _programs(static: Static, static_exact: Static, sm: Smoothing, spec: Spec, opt_name: str, lr: float,
-              steps: int, checkpoints: int):
+def _programs(static: Static, sm: Smoothing, spec: Spec, opt_name: str, lr: float, steps: int, checkpoints: int):
     """(init, step, exact) jitted functions over a batch of starts; cached per static setting."""
     opt = _optimizer(opt_name, lr, steps)
     adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
@@ -225,7 +229,7 @@ def _programs(static: Static, static_exact: Static, sm: Smoothing, spec: Spec, o
         return -score, (parts, m["t_200AU_yr"], m["r_min_AU"])
 
     def exact(z, base, idx, params):
-        m = evaluate_one(static_exact, params, genome_of(z, base, idx))
+        m = evaluate_one(static, params, genome_of(z, base, idx))
         score, feasible = exact_score(m, params, spec)
         keys = ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness")
         return score, feasible, {k: m[k] for k in keys}
@@ -253,10 +257,9 @@ def _programs(static: Static, static_exact: Static, sm: Smoothing, spec: Spec, o
 
 
 def refine_settings(cfg, *, rtol=None, atol=None):
-    """Static parts (evaluation statics, smoothing, objective spec) of a refinement under `cfg`."""
+    """Static parts (evaluation static, smoothing, objective spec) and tolerances of a refinement under `cfg`."""
     rf = cfg.refine
-    static_exact = static_of(cfg)
-    static = static_exact
+    static = static_of(cfg)
     sm = Smoothing(
         throttle_width=float(rf.throttle_width), cutoff_width=float(rf.cutoff_width),
         drop_r_cut=bool(cfg.cutoffs.r_max_AU >= cfg.mission.r_jupiter_AU),
@@ -271,7 +274,7 @@ def refine_settings(cfg, *, rtol=None, atol=None):
                 lo, hi)
     rt = rtol if rtol is not None else (rf.rtol if rf.rtol is not None else cfg.solver.rtol)
     at = atol if atol is not None else (rf.atol if rf.atol is not None else cfg.solver.atol)
-    return static, static_exact, sm, spec, float(rt), float(at)
+    return static, sm, spec, float(rt), float(at)
 
 
 def _starts(cfg, genomes: np.ndarray, idx: np.ndarray, lo, hi, n_starts: int) -> np.ndarray:
@@ -306,7 +309,7 @@ def refine_genomes(cfg, genomes, *, steps: int | None = None, n_starts: int | No
         raise ConfigError(f"refine.n_starts={n_starts!r} is invalid: allowed an integer >= 1")
     show = (rf.progress_every > 0) if progress is None else progress
     every = max(int(rf.progress_every), 1)
-    static, static_exact, sm, spec, rt, at = refine_settings(cfg, rtol=rtol, atol=atol)
+    static, sm, spec, rt, at = refine_settings(cfg, rtol=rtol, atol=atol)
     g = check_genomes(static.layout, genomes)
     for k in range(g.shape[0]):
         validate_launch_genes(cfg, g[k], source=f"genome {k}")
@@ -317,8 +320,8 @@ def refine_genomes(cfg, genomes, *, steps: int | None = None, n_starts: int | No
     base = jnp.asarray(np.repeat(g, n_starts, axis=0))
     params_exact = make_params(cfg, rtol=rt, atol=at)
     params = grad_safe_params(params_exact)
-    init, step, exact = _programs(static, static_exact, sm, spec, str(rf.optimizer), float(rf.learning_rate),
-                                  steps, int(rf.checkpoints))
+    init, step, exact = _programs(static, sm, spec, str(rf.optimizer), float(rf.learning_rate), steps,
+                                  int(rf.checkpoints))
     args = (base, jnp.asarray(idx), jnp.asarray(lo), jnp.asarray(hi), params, params_exact)
 
     # strong-typed leaves, as the step returns them (else the step compiles twice)
@@ -424,7 +427,8 @@ def plot_refine_history(hist: dict, path, *, target_yr: float, band: tuple[float
     ax[1].axhline(target_yr, color="r", lw=0.8, ls="--", label="target")
     t_all = hist["t_200AU_yr"][np.isfinite(hist["t_200AU_yr"])]
     if t_all.size:  # zoom on the constraint; far-off early iterates leave the frame
-        ax[1].set_ylim(max(float(t_all.min()), target_yr - 0.1) - 0.005, min(float(t_all.max()), target_yr + 0.05) + 0.005)
+        lo_t = max(float(t_all.min()), target_yr - 0.1)
+        ax[1].set_ylim(lo_t - 0.005, min(float(t_all.max()), target_yr + 0.05) + 0.005)
     ax[1].set_ylabel("t_200AU [yr] (zoomed on the target)")
     for b in band:
         ax[2].axhline(b, color="r", lw=0.8, ls="--")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 
 from ..controller import Controller
@@ -178,6 +179,14 @@ def _power_rel(r, craft: Craft):
     return jnp.minimum(jnp.where(craft.kappa == 1.5, r15, general), craft.cap_rel)
 
 
+def _materialise(*xs):
+    """The arrays xs, computed once: XLA would otherwise fuse a cheap-looking producer (the
+    atan2 polynomial, an output neuron) into every element of each consumer, e.g. 20 times
+    per lane into the hidden layer."""
+    stacked = jax.lax.optimization_barrier(jnp.stack(xs))
+    return tuple(stacked[i] for i in range(len(xs)))
+
+
 def _steer_lanes(y, craft: Craft, net: LaneNet):
     """Everything the controller and thruster decide at the lane states y (9 x B)."""
     x, yy, vx, vy, m, ang = y[0], y[1], y[2], y[3], y[4], y[6]
@@ -185,7 +194,7 @@ def _steer_lanes(y, craft: Craft, net: LaneNet):
     r = jnp.sqrt(r2)
     v = jnp.sqrt(vx * vx + vy * vy)
     phi = fastmath.atan2(vx * yy - vy * x, vx * x + vy * yy)
-    inputs = (r, ang / TWO_PI, phi, v)
+    inputs = _materialise(r, ang / TWO_PI, phi, v)
     o = _mlp_lanes(net, inputs)
     e = jnp.exp(-o[0] ** 2)  # theta = -pi e
     u = jnp.minimum((1.0 - jnp.exp(-5.0 * o[1] ** 2)) / 0.8, 1.0)
@@ -207,8 +216,8 @@ def rhs_lanes(y, craft: Craft, net: LaneNet) -> tuple:
     x, yy, vx, vy, m = y[0], y[1], y[2], y[3], y[4]
     s = _steer_lanes(y, craft, net)
     r, r2, v, f = s["r"], s["r2"], s["v"], s["f"]
-    a = f * craft.acc0 / m
     sin_a, c = fastmath.sincos(jnp.pi * s["e"])  # theta = -pi e: sin(theta) = -sin_a
+    a = f * craft.acc0 / m
     # the velocity direction turned by theta (counter-clockwise), times |v|
     ux, uy = c * vx + sin_a * vy, c * vy - sin_a * vx
     g = -MU_SCALED / (r2 * r)
