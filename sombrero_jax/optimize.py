@@ -163,7 +163,28 @@ def _finish(cfg, run_dir: Path, state: ev.GAState, best_payload: float, history:
                   flush=True)
     print(f"wrote {BEST_GENOME}, history.csv, history.png" + (", summary.json, trajectory.csv, trajectory.png, "
           "controller.png" if evo.report else "") + f" to {run_dir}", flush=True)
+    if int(cfg.refine.top_k) > 0 and not interrupted:
+        out["refined"] = _refine_stage(cfg, run_dir, state, spec)
     return out
+
+
+def _refine_stage(cfg, run_dir: Path, state: ev.GAState, spec) -> dict | None:
+    """refine.top_k > 0: polish the best distinct feasible genomes by gradient ascent (mode=refine's core)."""
+    from .refine import refine_top_k
+    from .report import print_summary, write_report
+
+    k = int(cfg.refine.top_k)
+    print(f"refining the top {k} feasible genomes ({cfg.refine.steps} {cfg.refine.optimizer} steps each)", flush=True)
+    genome, payload, _ = refine_top_k(cfg, np.asarray(state.population), np.asarray(state.fitness), run_dir)
+    if genome is None:
+        print("no feasible genome to refine", flush=True)
+        return None
+    save_genome(run_dir / "refined_genome.json", genome, spec.layout, case=cfg.case,
+                note=f"sombrero_jax optimize + refine (top {k}); genes 0-2 are the launch conditions used")
+    summary = write_report(cfg, genome, run_dir, label="refined")
+    print_summary(summary, cfg.case, reference=False)
+    print(f"wrote refined_genome.json, refined_summary.json, refine_history.csv/png to {run_dir}", flush=True)
+    return summary
 
 
 # --- the run -----------------------------------------------------------------
