@@ -124,3 +124,11 @@ def test_r_min_band_follows_r_som():
     assert r_min_band(load_config("direct", ["mission.r_min_lo_AU=0.1", "mission.r_min_hi_AU=0.9"])) == (0.1, 0.9)
     with pytest.raises(ConfigError, match="mission.r_min_lo_AU"):
         load_config("direct", ["mission.r_min_lo_AU=0.35"])
+
+
+def test_r_min_tol_holds_the_window_around_r_som():
+    from sombrero_jax.config import r_min_band
+
+    assert r_min_band(load_config("direct", ["mission.r_SOM=0.5", "mission.r_min_tol_AU=0.02"])) == pytest.approx((0.48, 0.52))
+    with pytest.raises(ConfigError, match="mission.r_min_tol_AU"):
+        load_config("direct", ["mission.r_min_tol_AU=0.2"])

@@ -2,8 +2,12 @@
 # Shared settings of the re-optimised sweeps (included by the sweep_* experiments).
 mode: optimize
 evolution:
-  population_size: 256
-  generations: 100
+  population_size: 512
+  generations: 200
+# hold the perihelion: fitness stage 1 passes only for |r_min - r_SOM| < 0.02 AU (with the
+# published 0.25-0.70 AU window the payload term pulls r_min away from a swept r_SOM)
+mission:
+  r_min_tol_AU: 0.02
 # each job starts from the nearest finished job of the same multirun, else the published genome
 sweep:
   warm_start: sweep

@@ -6,10 +6,6 @@ defaults:
   - /case: direct
 spacecraft:
   alpha_EPS: 200.0
-# fitness stage 1 passes for r_min_lo < r_min < r_min_hi, which must bracket every r_SOM
-mission:
-  r_min_lo_AU: 0.2
-  r_min_hi_AU: 0.8
 hydra:
   sweep:
     dir: multirun/sweep_rsom/${now:%Y-%m-%d_%H-%M-%S}
