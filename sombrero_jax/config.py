@@ -54,6 +54,8 @@ class MissionConfig:
     # 0.25 / 0.70, widened to r_SOM - 0.05 / r_SOM + 0.2 when r_SOM lies near or outside them
     r_min_lo_AU: Optional[float] = None
     r_min_hi_AU: Optional[float] = None
+    # if set, the window is r_SOM -/+ r_min_tol_AU (holds the perihelion in r_SOM sweeps)
+    r_min_tol_AU: Optional[float] = None
 
 
 @dataclass
@@ -91,7 +93,7 @@ class SolverConfig:
     n_save: int = 512  # save points of the thrust phase for the r(t) filter
     dense_points: int = 4000  # save points of the reported trajectory
     fast: bool = True  # lane-pool Dopri5 + vectorised RHS (same method); false = MODEL.md's vmap(diffeqsolve)
-    lanes: int = 256  # fast path: trajectories integrated at once per CPU device
+    lanes: int = 128  # fast path: most trajectories integrated at once per CPU device (64 for small shares)
     devices: int = 0  # fast path: CPU devices a population is split over (0 = all; see README Performance)
 
 
@@ -250,6 +252,8 @@ def validate(cfg: DictConfig | Any) -> None:
     _check_open("mission.t_target_yr", mi.t_target_yr, 0.0, inf)
     _check_open("mission.r_target_AU", mi.r_target_AU, mi.r_jupiter_AU, inf)
     _check_open("mission.flyby_rp_RJ", mi.flyby_rp_RJ, 1.0, inf, lo_incl=True)
+    if mi.r_min_tol_AU is not None:
+        _check_open("mission.r_min_tol_AU", mi.r_min_tol_AU, 0.0, mi.r_SOM - mi.r_sundive_AU)
     lo, hi = r_min_band(cfg)
     _check_open("mission.r_min_lo_AU", lo, 0.0, mi.r_SOM)
     _check_open("mission.r_min_hi_AU", hi, mi.r_SOM, mi.r_jupiter_AU)
@@ -275,7 +279,7 @@ def validate(cfg: DictConfig | Any) -> None:
         _fail("solver.n_save", so.n_save, "an integer >= 16")
     if so.dense_points < 16:
         _fail("solver.dense_points", so.dense_points, "an integer >= 16")
-    if getattr(so, "lanes", 256) < 1:
+    if getattr(so, "lanes", 128) < 1:
         _fail("solver.lanes", so.lanes, "an integer >= 1")
     if getattr(so, "devices", 0) < 0:
         _fail("solver.devices", so.devices, "an integer >= 0 (0 = all CPU devices)")
@@ -378,8 +382,13 @@ def r_min_band(cfg) -> tuple[float, float]:
     """The stage-1 window (AU) of r_min: the configured one, or the published 0.25 / 0.70 widened
     around r_SOM so that a perihelion sweep (e.g. r_SOM = 0.25 or 0.7) keeps a window around it."""
     mi = cfg.mission
-    lo = min(0.25, mi.r_SOM - 0.05) if mi.r_min_lo_AU is None else mi.r_min_lo_AU
-    hi = max(0.70, mi.r_SOM + 0.20) if mi.r_min_hi_AU is None else mi.r_min_hi_AU
+    tol = mi.r_min_tol_AU
+    if tol is not None:
+        lo_default, hi_default = mi.r_SOM - tol, mi.r_SOM + tol
+    else:
+        lo_default, hi_default = min(0.25, mi.r_SOM - 0.05), max(0.70, mi.r_SOM + 0.20)
+    lo = lo_default if mi.r_min_lo_AU is None else mi.r_min_lo_AU
+    hi = hi_default if mi.r_min_hi_AU is None else mi.r_min_hi_AU
     return float(lo), float(hi)
 
 

@@ -38,7 +38,7 @@ from .config import validate
 from .controller import Controller
 from .fitness import staged_fitness
 from .genome import GenomeError, Layout
-from .lane_pool import integrate_population
+from .lane_pool import GRID_COMPONENTS, integrate_population
 from .params import ModelParams, layout_of, make_params
 from .physics.coast import hyperbolic_time_to_radius, specific_energy
 from .physics.constants import AU, AU_PER_YR, G0, GM_SUN, R_JUPITER, TU, V_EARTH, YEAR
@@ -50,22 +50,23 @@ from .physics.flyby import jupiter_flyby
 class Static:
     """Everything that fixes array shapes / the compiled program.
 
-    fast: solve with the lane pool (see module docstring); lanes: its width per
-    device; devices: CPU devices to split a population over (0 = all).
+    fast: solve with the lane pool (see module docstring); lanes: its largest width
+    per device (a share of n genomes uses min(lanes, max(64, n // 16))); devices: CPU
+    devices to split a population over (0 = all).
     """
 
     layout: Layout = Layout()
     n_save: int = 512
     max_steps: int = 20000
     fast: bool = True
-    lanes: int = 256
+    lanes: int = 128
     devices: int = 0
 
 
 def static_of(cfg, *, n_save: int | None = None) -> Static:
     so = cfg.solver
     return Static(layout_of(cfg), int(n_save or so.n_save), int(so.max_steps), fast=bool(getattr(so, "fast", True)),
-                  lanes=int(getattr(so, "lanes", 256)), devices=int(getattr(so, "devices", 0)))
+                  lanes=int(getattr(so, "lanes", 128)), devices=int(getattr(so, "devices", 0)))
 
 
 class Outcome(NamedTuple):
@@ -307,12 +308,15 @@ def evaluate_one(static: Static, params: ModelParams, genome, **solve_kw):
 
 
 METRICS_BATCH = 256  # genomes per vectorised metrics block (bounds the memory of big populations)
+MIN_LANES = 64  # lane-pool width for shares below 16 x 64 genomes per device (measured best)
 
 
 def _evaluate_pool(static: Static, params: ModelParams, genomes):
     """Fast path on one device: lane-pool thrust phases, then the metrics of every genome."""
+    # narrower pools for smaller shares: the tail (the last, slowest trajectories) then costs less
+    width = min(static.lanes, max(MIN_LANES, genomes.shape[0] // 16))
     out, stats = integrate_population(static.layout, static.n_save, static.max_steps, params, genomes,
-                                      width=static.lanes)
+                                      width=width)
     n_save = static.n_save
     grid_ts = jnp.linspace(0.0, params.t_thrust / TU, n_save + 1)[:-1]
     idx = jnp.arange(n_save + 1)
@@ -321,7 +325,8 @@ def _evaluate_pool(static: Static, params: ModelParams, genomes):
         genome, grid, n_grid, t_f, y_f, ev, ok, n_steps, n_acc = args
         # the layout of diffrax's SaveAt(ts=grid, t1=True): grid, final state, inf
         ts = jnp.where(idx < n_grid, jnp.append(grid_ts, 0.0), jnp.where(idx == n_grid, t_f, jnp.inf))
-        grid_full = jnp.concatenate([grid, jnp.zeros((1, 9))])
+        # components the pool does not keep on the grid are NaN: _metrics reads them only at the end
+        grid_full = jnp.full((n_save + 1, 9), jnp.nan).at[:n_save, GRID_COMPONENTS].set(grid)
         ys = jnp.where((idx < n_grid)[:, None], grid_full, jnp.where((idx == n_grid)[:, None], y_f, jnp.inf))
         craft, _ = make_craft(params, genome)
         ctrl = Controller.from_genome(static.layout, genome)
@@ -350,24 +355,33 @@ def _evaluate(static: Static, params: ModelParams, genomes):
     devs = _host_devices(static, n)
     if len(devs) == 1:
         return _evaluate_pool(static, params, genomes)
-    # one lane pool per device, each on an equal share (padded with copies of the last genome)
+    # one lane pool per device, each on an equal share (padded with copies of the last genome);
+    # device d takes genomes d, d + k, ... so that a population ordered by cost still balances
     k = len(devs)
-    n_pad = -(-n // k) * k
-    padded = jnp.concatenate([genomes, jnp.broadcast_to(genomes[-1:], (n_pad - n, genomes.shape[1]))])
+    per = -(-n // k)
+    padded = jnp.concatenate([genomes, jnp.broadcast_to(genomes[-1:], (per * k - n, genomes.shape[1]))])
+    dealt = padded.reshape(per, k, -1).swapaxes(0, 1).reshape(per * k, -1)
     mesh = Mesh(np.asarray(devs), ("pop",))
     sharded = jax.shard_map(partial(_evaluate_pool, static), mesh=mesh, in_specs=(P(), P("pop")),
                             out_specs=(P("pop"), P("pop")), check_vma=False)
-    m, lane_steps = sharded(params, padded)
-    return {key: v[:n] for key, v in m.items()}, lane_steps
+    m, lane_steps = sharded(params, dealt)
+    def undeal(v):
+        return v.reshape((k, per) + v.shape[1:]).swapaxes(0, 1).reshape((k * per,) + v.shape[1:])[:n]
+
+    return {key: undeal(v) for key, v in m.items()}, lane_steps
 
 
-@partial(jax.jit, static_argnums=0)
+# LLVM may use 512-bit vectors on CPUs that have them (XLA's default prefers 256): ~10 % faster
+_CPU_OPTIONS = {"xla_cpu_prefer_vector_width": 512}
+
+
+@partial(jax.jit, static_argnums=0, compiler_options=_CPU_OPTIONS)
 def evaluate_batch(static: Static, params: ModelParams, genomes):
     """The whole population (N, L) in one compiled call; returns name -> (N,) arrays."""
     return _evaluate(static, params, genomes)[0]
 
 
-@partial(jax.jit, static_argnums=0)
+@partial(jax.jit, static_argnums=0, compiler_options=_CPU_OPTIONS)
 def evaluate_batch_stats(static: Static, params: ModelParams, genomes):
     """:func:`evaluate_batch` plus the lane-steps each device's pool paid (for benchmarks)."""
     return _evaluate(static, params, genomes)

@@ -6,7 +6,7 @@ lane-steps are idle. Here a fixed number of lanes integrate at once; a lane whos
 trajectory ends (event, t_thrust, failure) is refilled with the next genome of
 the queue, so nearly every lane-step is useful until the queue runs dry. The tail
 (queue empty, lanes finishing one by one) is cut by compacting the live lanes
-into a pool of half the width, repeatedly.
+into a narrower pool (a quarter of the width) once fewer than that are live.
 
 The numerical method is diffrax's: the Dopri5 tableau and its dense-output
 coefficients, the PID controller's defaults (I-control, safety 0.9, factors
@@ -14,12 +14,14 @@ coefficients, the PID controller's defaults (I-control, safety 0.9, factors
 end-point clipping and its event semantics (the sign-change tests of
 diffrax.Event and a root find on the dense interpolant). Only the driver is
 batched by hand: state arrays keep the lane axis last, so every operation is
-elementwise over contiguous lanes. Step sequences equal those of
-``evaluate.solve_thrust_phase`` up to rounding.
+elementwise over contiguous lanes, and the six stages are unrolled (a stage loop
+compiles 40 % faster but runs 35 % slower: it round-trips the stage buffer
+through memory). Step sequences equal those of ``evaluate.solve_thrust_phase`` up
+to rounding (which can flip a near-threshold accept/reject at tight tolerances).
 
-One addition: a lane whose step size collapses below ``1e-12 * t_thrust``
-(only a NaN right-hand side does that) stops as a solver failure at once,
-instead of spinning to max_steps; its fitness is 0 either way.
+One addition: a lane whose step size collapses below ``1e-12 * t_thrust`` or
+becomes NaN (only a NaN right-hand side does that) stops as a solver failure at
+once, instead of spinning to max_steps; its fitness is 0 either way.
 """
 
 from __future__ import annotations
@@ -38,13 +40,16 @@ from .physics.dynamics import Craft, lane_net, make_craft, rhs_lanes
 _TABLEAU = diffrax.Dopri5.tableau
 _A = tuple(tuple(float(v) for v in row) for row in _TABLEAU.a_lower)
 _B_ERR = tuple(float(v) for v in _TABLEAU.b_error)
-_A_SQUARE = np.array([list(row) + [0.0] * (7 - len(row)) for row in _A])  # (6, 7)
 _C_MID = tuple(float(v) for v in diffrax.Dopri5.interpolation_cls.c_mid)
 _PID = diffrax.PIDController(rtol=1.0, atol=1.0)
-_ERROR_ORDER = 5.0  # diffrax: Dopri5().error_order(ODETerm) (order 4 embedded method + 1)
+_ERROR_ORDER = float(diffrax.Dopri5().error_order(diffrax.ODETerm(lambda t, y, args: y)))
 DT0 = 1e-3  # initial step (TU), as in evaluate.solve_thrust_phase
-STUCK_FRACTION = 1e-12
-N_NEWTON = 8
+STUCK_FRACTION = 1e-12  # of t_thrust: a smaller step means a NaN right-hand side
+N_NEWTON = 8  # event root: Newton from the secant guess (converged to rounding after ~4)
+# state components kept on the save grid: the metrics read position, velocity, mass and the
+# polar angle there (the integrals dv, EP energy and r dt only at the final state)
+GRID_COMPONENTS = (0, 1, 2, 3, 4, 6)
+GRID_COMPONENTS_IDX = np.asarray(GRID_COMPONENTS)
 
 
 class Lanes(NamedTuple):
@@ -66,7 +71,7 @@ class Lanes(NamedTuple):
 class PoolOut(NamedTuple):
     """Per-genome outcome of the thrust phase (genome axis first)."""
 
-    grid: jnp.ndarray  # (N, n_save, 9) states on the save grid, inf where not reached
+    grid: jnp.ndarray  # (N, n_save, 6) GRID_COMPONENTS of the states on the save grid
     n_grid: jnp.ndarray  # (N,) grid points saved
     t_final: jnp.ndarray  # (N,) TU
     y_final: jnp.ndarray  # (N, 9)
@@ -139,34 +144,38 @@ def _prev_floats(x, n: int = 100):
     return x
 
 
+def _count_le(grid, t):
+    """Number of points of the uniform grid (from 0) that are <= t: searchsorted(side="right")
+    without its binary-search loop (one guess, corrected by one comparison either side)."""
+    n = grid.shape[0]
+    spacing = grid[1] - grid[0]
+    k = jnp.clip(jnp.floor(t / spacing).astype(jnp.int32), 0, n - 1)  # grid[k] ~ t
+    k = jnp.where(grid[k] > t, k - 1, k)
+    k = jnp.where((k + 1 < n) & (grid[jnp.minimum(k + 1, n - 1)] <= t), k + 1, k)
+    return jnp.clip(k + 1, 0, n).astype(jnp.int32)
+
+
 def _stages(y0, f0, h, craft, net):
-    """The six new Dopri5 stages: (ks (9, 7, W) stage increments h f_i, f(t1, y1) (9, W)).
-
-    A loop, so that the program holds one copy of the right-hand side (compile
-    time); inside it the state is a tuple of components, which keeps XLA from
-    re-evaluating the shared network outputs once per component.
-    """
-    a_mat = jnp.asarray(_A_SQUARE)
-    ks0 = tuple(jnp.zeros((7,) + h.shape).at[0].set(h * f0[c]) for c in range(f0.shape[0]))
-
-    def stage(i, carry):
-        ks, _ = carry
-        a = a_mat[i - 1][:, None]
-        yi = tuple(y0[c] + jnp.sum(a * kc, axis=0) for c, kc in enumerate(ks))
-        f = rhs_lanes(yi, craft, net)
-        return tuple(kc.at[i].set(h * fc) for kc, fc in zip(ks, f)), jnp.stack(f)
-
-    ks, f1 = jax.lax.fori_loop(1, 7, stage, (ks0, f0))
-    return jnp.stack(ks), f1
+    """The six new Dopri5 stages: (ks (9, 7, W) stage increments h f_i, f(t1, y1) (9, W))."""
+    ks = [h * f0]
+    for row in _A:
+        yi = y0
+        for a_ij, k in zip(row, ks):
+            if a_ij != 0.0:
+                yi = yi + a_ij * k
+        f = jnp.stack(rhs_lanes(tuple(yi[c] for c in range(yi.shape[0])), craft, net))
+        ks.append(h * f)
+    return jnp.stack(ks, axis=1), f
 
 
 def integrate_population(layout: Layout, n_save: int, max_steps: int, params, genomes, *,
-                         width: int = 256, tail_widths: tuple[int, ...] = (32,), save_chunk: int = 8):
+                         width: int = 128, tail_widths: tuple[int, ...] | None = None, save_chunk: int = 8):
     """Thrust phases of genomes (N, L); returns (PoolOut, PoolStats).
 
     width: lanes integrated at once; once the queue is empty and fewer than
     tail_widths[0] lanes are live, they are compacted into a pool of that width,
-    and so on (each width compiles one more copy of the step).
+    and so on. Each width compiles one more copy of the step (~5 s); the default
+    is one tail pool of width / 4.
     """
     n = genomes.shape[0]
     width = int(max(1, min(width, n)))
@@ -193,7 +202,7 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
                      save_i=zero_i, n_steps=zero_i, n_acc=zero_i, genes=src["genes"], craft=src["craft"])
 
     out = PoolOut(
-        grid=jnp.full((n, n_save, 9), jnp.inf), n_grid=jnp.zeros(n, jnp.int32), t_final=jnp.zeros(n),
+        grid=jnp.full((n, n_save, len(GRID_COMPONENTS)), jnp.inf), n_grid=jnp.zeros(n, jnp.int32), t_final=jnp.zeros(n),
         y_final=jnp.zeros((n, 9)), event_mask=jnp.zeros((n, 2), bool), ok=jnp.zeros(n, bool),
         n_steps=jnp.zeros(n, jnp.int32), n_accepted=jnp.zeros(n, jnp.int32),
     )
@@ -239,17 +248,18 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
 
         # save-grid points inside the accepted step (up to the event time)
         t_lim = jnp.where(fired, t_ev, lanes.t1)
-        n_le = jnp.searchsorted(grid_ts, t_lim, side="right").astype(jnp.int32)
+        n_le = _count_le(grid_ts, t_lim)
         pending = jnp.where(keep & active, jnp.maximum(n_le - lanes.save_i, 0), 0)
         inv_h = 1.0 / jnp.where(h != 0.0, h, 1.0)
         j = jnp.arange(save_chunk, dtype=jnp.int32)[:, None]
-        coeffs_k = tuple(q[:, None, :] for q in coeffs)
+        # the saved components, lane-major so that the K x W x 6 values are written contiguously
+        coeffs_k = tuple(jnp.take(q, GRID_COMPONENTS_IDX, axis=0).T[None] for q in coeffs)
 
         def save_body(c):
             grid, save_i, pend = c
             idx = save_i[None, :] + j  # (K, W)
             s = (grid_ts[jnp.minimum(idx, n_save - 1)] - lanes.t0[None, :]) * inv_h[None, :]
-            vals = jnp.moveaxis(_interp(coeffs_k, s[None]), 0, -1)  # (K, W, 9)
+            vals = _interp(coeffs_k, s[..., None])  # (K, W, 6)
             rows = jnp.where(j < pend[None, :], lanes.gid[None, :], n)
             grid = grid.at[rows, idx].set(vals, mode="drop")
             taken = jnp.minimum(pend, save_chunk)
@@ -262,7 +272,7 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
         n_acc = lanes.n_acc + keep.astype(jnp.int32)
         y_new = jnp.where(keep, y1, y0)
         reached_end = t0n >= t_end
-        stuck = ~reached_end & (dt <= STUCK_FRACTION * t_end)
+        stuck = ~reached_end & ~(dt > STUCK_FRACTION * t_end)  # NaN counts as stuck
         done = active & (fired | reached_end | (n_steps >= max_steps) | stuck)
         rows = jnp.where(done, lanes.gid, n)
         t_fin = jnp.where(fired, t_ev, t0n)
@@ -308,7 +318,9 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
         lanes, out, next_q, it = jax.lax.while_loop(cond, body, (lanes, out, next_q, jnp.int32(0)))
         return lanes, out, next_q, it, it * w
 
-    widths = [width] + [w for w in tail_widths if w < width]
+    if tail_widths is None:
+        tail_widths = (width // 4,) if width >= 8 else ()
+    widths = [width] + [w for w in tail_widths if 0 < w < width]
     lanes = load(jnp.arange(width, dtype=jnp.int32))
     next_q = jnp.int32(width)
     iters, paid = jnp.int32(0), jnp.int32(0)

@@ -161,14 +161,23 @@ def net_of_controller(ctrl: Controller) -> LaneNet:
 
 
 def _mlp_lanes(net: LaneNet, inputs):
-    """Raw outputs (n_out, *B) of the MLP for a sequence of n_in input arrays (*B)."""
+    """Raw outputs (n_out arrays of shape B) of the MLP for a sequence of n_in input arrays (B)."""
     h = inputs
     n = len(net.weights)
     for li, (w, b) in enumerate(zip(net.weights, net.biases)):
-        out = b
-        for k in range(w.shape[1]):
-            out = out + w[:, k] * h[k]
-        h = jnp.tanh(out) if li < n - 1 else out
+        if li < n - 1:
+            out = b
+            for k in range(w.shape[1]):
+                out = out + w[:, k] * h[k]
+            h = jnp.tanh(out)
+        else:
+            outs = []
+            for j in range(w.shape[0]):
+                acc = b[j]
+                for k in range(w.shape[1]):
+                    acc = acc + w[j, k] * h[k]
+                outs.append(acc)
+            h = _materialise(*outs)
     return h
 
 
@@ -180,9 +189,9 @@ def _power_rel(r, craft: Craft):
 
 
 def _materialise(*xs):
-    """The arrays xs, computed once: XLA would otherwise fuse a cheap-looking producer (the
-    atan2 polynomial, an output neuron) into every element of each consumer, e.g. 20 times
-    per lane into the hidden layer."""
+    """The arrays xs, each computed once. Without the barrier XLA fuses a cheap-looking
+    producer (the atan2 polynomial, an output neuron) into every consumer: 20 times per
+    lane into the hidden layer, once per derivative component after it (2x slower)."""
     stacked = jax.lax.optimization_barrier(jnp.stack(xs))
     return tuple(stacked[i] for i in range(len(xs)))
 
@@ -217,6 +226,7 @@ def rhs_lanes(y, craft: Craft, net: LaneNet) -> tuple:
     s = _steer_lanes(y, craft, net)
     r, r2, v, f = s["r"], s["r2"], s["v"], s["f"]
     sin_a, c = fastmath.sincos(jnp.pi * s["e"])  # theta = -pi e: sin(theta) = -sin_a
+    f, sin_a, c = _materialise(f, sin_a, c)
     a = f * craft.acc0 / m
     # the velocity direction turned by theta (counter-clockwise), times |v|
     ux, uy = c * vx + sin_a * vy, c * vy - sin_a * vx
