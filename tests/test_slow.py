@@ -1,0 +1,40 @@
+"""Long end-to-end checks (minutes each): `python -m pytest -m slow`."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sombrero_jax import evaluate_population, load_config, load_genome, optimize
+from sombrero_jax.config import published_genome_path
+
+pytestmark = pytest.mark.slow
+
+
+def test_optimize_with_refinement_stage_never_loses_payload(tmp_path):
+    """A warm-started optimisation that ends with refine.top_k=1: the refined genome is feasible
+    and carries at least the GA's best payload under the exact model."""
+    cfg = load_config("direct", [
+        f"init.genome={published_genome_path('direct')}", "evolution.population_size=32",
+        "evolution.generations=4", "initial.c3=0", "initial.launch_angle=0",
+        "refine.top_k=1", "refine.steps=5", "refine.n_starts=2",
+    ])
+    out = optimize.main(cfg, tmp_path)
+    ga = json.loads((tmp_path / "summary.json").read_text())
+    refined = json.loads((tmp_path / "refined_summary.json").read_text())
+    assert (tmp_path / "refined_genome.json").is_file() and (tmp_path / "refine_history.png").is_file()
+    assert refined["feasible"] and refined["payload_kg"] >= ga["payload_kg"] - 1e-6
+    g, _ = load_genome(tmp_path / "refined_genome.json")
+    again = evaluate_population(cfg, g[None])
+    assert again["payload_kg"][0] == pytest.approx(refined["payload_kg"], rel=1e-9)
+    assert out["refined"]["payload_kg"] == refined["payload_kg"]
+
+
+def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
+    """The README's default run (+case=direct, seed 0) reaches J >= 4 (about 8 minutes)."""
+    cfg = load_config("direct", [])
+    out = optimize.main(cfg, tmp_path)
+    assert out["fitness"] >= 4.0
+    assert np.isfinite(out["payload_kg"]) and out["payload_kg"] > 0
