@@ -104,7 +104,7 @@ class EvolutionConfig:
     # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well inside
     # 15 minutes on 2 CPU cores (N/2 new genomes per generation)
     population_size: int = 512
-    generations: int = 800
+    generations: int = 5000
     p_m: float = 0.1  # exploration: per-gene mutation probability
     sigma_m: float = 0.1  # exploration: relative mutation size
     exploit_p_m: float = 0.05
