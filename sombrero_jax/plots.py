@@ -117,6 +117,7 @@ def plot_history(hist: dict, path: str | Path, *, title: str = "") -> None:
     ax[1].plot(g, hist["best_payload_kg"], color="tab:green")
     ax[1].set_xlabel("generation")
     ax[1].set_ylabel("payload of the best [kg]")
+    ax[1].ticklabel_format(axis="y", useOffset=False, style="plain")
     for a in ax:
         a.grid(alpha=0.3)
     fig.suptitle(title)

@@ -144,3 +144,21 @@ def test_fixed_initial_conditions_override_genome(published_genomes):
     r = evaluate_population(cfg, g[None])
     assert r["payload_kg"][0] == pytest.approx(1551.3, rel=3e-3)
     assert r["mu_pp"][0] == 0.5604
+
+
+def test_craft_gradient_is_finite_without_a_power_cap(cfg_direct, published_genomes):
+    """No cap is p_cap = inf: the craft numbers must still have finite derivatives (refinement)."""
+    import jax
+    import jax.numpy as jnp
+
+    from sombrero_jax.params import make_params
+    from sombrero_jax.physics.dynamics import make_craft
+
+    params = make_params(cfg_direct)
+    g = jnp.asarray(published_genomes["direct"])
+    def power_at_half_au(x):
+        craft = make_craft(params, x)[0]
+        return craft.P0 * jnp.minimum(0.5 ** (-craft.kappa), craft.cap_rel)
+
+    grad = jax.grad(power_at_half_au)(g)
+    assert bool(jnp.all(jnp.isfinite(grad))) and float(jnp.abs(grad[2])) > 0

@@ -62,11 +62,14 @@ def make_craft(params, genome) -> tuple[Craft, jnp.ndarray]:
     # a genome with mu_pp >= 1 - mu_s has no power: its thruster stays off (instead of
     # NaN thrust, which made the solver reject every step up to max_steps)
     powered = P0 > 0.0
+    capped = jnp.isfinite(params.p_cap)
     craft = Craft(
         m0=m0, mu_eps=mu_eps, P0=P0,
         acc0=F0 / m0 * TU / V_EARTH,
         mdot0=F0 / (G0 * params.isp) * TU / m0,
-        cap_rel=jnp.where(powered, params.p_cap / jnp.where(powered, P0, 1.0), jnp.inf),
+        # "no cap" is p_cap = inf; dividing inf by P0 would make d(cap_rel)/d(mu_pp) NaN
+        cap_rel=jnp.where(powered & capped, jnp.where(capped, params.p_cap, 1.0) / jnp.where(powered, P0, 1.0),
+                          jnp.inf),
         p_min_rel=params.cut_p_frac * params.r_SOM ** (-params.kappa),
         m_floor=jnp.where(
             powered, params.mu_s + mu_eps + jnp.maximum(params.cut_m_kg / m0, params.cut_m_frac), jnp.inf
