@@ -137,11 +137,6 @@ def smooth_vector_field(sm: Smoothing):
     return vf
 
 
-def grad_safe_params(params: ModelParams) -> ModelParams:
-    """Same model, but a finite power cap: an infinite one gives 0 * inf = NaN in d/d(mu_pp)."""
-    return params._replace(p_cap=jnp.where(jnp.isfinite(params.p_cap), params.p_cap, 1e300))
-
-
 def penalised_objective(m: dict, params: ModelParams, spec: Spec):
     """(score to maximise, in t; dict of the parts) from one genome's metrics."""
     payload_t = m["payload_kg"] / 1000.0
@@ -234,14 +229,14 @@ def _programs(static: Static, sm: Smoothing, spec: Spec, opt_name: str, lr: floa
         keys = ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness")
         return score, feasible, {k: m[k] for k in keys}
 
-    def one_step(z, opt_state, base, idx, lo, hi, params, params_exact):
+    def one_step(z, opt_state, base, idx, lo, hi, params):
         (val, aux), grad = jax.value_and_grad(loss, has_aux=True)(z, base, idx, params)
         extra = {}
         if opt_name == "lbfgs":
             extra = dict(value=val, grad=grad, value_fn=lambda zz: loss(zz, base, idx, params)[0])
         updates, opt_state = opt.update(grad, opt_state, z, **extra)
         z_new = jnp.clip(optax.apply_updates(z, updates), lo, hi)
-        score, feasible, em = exact(z, base, idx, params_exact)
+        score, feasible, em = exact(z, base, idx, params)
         rec = dict(objective=-val, payload_t_surrogate=aux[0]["payload_t"], penalty=aux[0]["penalty"],
                    t_200AU_surrogate_yr=aux[1], r_min_surrogate_AU=aux[2], exact_score=score,
                    feasible=feasible, grad_norm=jnp.sqrt(jnp.sum(grad**2)), **em)
@@ -249,7 +244,7 @@ def _programs(static: Static, sm: Smoothing, spec: Spec, opt_name: str, lr: floa
         z_new = jnp.where(jnp.isfinite(val), z_new, z)
         return z_new, opt_state, rec
 
-    in_b = (0, 0, 0, None, None, None, None, None)
+    in_b = (0, 0, 0, None, None, None, None)
     step = jax.jit(jax.vmap(one_step, in_axes=in_b))
     init = jax.jit(jax.vmap(opt.init))
     exact_b = jax.jit(jax.vmap(exact, in_axes=(0, 0, None, None)))
@@ -318,11 +313,10 @@ def refine_genomes(cfg, genomes, *, steps: int | None = None, n_starts: int | No
     lo, hi = _gene_bounds(cfg, idx)
     z = jnp.asarray(_starts(cfg, g, idx, lo, hi, n_starts))
     base = jnp.asarray(np.repeat(g, n_starts, axis=0))
-    params_exact = make_params(cfg, rtol=rt, atol=at)
-    params = grad_safe_params(params_exact)
+    params = make_params(cfg, rtol=rt, atol=at)
     init, step, exact = _programs(static, sm, spec, str(rf.optimizer), float(rf.learning_rate), steps,
                                   int(rf.checkpoints))
-    args = (base, jnp.asarray(idx), jnp.asarray(lo), jnp.asarray(hi), params, params_exact)
+    args = (base, jnp.asarray(idx), jnp.asarray(lo), jnp.asarray(hi), params)
 
     # strong-typed leaves, as the step returns them (else the step compiles twice)
     opt_state = jax.tree.map(lambda x: jnp.asarray(x, dtype=x.dtype), init(z))
@@ -336,7 +330,7 @@ def refine_genomes(cfg, genomes, *, steps: int | None = None, n_starts: int | No
             z_new, opt_state, rec = step(z, opt_state, *args)
             rec = {k: np.asarray(v) for k, v in rec.items()}
         else:  # the last iterate gets its exact evaluation too
-            score, feasible, em = exact(z, base, *args[1:2], params_exact)
+            score, feasible, em = exact(z, base, *args[1:2], params)
             rec = {k: np.asarray(v) for k, v in em.items()}
             rec.update(exact_score=np.asarray(score), feasible=np.asarray(feasible))
         better = rec["exact_score"] > best

@@ -14,7 +14,7 @@ from sombrero_jax.evaluate import evaluate_one, static_of
 from sombrero_jax.params import layout_of, make_params
 from sombrero_jax.physics.dynamics import make_craft, rhs
 from sombrero_jax.refine import (
-    SmoothController, Smoothing, Spec, free_genes, grad_safe_params, penalised_objective, refine_genomes,
+    SmoothController, Smoothing, Spec, free_genes, penalised_objective, refine_genomes,
     smooth_vector_field, soft_min_one,
 )
 
@@ -117,7 +117,7 @@ def test_bad_refine_settings_are_rejected(override):
 def exact_jacobian(cfg_direct, published_genomes):
     """jax Jacobian of (payload, t_200AU, r_min) w.r.t. the genome, exact model (no smoothing)."""
     static = static_of(cfg_direct)
-    params = grad_safe_params(make_params(cfg_direct, rtol=GRAD_RTOL, atol=GRAD_RTOL))
+    params = make_params(cfg_direct, rtol=GRAD_RTOL, atol=GRAD_RTOL)
     vf = smooth_vector_field(Smoothing(0.0, 0.0, drop_r_cut=True))
     adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=1024)
 
