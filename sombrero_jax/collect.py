@@ -424,6 +424,35 @@ def collect(root: str | Path, *, out: str | Path | None = None, reference: str =
     return rows, files
 
 
+def seed_summary(rows: list[dict]) -> list[dict]:
+    """Repeats of one setting over seeds: per group of jobs that differ only in ``seed``, the number of
+    seeds, how many ended feasible, and the median / best / worst payload (an infeasible job counts 0 kg)."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        if r.get("status") != "ok":
+            continue
+        key = tuple((c, r.get(c)) for c in CONFIG_COLUMNS if c != "seed")
+        groups.setdefault(key, []).append(r)
+    out = []
+    for key, rs in groups.items():
+        if len({r.get("seed") for r in rs}) < 2:
+            continue
+        feas = [bool(r.get("feasible", _num(r, "fitness") >= FEASIBLE_FITNESS)) for r in rs]
+        pay = np.array([_num(r, "payload_kg") if f else 0.0 for r, f in zip(rs, feas)])
+        out.append({**dict(key), "seeds": " ".join(str(r.get("seed")) for r in rs), "n_seeds": len(rs),
+                    "n_feasible": int(sum(feas)), "median_payload_kg": float(np.median(pay)),
+                    "best_payload_kg": float(pay.max()), "worst_payload_kg": float(pay.min())})
+    return out
+
+
+def format_seed_summary(summary: list[dict]) -> str:
+    lines = [f"{'case':>8}{'seeds':>12}{'feasible':>10}{'median kg':>12}{'best kg':>10}{'worst kg':>10}"]
+    for s in summary:
+        lines.append(f"{str(s['case']):>8}{s['seeds']:>12}{s['n_feasible']:>7d}/{s['n_seeds']:<2d}"
+                     f"{s['median_payload_kg']:>12.1f}{s['best_payload_kg']:>10.1f}{s['worst_payload_kg']:>10.1f}")
+    return "\n".join(lines)
+
+
 def format_rows(rows: list[dict]) -> str:
     cols = [("job", "{}"), ("case", "{}"), (ALPHA, "{:g}"), (MU_S, "{:g}"), (R_SOM, "{:g}"), (T_TARGET, "{:g}"),
             ("payload_kg", "{:.1f}"), ("t_200AU_yr", "{:.2f}"), ("fitness", "{:.4f}"),
@@ -455,6 +484,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sombrero_jax.collect: error: {exc}", file=sys.stderr)
         return 2
     print(format_rows(rows))
+    seeds = seed_summary(rows)
+    if seeds:
+        files.append(Path(a.out or a.multirun_dir) / "seeds.csv")
+        write_rows_csv(files[-1], seeds)
+        print("over seeds (an infeasible job counts 0 kg):\n" + format_seed_summary(seeds))
     print("wrote " + ", ".join(str(f) for f in files))
     return 0
 

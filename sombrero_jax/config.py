@@ -111,8 +111,18 @@ class EvolutionConfig:
     exploit_sigma_m: float = 0.05
     explore_fraction: float = 0.5  # share of generations spent exploring
     reinit_failed: bool = True  # replace fitness-0 individuals with fresh random ones
+    ranking: str = "shaped"  # what tournaments compare: published (J) | shaped (fitness.ranking_fitness)
+    time_bonus_kg_per_yr: float = 2.0  # shaped ranking: payload-equivalent bonus per year of t_200AU margin
+    # continuation for fixed launch genes (initial.c3 / launch_angle / mu_pp set), cold starts only: released
+    # for the first continuation_fraction of the generations, narrowed back in continuation_steps steps
+    # (0 = off, as published)
+    continuation_fraction: float = 0.5
+    continuation_steps: int = 20
     screen_rtol: float = 1e-7  # solver tolerance while ranking
     screen_atol: float = 1e-7
+    # rank against t_target_yr - this margin, so that the best genome stays on time when re-simulated at
+    # solver.rtol (the GA otherwise pushes t_200AU onto the boundary at the screening tolerance)
+    screen_t_margin_yr: float = 0.01
     progress: bool = True  # one line per generation on stdout
     report: bool = True  # at the end: re-simulate the best genome at solver.rtol and write the report files
 
@@ -340,6 +350,12 @@ def _validate_evolution(cfg) -> None:
     _check_open("evolution.explore_fraction", ev.explore_fraction, 0.0, 1.0, lo_incl=True, hi_incl=True)
     _check_open("evolution.screen_rtol", ev.screen_rtol, 0.0, 1e-2)
     _check_open("evolution.screen_atol", ev.screen_atol, 0.0, 1e-2)
+    _check_open("evolution.screen_t_margin_yr", ev.screen_t_margin_yr, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    if ev.ranking not in RANKINGS:
+        _fail("evolution.ranking", ev.ranking, f"one of {', '.join(RANKINGS)}")
+    _check_open("evolution.continuation_fraction", ev.continuation_fraction, 0.0, 1.0, lo_incl=True, hi_incl=False)
+    _check_int("evolution.continuation_steps", ev.continuation_steps, 1, "an integer >= 1")
+    _check_open("evolution.time_bonus_kg_per_yr", ev.time_bonus_kg_per_yr, 0.0, 100.0, lo_incl=True, hi_incl=True)
     _check_open("init.copy_fraction", ini.copy_fraction, 0.0, 1.0, lo_incl=True, hi_incl=True)
     _check_open("init.jitter_sigma", ini.jitter_sigma, 0.0, 10.0, lo_incl=True, hi_incl=True)
     if ini.genome is not None and not str(ini.genome).strip():
@@ -347,6 +363,7 @@ def _validate_evolution(cfg) -> None:
     _check_int("checkpoint_every", cfg.checkpoint_every, 1, "an integer >= 1 (generations between checkpoints)")
 
 
+RANKINGS = ("published", "shaped")  # evolution.ranking (sombrero_jax/fitness.py ranking_fitness)
 REFINE_OPTIMIZERS = ("adam", "lbfgs")
 REFINE_OBJECTIVES = ("payload", "fitness")
 

@@ -59,6 +59,9 @@ IC_INIT_HI = (40.0, 0.0, 0.6)
 IC_SIGMA_SCALE = 0.1  # the launch genes mutate with sigma_m / 10
 IC_FLOOR = (10.0, math.radians(10.0), 0.0)  # below this |gene| the mutation step is floor * N(0, sigma)
 MU_PP_MARGIN = 1e-6  # keeps mu_pp strictly inside (0, 1 - mu_s)
+# continuation: at release w a fixed launch gene may lie in [value + w * lo, value + w * hi] (w^2 for C3)
+IC_RELEASE_LO = (0.0, -math.radians(10.0), -0.05)
+IC_RELEASE_HI = (40.0, math.radians(10.0), 0.05)
 
 N_CROSSOVERS = 4
 ONE_POINT, UNIFORM, NODE_RANGE, ARITHMETIC = range(N_CROSSOVERS)
@@ -136,6 +139,7 @@ class Hyper(NamedTuple):
     p_m: Float[Array, ""]  # per-gene mutation probability
     sigma_m: Float[Array, ""]  # relative mutation size
     reinit_failed: Bool[Array, ""]  # a pair of two J = 0 individuals gets a fresh random one
+    release: Float[Array, ""] = 0.0  # continuation: how far fixed launch genes may leave their value, in [0, 1]
 
 
 class Schedule(NamedTuple):
@@ -143,28 +147,49 @@ class Schedule(NamedTuple):
 
     The population carries over at the switch (the best individual always survives and
     breeds); exploitation only narrows the mutation, it does not restart from the best.
+
+    Continuation (``release_until`` > 0): fixed launch genes start released (w = 1: C3 may be
+    up to 40 km^2/s^2 above its value, the angle 10 deg either side) and the band narrows in
+    ``release_steps`` equal steps to w = 0 (the fixed value) at generation ``release_until``.
+    A path from the easy, launcher-assisted problem to the constrained one.
     """
 
     explore: Hyper
     exploit: Hyper
     switch: Int[Array, ""]
+    release_until: Int[Array, ""] = 0
+    release_steps: Int[Array, ""] = 1
 
 
-def schedule_of(evo) -> Schedule:
-    """The exploration -> exploitation schedule of an EvolutionConfig."""
+def schedule_of(evo, *, continuation: bool = True) -> Schedule:
+    """The exploration -> exploitation schedule of an EvolutionConfig, with its continuation
+    (evolution.continuation_fraction) unless ``continuation`` is false."""
     f = lambda x: jnp.asarray(x, dtype=jnp.float64)  # noqa: E731
+    i = lambda x: jnp.asarray(x, dtype=jnp.int32)  # noqa: E731
     r = jnp.asarray(bool(evo.reinit_failed))
     return Schedule(
-        explore=Hyper(f(evo.p_m), f(evo.sigma_m), r),
-        exploit=Hyper(f(evo.exploit_p_m), f(evo.exploit_sigma_m), r),
-        switch=jnp.asarray(int(round(evo.explore_fraction * evo.generations)), dtype=jnp.int32),
+        explore=Hyper(f(evo.p_m), f(evo.sigma_m), r, f(0.0)),
+        exploit=Hyper(f(evo.exploit_p_m), f(evo.exploit_sigma_m), r, f(0.0)),
+        switch=i(int(round(evo.explore_fraction * evo.generations))),
+        release_until=i(int(round(evo.continuation_fraction * evo.generations)) if continuation else 0),
+        release_steps=i(max(int(evo.continuation_steps), 1)),
     )
+
+
+def release_at(schedule: Schedule, generation) -> Float[Array, ""]:
+    """Continuation band w of generation ``generation`` (0 = the initial population): 1 - k / steps in
+    step k, 0 from ``release_until`` on."""
+    until = jnp.maximum(schedule.release_until, 1)
+    k = jnp.floor(generation * schedule.release_steps / until)
+    w = 1.0 - k / schedule.release_steps
+    return jnp.where(generation < schedule.release_until, w, 0.0).astype(jnp.float64)
 
 
 def hyper_at(schedule: Schedule, generation) -> Hyper:
     """Operator settings that produce generation ``generation`` (1 = the first offspring)."""
     exploring = generation <= schedule.switch
-    return jax.tree_util.tree_map(lambda a, b: jnp.where(exploring, a, b), schedule.explore, schedule.exploit)
+    h = jax.tree_util.tree_map(lambda a, b: jnp.where(exploring, a, b), schedule.explore, schedule.exploit)
+    return h._replace(release=release_at(schedule, generation))
 
 
 class GAState(NamedTuple):
@@ -181,27 +206,48 @@ class GAState(NamedTuple):
 # --- genes -------------------------------------------------------------------
 
 
-def constrain(spec: GenomeSpec, genomes: Float[Array, "... L"]) -> Float[Array, "... L"]:
+def release_band(spec: GenomeSpec, release) -> tuple[Float[Array, " 3"], Float[Array, " 3"]]:
+    """(lo, hi) of the launch genes allowed at continuation band ``release`` = w (for the fixed ones).
+
+    C3 scales with w^2, so that the launch v_inf = sqrt(C3) narrows linearly in w.
+    """
+    w = jnp.asarray(release, dtype=jnp.float64)
+    scale = jnp.stack([w**2, w, w])
+    value = jnp.asarray(spec.fixed_value)
+    return value + scale * jnp.asarray(IC_RELEASE_LO), value + scale * jnp.asarray(IC_RELEASE_HI)
+
+
+def constrain(spec: GenomeSpec, genomes: Float[Array, "... L"], release=0.0) -> Float[Array, "... L"]:
     """Bounds of free initial conditions (C3 >= 0, angle wrapped to [-pi, pi), mu_pp in (0, 1 - mu_s));
-    fixed ones overwritten with their configured value."""
+    fixed ones set to their configured value, or, during a continuation (release w > 0), clipped
+    to [value + w * IC_RELEASE_LO, value + w * IC_RELEASE_HI]."""
     c3 = jnp.maximum(genomes[..., 0], 0.0)
     a = genomes[..., 1]
     angle = jnp.where((a >= -jnp.pi) & (a < jnp.pi), a, jnp.mod(a + jnp.pi, 2.0 * jnp.pi) - jnp.pi)
     mu_pp = jnp.clip(genomes[..., 2], MU_PP_MARGIN, spec.mu_pp_max - MU_PP_MARGIN)
     ic = jnp.stack([c3, angle, mu_pp], axis=-1)
-    ic = jnp.where(jnp.asarray(spec.fixed), jnp.asarray(spec.fixed_value), ic)
+    value = jnp.asarray(spec.fixed_value)
+    banded = jnp.clip(ic, *release_band(spec, release))
+    banded = banded.at[..., 2].set(jnp.clip(banded[..., 2], MU_PP_MARGIN, spec.mu_pp_max - MU_PP_MARGIN))
+    ic = jnp.where(jnp.asarray(spec.fixed), jnp.where(release > 0.0, banded, value), ic)
     return jnp.concatenate([ic, genomes[..., N_INITIAL:]], axis=-1)
 
 
-def random_genomes(key: jax.Array, spec: GenomeSpec, n: int) -> Float[Array, "n L"]:
+def random_genomes(key: jax.Array, spec: GenomeSpec, n: int, release=0.0) -> Float[Array, "n L"]:
     """Fresh individuals (MODEL.md section 7): network genes ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)),
-    C3 ~ U(10, 40) km^2/s^2, launch angle ~ U(-10 deg, 0), mu_pp ~ U(0.5, 0.6)."""
-    lo, hi = spec.init_bounds
-    g = jax.random.uniform(key, (n, spec.length), dtype=jnp.float64, minval=lo, maxval=hi)
-    return constrain(spec, g)
+    C3 ~ U(10, 40) km^2/s^2, launch angle ~ U(-10 deg, 0), mu_pp ~ U(0.5, 0.6); fixed launch genes
+    take their value, or during a continuation are uniform over the band (release_band)."""
+    lo, hi = (jnp.asarray(x) for x in spec.init_bounds)
+    b_lo, b_hi = release_band(spec, release)
+    released = jnp.asarray(spec.fixed) & (jnp.asarray(release) > 0.0)
+    lo = lo.at[:N_INITIAL].set(jnp.where(released, b_lo, lo[:N_INITIAL]))
+    hi = hi.at[:N_INITIAL].set(jnp.where(released, b_hi, hi[:N_INITIAL]))
+    u = jax.random.uniform(key, (n, spec.length), dtype=jnp.float64)
+    return constrain(spec, lo + (hi - lo) * u, release)
 
 
-def mutate(key: jax.Array, spec: GenomeSpec, genomes: Float[Array, "n L"], p_m, sigma_m) -> Float[Array, "n L"]:
+def mutate(key: jax.Array, spec: GenomeSpec, genomes: Float[Array, "n L"], p_m, sigma_m, release=0.0
+           ) -> Float[Array, "n L"]:
     """Each gene with probability p_m: g *= 1 + N(0, sigma) (sigma_m / 10 for the launch genes);
     launch genes below their floor move by floor * N(0, sigma) instead."""
     k_hit, k_z = jax.random.split(key)
@@ -209,7 +255,7 @@ def mutate(key: jax.Array, spec: GenomeSpec, genomes: Float[Array, "n L"], p_m, 
     step = sigma_m * jnp.asarray(spec.sigma_scale) * jax.random.normal(k_z, genomes.shape, dtype=jnp.float64)
     floor = jnp.asarray(spec.floor)
     moved = jnp.where(jnp.abs(genomes) >= floor, genomes * (1.0 + step), genomes + floor * step)
-    return constrain(spec, jnp.where(hit, moved, genomes))
+    return constrain(spec, jnp.where(hit, moved, genomes), release)
 
 
 def crossover_weights(key: jax.Array, spec: GenomeSpec) -> tuple[Int[Array, ""], Float[Array, " G"]]:
@@ -254,16 +300,17 @@ def _stream(key, stream: int, generation=None):
 
 @partial(jax.jit, static_argnames=("spec", "n"))
 def init(key: UInt32[Array, " 2"], spec: GenomeSpec, n: int, warm: Float[Array, " L"] | None = None,
-         copy_fraction: float = 0.5, jitter_sigma: float = 0.05) -> GAState:
+         copy_fraction: float = 0.5, jitter_sigma: float = 0.05, release=0.0) -> GAState:
     """Generation 0, not yet evaluated. Cold start: n random individuals. Warm start from ``warm``:
     one exact copy, jittered copies (all genes mutated with sigma = jitter_sigma) up to
-    ``copy_fraction`` of the population, the rest random."""
+    ``copy_fraction`` of the population, the rest random. ``release``: the continuation band of
+    generation 0 (see Schedule)."""
     k_rand, k_jit = jax.random.split(_stream(key, _INIT_STREAM))
-    pop = random_genomes(k_rand, spec, n)
+    pop = random_genomes(k_rand, spec, n, release)
     if warm is not None:
         n_copy = jnp.clip(jnp.round(copy_fraction * n), 1, n)
-        exact = constrain(spec, jnp.broadcast_to(warm, pop.shape))
-        jittered = mutate(k_jit, spec, exact, 1.0, jitter_sigma)
+        exact = constrain(spec, jnp.broadcast_to(warm, pop.shape), release)
+        jittered = mutate(k_jit, spec, exact, 1.0, jitter_sigma, release)
         row = jnp.arange(n)[:, None]
         pop = jnp.where(row == 0, exact, jnp.where(row < n_copy, jittered, pop))
     return GAState(
@@ -297,15 +344,29 @@ def ask(state: GAState, spec: GenomeSpec, hyper: Hyper) -> tuple[Float[Array, "M
     parents_w, parents_l = pop[win], pop[lose]
     m = n // 2
     children = jax.vmap(crossover, in_axes=(0, None, 0, 0))(jax.random.split(k_xo, m), spec, parents_w, parents_l)
-    children = mutate(k_mut, spec, children, hyper.p_m, hyper.sigma_m)
+    children = mutate(k_mut, spec, children, hyper.p_m, hyper.sigma_m, hyper.release)
     dead = hyper.reinit_failed & (fit[win] <= 0.0)
-    offspring = jnp.where(dead[:, None], random_genomes(k_new, spec, m), children)
+    offspring = jnp.where(dead[:, None], random_genomes(k_new, spec, m, hyper.release), children)
     nxt = state._replace(
         population=jnp.concatenate([parents_w, offspring]),
         fitness=jnp.concatenate([fit[win], jnp.full((m,), jnp.nan, dtype=jnp.float64)]),
         generation=gen,
     )
     return offspring, nxt
+
+
+@partial(jax.jit, static_argnames=("spec",))
+def rebase(state: GAState, spec: GenomeSpec, release) -> GAState:
+    """A continuation step: clip the population's fixed launch genes to the narrower band
+    ``release`` and forget every fitness and the best so far (they belong to the wider band);
+    the caller evaluates the whole population next (``tell`` with all N rows)."""
+    pop = constrain(spec, state.population, release)
+    return state._replace(
+        population=pop,
+        fitness=jnp.full(state.fitness.shape, jnp.nan, dtype=jnp.float64),
+        best_genome=pop[0],
+        best_fitness=jnp.asarray(-jnp.inf, dtype=jnp.float64),
+    )
 
 
 @jax.jit
@@ -349,5 +410,6 @@ def run(state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callab
 
 __all__ = [
     "GAState", "GenomeSpec", "Hyper", "Schedule", "ask", "constrain", "crossover", "crossover_weights",
-    "hyper_at", "init", "mutate", "random_genomes", "run", "schedule_of", "spec_of", "step", "tell",
+    "hyper_at", "init", "mutate", "random_genomes", "rebase", "release_at", "release_band", "run", "schedule_of", "spec_of",
+    "step", "tell",
 ]

@@ -108,9 +108,15 @@ def plot_history(hist: dict, path: str | Path, *, title: str = "") -> None:
     g = hist["generation"]
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
     ax[0].plot(g, hist["best_J"], label="best J")
-    if "mean_J" in hist:
-        ax[0].plot(g, hist["mean_J"], label="mean J", alpha=0.7)
+    for key, label in (("best_rank", "best ranking value"), ("mean_rank", "mean ranking value")):
+        if key in hist:
+            ax[0].plot(g, hist[key], label=label, alpha=0.7, lw=1.0)
     ax[0].axhline(4.0, color="k", lw=0.6, ls=":", label="feasible (J = 4)")
+    released = np.asarray(hist.get("release", np.zeros_like(g))) > 0.0
+    if released.any():  # the continuation phase: fixed launch genes still released
+        for a in ax:
+            a.axvspan(g[0], g[released].max(), color="0.9", zorder=0)
+        ax[0].plot([], [], color="0.8", lw=6, label="continuation (launch genes released)")
     ax[0].set_xlabel("generation")
     ax[0].set_ylabel("fitness J")
     ax[0].legend()

@@ -125,6 +125,24 @@ def test_collect_t_target_sweep_plot(tmp_path):
     assert {r["case"] for r in rows} == {"direct", "jga"}
 
 
+def test_seed_summary_median_best_over_seeds(tmp_path, capsys):
+    root = tmp_path / "seeds"
+    jobs = (("direct", 1, 2100.0, None), ("direct", 2, 1900.0, None), ("direct", 3, 500.0, 3.5),  # 3: infeasible
+            ("jga", 1, 3400.0, None), ("jga", 2, 3500.0, None))
+    for i, (case, seed, p, J) in enumerate(jobs):
+        make_job(root, i, case, {"seed": seed, "initial.c3": 0}, fake_summary(p, fitness=J, case=case))
+    assert collect_main([str(root), "--no-plots"]) == 0
+    out = capsys.readouterr().out
+    assert "over seeds" in out
+    with open(root / "seeds.csv") as fh:
+        by_case = {r["case"]: r for r in csv.DictReader(fh)}
+    d, j = by_case["direct"], by_case["jga"]
+    assert (d["n_seeds"], d["n_feasible"], d["seeds"]) == ("3", "2", "1 2 3")
+    assert float(d["median_payload_kg"]) == 1900.0 and float(d["best_payload_kg"]) == 2100.0
+    assert float(d["worst_payload_kg"]) == 0.0  # the infeasible seed carries nothing to 200 AU in time
+    assert float(j["median_payload_kg"]) == 3450.0 and j["n_feasible"] == "2"
+
+
 def test_collect_cli_and_errors(grid_sweep, tmp_path, capsys):
     root, _ = grid_sweep
     assert collect_main([str(root), "--out", str(tmp_path), "--no-plots"]) == 0

@@ -271,3 +271,50 @@ def test_schedule_switches_from_exploration_to_exploitation():
     assert int(sch.switch) == 3
     assert float(ev.hyper_at(sch, 3).p_m) == cfg.evolution.p_m
     assert float(ev.hyper_at(sch, 4).p_m) == cfg.evolution.exploit_p_m
+
+
+# --- continuation of fixed launch genes ---------------------------------------
+
+
+def test_continuation_band_narrows_in_steps_to_the_fixed_value():
+    cfg = load_config("direct", ["evolution.generations=100", "evolution.continuation_fraction=0.4",
+                                 "evolution.continuation_steps=4", "initial.c3=0", "initial.launch_angle=0"])
+    sch = ev.schedule_of(cfg.evolution)
+    w = np.array([float(ev.release_at(sch, g)) for g in range(101)])
+    assert w[0] == 1.0 and w[9] == 1.0 and w[10] == 0.75 and w[30] == 0.25 and w[39] == 0.25
+    assert np.all(w[40:] == 0.0) and np.all(np.diff(w) <= 0.0)
+    assert float(ev.hyper_at(sch, 25).release) == 0.5
+    # off (the published GA): always 0
+    off = ev.schedule_of(load_config("direct", []).evolution)
+    assert float(ev.release_at(off, 0)) == 0.0 and float(ev.hyper_at(off, 1).release) == 0.0
+
+
+def test_constrain_keeps_released_genes_in_the_band_and_free_genes_untouched():
+    spec = ev.GenomeSpec(LAYOUT, fixed=(True, True, False), fixed_value=(0.0, 0.0, 0.0))
+    g = np.asarray(ev.random_genomes(jax.random.PRNGKey(3), SPEC, 400))  # C3 in (10, 40), angle in (-10 deg, 0)
+    for w in (1.0, 0.5, 0.1):
+        c = np.asarray(ev.constrain(spec, jnp.asarray(g), w))
+        assert np.all((c[:, 0] >= 0.0) & (c[:, 0] <= 40.0 * w**2 + 1e-12))  # C3 narrows with w^2 (v_inf with w)
+        assert np.all(np.abs(c[:, 1]) <= np.radians(10.0) * w + 1e-12)
+        np.testing.assert_array_equal(c[:, 2:], g[:, 2:])
+        inside = (g[:, 0] <= 40.0 * w**2)
+        np.testing.assert_array_equal(c[inside, 0], g[inside, 0])
+    c = np.asarray(ev.constrain(spec, jnp.asarray(g), 0.0))
+    assert np.all(c[:, :2] == 0.0)
+    # mutation and fresh individuals respect the band too
+    m = np.asarray(ev.mutate(jax.random.PRNGKey(4), spec, jnp.asarray(g), 1.0, 0.5, 0.5))
+    assert np.all((m[:, 0] >= 0.0) & (m[:, 0] <= 10.0)) and np.all(np.abs(m[:, 1]) <= np.radians(5.0) + 1e-12)
+    r = np.asarray(ev.random_genomes(jax.random.PRNGKey(5), spec, 200, 0.5))
+    assert np.all(r[:, 0] <= 10.0) and r[:, 0].std() > 0.0
+
+
+def test_rebase_forgets_fitness_and_best_of_the_wider_band():
+    spec = ev.GenomeSpec(LAYOUT, fixed=(True, False, False), fixed_value=(0.0, 0.0, 0.0))
+    s = ev.init(jax.random.PRNGKey(0), spec, 16, release=1.0)
+    s = ev.tell(s, s.population, synthetic_fitness(s.population) + 1.0)
+    assert float(s.best_fitness) > 0.0
+    r = ev.rebase(s, spec, 0.25)
+    assert np.all(np.isnan(np.asarray(r.fitness))) and float(r.best_fitness) == -np.inf
+    assert np.all(np.asarray(r.population)[:, 0] <= 40.0 * 0.25**2)
+    np.testing.assert_array_equal(np.asarray(r.population)[:, 1:], np.asarray(s.population)[:, 1:])
+    assert int(r.generation) == int(s.generation)

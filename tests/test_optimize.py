@@ -40,14 +40,15 @@ def test_small_run_writes_outputs_and_never_loses_the_best(small_run, cfg_direct
         assert (run_dir / name).is_file(), name
     hist = read_csv(run_dir / "history.csv")
     np.testing.assert_array_equal(hist["generation"], np.arange(13))
-    assert np.all(np.diff(hist["best_J"]) >= 0.0)  # elitism with the real evaluator
-    assert np.all(hist["mean_J"] <= hist["best_J"])
+    assert np.all(np.diff(hist["best_rank"]) >= 0.0)  # elitism (on what the GA ranks by) with the real evaluator
+    assert np.all(hist["mean_rank"] <= hist["best_rank"])
     genome, meta = load_genome(run_dir / "best_genome.json", evolution.spec_of(cfg_direct).layout)
     assert meta["fitness_screen"] == out["fitness_screen"] == pytest.approx(hist["best_J"][-1], rel=1e-9)
+    assert meta["ranking"] == "shaped" and meta["rank_screen"] == pytest.approx(hist["best_rank"][-1], rel=1e-12)
     assert genome[0] == 0.0 and meta["fixed_initial_conditions"]["C3_km2_s2"] == 0.0  # the C3 used
     assert _checkpoint_generation(run_dir) == 12
     # the reported fitness is the genome's: re-evaluate it at the screening tolerance
-    cfg = load_config("direct", ["initial.c3=0"])
+    cfg = load_config("direct", ["initial.c3=0", "mission.t_target_yr=24.99"])  # ranked with a 0.01 yr margin
     again = evaluate_population(cfg, genome[None, :], rtol=cfg.evolution.screen_rtol, atol=cfg.evolution.screen_atol)
     assert again["fitness"][0] == pytest.approx(meta["fitness_screen"], rel=1e-12, abs=1e-300)
 
@@ -127,3 +128,52 @@ def test_bad_resume_and_init_paths_fail_before_compiling(tmp_path):
         optimize.main(load_config("direct", [f"resume={tmp_path / 'nothing'}"]), tmp_path)
     with pytest.raises(ConfigError, match="genome="):
         optimize.main(load_config("direct", ["init.genome=no_such_genome.json"]), tmp_path)
+
+
+CONT = ["evolution.population_size=16", "evolution.generations=12", "checkpoint_every=3", "seed=5",
+        "evolution.report=false", "initial.c3=0", "initial.launch_angle=0", "evolution.continuation_fraction=0.5",
+        "evolution.continuation_steps=3"]
+
+
+def test_continuation_releases_then_fixes_the_launch_genes_and_resumes_exactly(tmp_path, monkeypatch, capsys):
+    """Continuation (fixed C3 / angle released, narrowed back by generation 6 in 3 steps): the final best genome
+    has exactly the configured C3 = 0 and angle = 0, the best is reset at each step and never lost after the
+    last one, and a run interrupted between two steps resumes to bitwise the same result."""
+    out = optimize.main(load_config("direct", CONT), tmp_path / "a")
+    log = capsys.readouterr().out
+    for g, w in ((2, "0.667"), (4, "0.333"), (6, "0.000")):
+        assert f"continuation before generation {g}: band w = {w}" in log
+    genome, meta = load_genome(tmp_path / "a" / "best_genome.json")
+    assert genome[0] == 0.0 and genome[1] == 0.0 and meta["generation"] == 12
+    hist = read_csv(tmp_path / "a" / "history.csv")
+    assert np.all(np.diff(hist["best_rank"][6:]) >= 0.0)  # elitism from the last step on
+    with np.load(tmp_path / "a" / optimize.CHECKPOINT) as z:
+        assert bool(z["continuation"]) and np.all(z["population"][:, :2] == 0.0)
+    cfg = load_config("direct", ["initial.c3=0", "initial.launch_angle=0", "mission.t_target_yr=24.99"])
+    again = evaluate_population(cfg, genome[None, :], rtol=cfg.evolution.screen_rtol, atol=cfg.evolution.screen_atol)
+    assert again["fitness"][0] == pytest.approx(out["fitness_screen"], rel=1e-12, abs=1e-300)
+
+    calls = {"n": 0}
+    real = optimize.evaluate_batch
+
+    def interrupted_in_generation_5(static, params, genomes):
+        calls["n"] += 1
+        # 2 calls for generation 0, 1 each for generations 1 and 3, 3 (step + offspring) for 2 and 4
+        if calls["n"] == 2 + 1 + 3 + 1 + 3 + 1:
+            raise KeyboardInterrupt
+        return real(static, params, genomes)
+
+    monkeypatch.setattr(optimize, "evaluate_batch", interrupted_in_generation_5)
+    b = tmp_path / "b"
+    assert optimize.main(load_config("direct", CONT), b)["generation"] == 4
+    monkeypatch.setattr(optimize, "evaluate_batch", real)
+    optimize.main(load_config("direct", CONT + [f"resume={b}"]), tmp_path / "unused")
+    assert (b / "best_genome.json").read_bytes() == (tmp_path / "a" / "best_genome.json").read_bytes()
+    # a warm start is not continued: it already solves the constrained problem
+    assert "with continuation (C3, launch angle released" in capsys.readouterr().out
+    w = optimize.main(load_config("direct", CONT + ["evolution.generations=1",
+                                                    f"init.genome={published_genome_path('direct')}"]), tmp_path / "w")
+    assert "continuation" not in capsys.readouterr().out
+    with np.load(tmp_path / "w" / optimize.CHECKPOINT) as z:
+        assert not bool(z["continuation"])
+    assert w["fitness_screen"] >= 5.5

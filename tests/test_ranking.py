@@ -1,0 +1,59 @@
+"""The GA's ranking value (fitness.ranking_fitness): shaped where the published J is flat, J elsewhere."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sombrero_jax.config import ConfigError, load_config
+from sombrero_jax.fitness import ranking_fitness
+
+T = 25.0
+
+
+def _res(J, stages, t200, hyperbolic):
+    return {"fitness": np.asarray(J, float), "fitness_stages": np.asarray(stages, float),
+            "t_200AU_yr": np.asarray(t200, float), "hyperbolic": np.asarray(hyperbolic, bool)}
+
+
+def _j4(t):
+    return 1.0 - np.tanh(0.5 * (t / T - 1.0))
+
+
+def test_published_ranking_is_J():
+    res = _res([0.0, 2.9, 5.5], [[0] * 5, [1, 1, 0.9, 0, 0], [0.999, 1, 1, 1, 1.5]], [np.inf, np.inf, 24.3],
+               [False, False, True])
+    np.testing.assert_array_equal(ranking_fitness(res, t_target_yr=T, kind="published"), res["fitness"])
+
+
+def test_shaped_ranking_replaces_the_flat_stage_4_and_keeps_the_order_of_on_time_trajectories():
+    t = np.array([196.0, 100.0, 30.0, 24.0, 20.0, np.inf])
+    j1 = np.array([0.999, 0.990, 0.995, 0.998, 0.997, 0.999])
+    pay = np.array([0.0, 0.0, 0.0, 1.2, 1.6, 0.0])  # payload / 1000 kg, only on time
+    j4 = np.where(t <= T, 1.0, np.where(np.isfinite(t), _j4(t), 0.0))
+    stages = np.stack([j1, np.ones(6), np.ones(6), j4, pay], axis=1)
+    J = stages.sum(axis=1)
+    hyper = np.isfinite(t)
+    rank = np.asarray(ranking_fitness(_res(J, stages, t, hyper), t_target_yr=T, time_bonus_kg_per_yr=2.0))
+    # late hyperbolic: t_target / t (the published j4 at 196 yr is ~0.002 and nearly flat)
+    np.testing.assert_allclose(rank[:3], J[:3] - j4[:3] + T / t[:3], rtol=1e-12)
+    assert rank[0] < rank[1] < rank[2]
+    assert _j4(196.0) < 0.003 and T / 196.0 > 0.12
+    # on time: J plus 2 kg of payload per year of margin
+    np.testing.assert_allclose(rank[3:5], J[3:5] + 2.0 * (T - t[3:5]) / 1000.0, rtol=1e-12)
+    assert rank[4] > rank[3] and rank[3] >= 4.0 > rank[2]
+    # bound (never reaches 200 AU): stage 4 stays 0
+    assert rank[5] == pytest.approx(J[5])
+
+
+def test_failed_individuals_rank_zero():
+    res = _res([0.0, 0.0], [[0] * 5, [0] * 5], [np.nan, 24.0], [False, True])
+    np.testing.assert_array_equal(ranking_fitness(res, t_target_yr=T), [0.0, 0.0])
+
+
+def test_ranking_config_is_validated():
+    assert load_config("direct", []).evolution.ranking == "shaped"
+    with pytest.raises(ConfigError, match="evolution.ranking"):
+        load_config("direct", ["evolution.ranking=best"])
+    with pytest.raises(ConfigError, match="evolution.time_bonus_kg_per_yr"):
+        load_config("direct", ["evolution.time_bonus_kg_per_yr=-1"])
