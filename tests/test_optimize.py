@@ -19,7 +19,7 @@ from sombrero_jax.io import read_csv
 
 # one small run shared by the in-process tests and the subprocess (kill / resume) test
 RUN = ["evolution.population_size=16", "evolution.generations=12", "checkpoint_every=2", "seed=3",
-       "evolution.report=false", "initial.c3=0"]
+       "evolution.report=false", "initial.c3=0", "evolution.continuation_fraction=0"]
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +173,8 @@ def test_continuation_releases_then_fixes_the_launch_genes_and_resumes_exactly(t
     assert "with continuation (C3, launch angle released" in capsys.readouterr().out
     w = optimize.main(load_config("direct", CONT + ["evolution.generations=1",
                                                     f"init.genome={published_genome_path('direct')}"]), tmp_path / "w")
-    assert "continuation" not in capsys.readouterr().out
+    log = capsys.readouterr().out
+    assert "with continuation" not in log and "continuation before" not in log
     with np.load(tmp_path / "w" / optimize.CHECKPOINT) as z:
         assert not bool(z["continuation"])
     assert w["fitness_screen"] >= 5.5

@@ -38,3 +38,14 @@ def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
     out = optimize.main(cfg, tmp_path)
     assert out["fitness"] >= 4.0
     assert np.isfinite(out["payload_kg"]) and out["payload_kg"] > 0
+
+
+def test_cold_start_under_the_published_setting_beats_the_published_jga_genome(tmp_path):
+    """The README's JGA cold start under the published setting (C3 = 0, angle = 0, seed 1, default budget,
+    continuation + shaped ranking on) ends feasible above the published genome's 3,110 kg (~4-8 minutes)."""
+    cfg = load_config("jga", ["initial.c3=0", "initial.launch_angle=0", "seed=1", "evolution.progress=false"])
+    out = optimize.main(cfg, tmp_path)
+    genome, _ = load_genome(tmp_path / "best_genome.json")
+    assert genome[0] == 0.0 and genome[1] == 0.0
+    assert out["fitness"] >= 4.0 and out["payload_kg"] > 3110.08
+    assert abs(out["payload_rel_diff_screen"]) < 1e-3  # the ranking tolerance is not fooling it
