@@ -399,10 +399,21 @@ def step(state: GAState, spec: GenomeSpec, hyper: Hyper, fitness_fn: Callable) -
 @partial(jax.jit, static_argnames=("spec", "fitness_fn", "n_generations"))
 def run(state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callable, n_generations: int
         ) -> tuple[GAState, Float[Array, " n_generations"]]:
-    """``n_generations`` generations in one ``lax.scan``; returns (state, best J after each)."""
+    """``n_generations`` generations in one ``lax.scan``; returns (state, best J after each).
+
+    With a continuation in ``schedule``, a generation whose band is narrower than the last one
+    first rebases the population and evaluates all of it (as optimize mode does).
+    """
+
+    def rebased(s, w):
+        r = rebase(s, spec, w)
+        return tell(r, r.population, fitness_fn(r.population))
 
     def body(s, _):
-        s = step(s, spec, hyper_at(schedule, s.generation + 1), fitness_fn)
+        g = s.generation + 1
+        w = release_at(schedule, g)
+        s = jax.lax.cond(w < release_at(schedule, g - 1), rebased, lambda s, w: s, s, w)
+        s = step(s, spec, hyper_at(schedule, g), fitness_fn)
         return s, s.best_fitness
 
     return jax.lax.scan(body, state, None, length=n_generations)
@@ -410,6 +421,6 @@ def run(state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callab
 
 __all__ = [
     "GAState", "GenomeSpec", "Hyper", "Schedule", "ask", "constrain", "crossover", "crossover_weights",
-    "hyper_at", "init", "mutate", "random_genomes", "rebase", "release_at", "release_band", "run", "schedule_of", "spec_of",
-    "step", "tell",
+    "hyper_at", "init", "mutate", "random_genomes", "rebase", "release_at", "release_band", "run", "schedule_of",
+    "spec_of", "step", "tell",
 ]

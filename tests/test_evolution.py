@@ -284,9 +284,10 @@ def test_continuation_band_narrows_in_steps_to_the_fixed_value():
     assert w[0] == 1.0 and w[9] == 1.0 and w[10] == 0.75 and w[30] == 0.25 and w[39] == 0.25
     assert np.all(w[40:] == 0.0) and np.all(np.diff(w) <= 0.0)
     assert float(ev.hyper_at(sch, 25).release) == 0.5
-    # off (the published GA): always 0
-    off = ev.schedule_of(load_config("direct", []).evolution)
-    assert float(ev.release_at(off, 0)) == 0.0 and float(ev.hyper_at(off, 1).release) == 0.0
+    # off (the published GA, or a warm start): always 0
+    for off in (ev.schedule_of(load_config("direct", ["evolution.continuation_fraction=0"]).evolution),
+                ev.schedule_of(cfg.evolution, continuation=False)):
+        assert float(ev.release_at(off, 0)) == 0.0 and float(ev.hyper_at(off, 1).release) == 0.0
 
 
 def test_constrain_keeps_released_genes_in_the_band_and_free_genes_untouched():
@@ -318,3 +319,24 @@ def test_rebase_forgets_fitness_and_best_of_the_wider_band():
     assert np.all(np.asarray(r.population)[:, 0] <= 40.0 * 0.25**2)
     np.testing.assert_array_equal(np.asarray(r.population)[:, 1:], np.asarray(s.population)[:, 1:])
     assert int(r.generation) == int(s.generation)
+
+
+def test_scan_run_with_continuation_equals_the_host_loop_and_ends_fixed():
+    spec = ev.GenomeSpec(LAYOUT, fixed=(True, True, False), fixed_value=(0.0, 0.0, 0.0))
+    f = jnp.float64
+    sch = ev.Schedule(ev.Hyper(f(0.1), f(0.1), jnp.asarray(True)), ev.Hyper(f(0.05), f(0.05), jnp.asarray(True)),
+                      jnp.int32(6), release_until=jnp.int32(6), release_steps=jnp.int32(3))
+    s0 = ev.init(jax.random.PRNGKey(9), spec, 32, release=ev.release_at(sch, 0))
+    s0 = ev.tell(s0, s0.population, synthetic_fitness(s0.population))
+    assert np.asarray(s0.population)[:, 0].max() > 10.0  # released: C3 up to 40 km^2/s^2
+    s, best = ev.run(s0, spec, sch, synthetic_fitness, 8)
+    h = s0
+    for _ in range(8):
+        g = int(h.generation) + 1
+        if float(ev.release_at(sch, g)) < float(ev.release_at(sch, g - 1)):
+            h = ev.rebase(h, spec, ev.release_at(sch, g))
+            h = ev.tell(h, h.population, synthetic_fitness(h.population))
+        genomes, h = ev.ask(h, spec, ev.hyper_at(sch, g))
+        h = ev.tell(h, genomes, synthetic_fitness(genomes))
+    _assert_same_state(h, s)
+    assert np.all(np.asarray(s.population)[:, :2] == 0.0) and np.all(np.diff(np.asarray(best)[6:]) >= 0.0)
