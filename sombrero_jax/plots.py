@@ -119,7 +119,7 @@ def plot_history(hist: dict, path: str | Path, *, title: str = "") -> None:
         ax[0].plot([], [], color="0.8", lw=6, label="continuation (launch genes released)")
     ax[0].set_xlabel("generation")
     ax[0].set_ylabel("fitness J")
-    ax[0].legend()
+    ax[0].legend(loc="lower right", fontsize=8)
     ax[1].plot(g, hist["best_payload_kg"], color="tab:green")
     ax[1].set_xlabel("generation")
     ax[1].set_ylabel("payload of the best [kg]")

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from sombrero_jax import evaluate_population
+from sombrero_jax import evaluate_population, load_genome
 from sombrero_jax.io import jsonable
 from sombrero_jax.physics.constants import G0
 from sombrero_jax.reference import CONVERGED
@@ -162,3 +162,19 @@ def test_craft_gradient_is_finite_without_a_power_cap(cfg_direct, published_geno
 
     grad = jax.grad(power_at_half_au)(g)
     assert bool(jnp.all(jnp.isfinite(grad))) and float(jnp.abs(grad[2])) > 0
+
+
+@pytest.mark.parametrize("case, payload", [("direct", 2183.61), ("jga", 3521.93)])
+def test_cold_start_genomes_beat_the_published_ones_under_the_published_setting(case, payload, cfg_direct, cfg_jga):
+    """conf/genomes/cold_*.json (the README's cold-start GA optima): C3 = 0 and angle = 0 in the genome,
+    feasible at the converged tolerance with the payload the README reports, above the published genome's."""
+    from sombrero_jax.config import resolve_genome_path
+
+    cfg = {"direct": cfg_direct, "jga": cfg_jga}[case]
+    g, _ = load_genome(resolve_genome_path(cfg, f"cold_{case}.json"))
+    assert g[0] == 0.0 and g[1] == 0.0
+    r = {k: v[0] for k, v in evaluate_population(cfg, g[None, :]).items()}
+    assert r["fitness"] >= 4.0 and r["t_200AU_yr"] <= 25.0 and 0.25 < r["r_min_AU"] < 0.7
+    assert r["payload_kg"] == pytest.approx(payload, abs=0.05)
+    assert r["payload_kg"] > CONVERGED[case]["payload_kg"]
+    assert r["dv_ep_ms"] == pytest.approx(r["dv_tsiolkovsky_ms"], rel=1e-6)
