@@ -42,7 +42,7 @@ def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
 
 def test_cold_start_under_the_published_setting_beats_the_published_jga_genome(tmp_path):
     """The README's JGA cold start under the published setting (C3 = 0, angle = 0, seed 1, default budget,
-    continuation + shaped ranking on) ends feasible above the published genome's 3,110 kg (~4-8 minutes)."""
+    continuation + shaped ranking on) ends feasible above the published genome's 3,110 kg (~4 minutes)."""
     cfg = load_config("jga", ["initial.c3=0", "initial.launch_angle=0", "seed=1", "evolution.progress=false"])
     out = optimize.main(cfg, tmp_path)
     genome, _ = load_genome(tmp_path / "best_genome.json")
