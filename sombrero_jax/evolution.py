@@ -185,6 +185,11 @@ def release_at(schedule: Schedule, generation) -> Float[Array, ""]:
     return jnp.where(generation < schedule.release_until, w, 0.0).astype(jnp.float64)
 
 
+def narrows_at(schedule: Schedule, generation) -> Bool[Array, ""]:
+    """Whether generation ``generation`` starts a continuation step (its band is narrower than the last)."""
+    return release_at(schedule, generation) < release_at(schedule, generation - 1)
+
+
 def hyper_at(schedule: Schedule, generation) -> Hyper:
     """Operator settings that produce generation ``generation`` (1 = the first offspring)."""
     exploring = generation <= schedule.switch
@@ -411,8 +416,7 @@ def run(state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callab
 
     def body(s, _):
         g = s.generation + 1
-        w = release_at(schedule, g)
-        s = jax.lax.cond(w < release_at(schedule, g - 1), rebased, lambda s, w: s, s, w)
+        s = jax.lax.cond(narrows_at(schedule, g), rebased, lambda s, w: s, s, release_at(schedule, g))
         s = step(s, spec, hyper_at(schedule, g), fitness_fn)
         return s, s.best_fitness
 
@@ -421,6 +425,6 @@ def run(state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callab
 
 __all__ = [
     "GAState", "GenomeSpec", "Hyper", "Schedule", "ask", "constrain", "crossover", "crossover_weights",
-    "hyper_at", "init", "mutate", "random_genomes", "rebase", "release_at", "release_band", "run", "schedule_of",
+    "hyper_at", "init", "mutate", "narrows_at", "random_genomes", "rebase", "release_at", "release_band", "run", "schedule_of",
     "spec_of", "step", "tell",
 ]

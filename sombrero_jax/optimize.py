@@ -38,6 +38,7 @@ HISTORY_COLUMNS = (
 )
 # per individual, besides the ranking value the GA keeps: payload (kg) and the published J
 N_EXTRA = 2
+LAUNCH_GENES = ("C3", "launch angle", "mu_pp")  # genes 0-2
 FEASIBLE_J = 4.0  # J >= 4: all four trajectory stages passed (MODEL.md section 6)
 _CHECKPOINT_VERSION = 2
 
@@ -65,14 +66,16 @@ def save_checkpoint(path: Path, state: ev.GAState, *, best: np.ndarray, history:
     os.replace(tmp, path)
 
 
-def load_checkpoint(path: Path) -> tuple[ev.GAState, np.ndarray, list, float]:
-    """(state, best (payload, J), history rows, elapsed seconds) of a checkpoint written by save_checkpoint."""
+def load_checkpoint(path: Path) -> tuple[ev.GAState, np.ndarray, list, float, bool]:
+    """(state, best (payload, J), history rows, elapsed seconds, continuation on) of a checkpoint
+    written by save_checkpoint."""
     with np.load(path) as z:
         if int(z["version"]) != _CHECKPOINT_VERSION:
             raise ConfigError(f"resume={str(path.parent)!r}: checkpoint version {int(z['version'])} is not "
                               f"{_CHECKPOINT_VERSION}")
         state = ev.GAState(**{f: jnp.asarray(z[f]) for f in ev.GAState._fields})
-        return state, np.array(z["best"]), [list(r) for r in z["history"]], float(z["elapsed_s"])
+        return (state, np.array(z["best"]), [list(r) for r in z["history"]], float(z["elapsed_s"]),
+                bool(z["continuation"]))
 
 
 def _flat(d, prefix=""):
@@ -240,8 +243,7 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
     # continuation (fixed launch genes released, then narrowed back): cold starts only; a warm start
     # already solves the constrained problem. A resumed run keeps what it started with.
     if resuming:
-        with np.load(run_dir / CHECKPOINT) as z:
-            continuation = bool(z["continuation"])
+        state, best, history, elapsed0, continuation = load_checkpoint(run_dir / CHECKPOINT)
     else:
         continuation = any(spec.fixed) and evo.continuation_fraction > 0 and warm is None
     schedule = ev.schedule_of(evo, continuation=continuation)
@@ -293,10 +295,10 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
             print(_progress_line(row, G, eta), flush=True)
         return told, best
 
-    free = [name for name, f in zip(("C3", "launch angle", "mu_pp"), spec.fixed) if not f]
+    free = [name for name, f in zip(LAUNCH_GENES, spec.fixed) if not f]
     start = f"warm start from {warm_path}" if warm is not None else "cold start"
     if continuation:
-        held = ", ".join(nm for nm, f in zip(("C3", "launch angle", "mu_pp"), spec.fixed) if f)
+        held = ", ".join(nm for nm, f in zip(LAUNCH_GENES, spec.fixed) if f)
         start += (f" with continuation ({held} released, back to the configured value by generation "
                   f"{int(schedule.release_until)} in {int(schedule.release_steps)} steps)")
     print(f"optimize {cfg.case}: population {n}, {G} generations ({m} new genomes each), seed {cfg.seed}, "
@@ -304,7 +306,6 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
           f"{', '.join(free) or 'none'}, {'resuming' if resuming else start}; run dir {run_dir}", flush=True)
     gen_time = math.nan
     if resuming:
-        state, best, history, elapsed0 = load_checkpoint(run_dir / CHECKPOINT)
         if state.population.shape != (n, spec.length):
             raise ConfigError(f"resume={str(run_dir)!r}: checkpoint population {state.population.shape} does not "
                               f"match evolution.population_size={n} and the controller layout")
@@ -327,7 +328,7 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
         while int(state.generation) < G:
             t = time.perf_counter()
             g = int(state.generation) + 1
-            if continuation and float(ev.release_at(schedule, g)) < float(ev.release_at(schedule, g - 1)):
+            if continuation and bool(ev.narrows_at(schedule, g)):
                 state, best = continuation_step(state, g)
             offspring, pending = ev.ask(state, spec, ev.hyper_at(schedule, g))
             fit, extra = evaluate(offspring)
