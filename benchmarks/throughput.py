@@ -35,12 +35,13 @@ def benchmark_population(n: int, seed: int = 0, case: str = "direct"):
     import jax
     import numpy as np
 
-    from sombrero_jax import evolution as ev
     from sombrero_jax import load_config, load_genome
-    from sombrero_jax.config import published_genome_path
+    from sombrero_jax.app.adapters import spec_of
+    from sombrero_jax.app.schema import published_genome_path
+    from sombrero_jax.search import ga as ev
 
     cfg = load_config(case)
-    spec = ev.spec_of(cfg)
+    spec = spec_of(cfg)
     key = jax.random.PRNGKey(seed)
     k_rand, k_d, k_j, k_perm = jax.random.split(key, 4)
     n_rand = n - n // 2
@@ -62,10 +63,12 @@ def _worker(args) -> dict:
     import jax
     import numpy as np
 
-    from sombrero_jax import load_config
-    from sombrero_jax.evaluate import _host_devices, evaluate_batch_stats, static_of
-    from sombrero_jax.params import make_params
+    from sombrero_jax import configure_cpu_devices, load_config
+    from sombrero_jax.app.adapters import make_params, static_of
+    from sombrero_jax.model.fitness import FEASIBLE_J
+    from sombrero_jax.solve.batch import evaluate_batch_stats, host_devices
 
+    configure_cpu_devices()  # SOMBRERO_CPU_DEVICES (set from --devices), else one device per core
     n = args.worker
     cfg = load_config(args.case, [f"solver.fast={'false' if args.published_settings else 'true'}"]
                       + ([f"solver.lanes={args.lanes}"] if args.lanes else []))
@@ -77,8 +80,8 @@ def _worker(args) -> dict:
     if args.fast_rhs:  # lever check: the published vmap(diffeqsolve) driver on the fast right-hand side
         from functools import partial
 
-        from sombrero_jax.evaluate import evaluate_one
-        from sombrero_jax.physics.dynamics import rhs_fast
+        from sombrero_jax.solve.diffrax_path import evaluate_one
+        from sombrero_jax.model.dynamics import rhs_fast
 
         one = partial(evaluate_one, static, vector_field=rhs_fast)
         kernel = jax.jit(lambda p, g: (jax.vmap(one, in_axes=(None, 0))(p, g), jax.numpy.zeros(1, "int32")))
@@ -101,7 +104,7 @@ def _worker(args) -> dict:
         jax.block_until_ready(m)
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
-    n_steps = np.asarray(m["n_steps"], dtype=np.float64)
+    n_steps = np.asarray(m.n_steps, dtype=np.float64)
     if args.published_settings or args.fast_rhs:  # a vmapped loop runs as long as its slowest member
         useful = float(n_steps.mean() / max(n_steps.max(), 1.0))
     else:
@@ -110,20 +113,20 @@ def _worker(args) -> dict:
     return dict(
         population_size=n,
         path="vmap + fast RHS" if args.fast_rhs else ("published" if args.published_settings else "fast"),
-        devices=len(_host_devices(static, n)) if static.fast and not args.fast_rhs else 1,
+        devices=len(host_devices(static, n)) if static.fast and not args.fast_rhs else 1,
         rtol=rtol,
         trajectories_per_s=statistics.median(rates),
         trajectories_per_s_min=rates[0],
         trajectories_per_s_max=rates[-1],
         wall_s=statistics.median(walls),
         cpu_s=statistics.median(cpus),
-        mean_accepted=float(np.mean(m["n_accepted"])),
-        mean_rejected=float(np.mean(m["n_rejected"])),
+        mean_accepted=float(np.mean(m.n_accepted)),
+        mean_rejected=float(np.mean(m.n_rejected)),
         useful_fraction=useful,
         compile_s=compile_s,
         peak_rss_gib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
         xla_buffers_gib=None if xla_bytes is None else xla_bytes / 2**30,
-        feasible_fraction=float(np.mean(np.asarray(m["fitness"]) >= 4.0)),
+        feasible_fraction=float(np.mean(np.asarray(m.fitness) >= FEASIBLE_J)),
     )
 
 

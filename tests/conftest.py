@@ -6,8 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sombrero_jax import evaluate_population, load_config, load_genome
-from sombrero_jax.config import published_genome_path
+from sombrero_jax import configure_cpu_devices, evaluate_population, load_config, load_genome
+from sombrero_jax.app.schema import published_genome_path
+
+# as the CLI does: one XLA CPU device per core, before the backend starts
+configure_cpu_devices()
 
 
 @pytest.fixture(scope="session")
@@ -32,7 +35,7 @@ def published_results(cfg_direct, cfg_jga, published_genomes):
     out = {}
     for case, cfg in (("direct", cfg_direct), ("jga", cfg_jga)):
         res = evaluate_population(cfg, published_genomes[case][None, :])
-        out[case] = {k: v[0] for k, v in res.items()}
+        out[case] = {k: v[0] for k, v in res._asdict().items()}
     return out
 
 

@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from sombrero_jax.io import read_csv
-from sombrero_jax.reference import CONVERGED
+from sombrero_jax.app.files import read_csv
+from sombrero_jax.model.reference import CONVERGED
 
 
 def _run(args, cwd):

@@ -12,10 +12,10 @@ import pytest
 from omegaconf import OmegaConf
 
 from sombrero_jax import load_config
-from sombrero_jax.collect import collect, main as collect_main
-from sombrero_jax.config import ConfigError, published_genome_path
-from sombrero_jax.reference import CONVERGED
-from sombrero_jax.sweep import choose_warm_start, find_candidates
+from sombrero_jax.app.collect import collect, main as collect_main
+from sombrero_jax.app.schema import ConfigError, published_genome_path
+from sombrero_jax.model.reference import CONVERGED
+from sombrero_jax.app.sweep import choose_warm_start, find_candidates
 
 REF = CONVERGED["direct"]
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from sombrero_jax import ConfigError, GenomeError, Layout, load_config, load_genome
-from sombrero_jax.config import published_genome_path, resolve_genome_path
-from sombrero_jax.controller import Controller, flatten_controller
-from sombrero_jax.genome import save_genome
+from sombrero_jax.app.schema import published_genome_path, resolve_genome_path
+from sombrero_jax.model.controller import Controller, flatten_controller
+from sombrero_jax.model.genome import save_genome
 
 
 @pytest.mark.parametrize(
@@ -104,7 +104,7 @@ def test_save_genome_roundtrip(tmp_path, published_genomes):
 
 
 def test_genome_launch_genes_are_checked_against_mu_s(cfg_direct, published_genomes):
-    from sombrero_jax.config import validate_launch_genes
+    from sombrero_jax.app.schema import validate_launch_genes
 
     g = published_genomes["direct"].copy()
     validate_launch_genes(cfg_direct, g)
@@ -116,7 +116,7 @@ def test_genome_launch_genes_are_checked_against_mu_s(cfg_direct, published_geno
 
 
 def test_r_min_band_follows_r_som():
-    from sombrero_jax.config import r_min_band
+    from sombrero_jax.app.adapters import band_of as r_min_band
 
     assert r_min_band(load_config("direct")) == (0.25, 0.70)
     assert r_min_band(load_config("direct", ["mission.r_SOM=0.25"])) == pytest.approx((0.2, 0.70))
@@ -127,8 +127,138 @@ def test_r_min_band_follows_r_som():
 
 
 def test_r_min_tol_holds_the_window_around_r_som():
-    from sombrero_jax.config import r_min_band
+    from sombrero_jax.app.adapters import band_of as r_min_band
 
     assert r_min_band(load_config("direct", ["mission.r_SOM=0.5", "mission.r_min_tol_AU=0.02"])) == pytest.approx((0.48, 0.52))
     with pytest.raises(ConfigError, match="mission.r_min_tol_AU"):
         load_config("direct", ["mission.r_min_tol_AU=0.2"])
+
+
+# --- the schema declares each field's allowed values once (app/schema.py) ----------------------
+
+
+def _numeric_fields():
+    """(path, dataclasses.Field) of every int / float / list[float] field of the schema (bool excluded)."""
+    import dataclasses
+    import typing
+
+    from sombrero_jax.app.schema import Config
+
+    def walk(cls, prefix):
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            hint = hints[f.name]
+            if dataclasses.is_dataclass(hint):
+                yield from walk(hint, f"{prefix}{f.name}.")
+                continue
+            args = set(typing.get_args(hint)) - {type(None)}
+            if hint in (int, float) or args & {int, float}:
+                yield f"{prefix}{f.name}", f
+
+    return list(walk(Config, ""))
+
+
+def test_every_numeric_field_declares_its_range_or_is_explicitly_unbounded():
+    from sombrero_jax.app.schema import CHECK, Choice, Unbounded
+
+    fields = _numeric_fields()
+    assert {"seed", "solver.lanes", "initial.mu_pp", "sensitivity.thresholds_kg"} <= set(dict(fields))
+    undeclared = [p for p, f in fields if CHECK not in f.metadata]
+    assert not undeclared, f"numeric fields without a declared range (bounded / integer / unbounded): {undeclared}"
+    assert not [p for p, f in fields if isinstance(f.metadata[CHECK], Choice)]
+    assert [p for p, f in fields if isinstance(f.metadata[CHECK], Unbounded)] == ["seed"]
+
+
+def _edges(d):
+    """(values just outside, values just inside) the constant bounds of a declaration; None if it refers to fields."""
+    from sombrero_jax.app.schema import Integer, Range
+
+    s = d.spec
+    if isinstance(s, Integer):
+        outside = [s.min - 1] + ([s.max + 1] if s.max is not None else []) + ([s.min + 1] if s.even else [])
+        return outside, [s.min] + ([s.max] if s.max is not None else [])
+    if not isinstance(s, Range) or s.refs():
+        return None
+    lo, hi = float(s.lo), float(s.hi)
+    eps_lo, eps_hi = 1e-9 * max(1.0, abs(lo)), 1e-9 * max(1.0, abs(hi))
+    outside = [lo - eps_lo if s.lo_incl else lo]
+    # just inside only at the lower edge: near hi, the ranges of fields that refer to this one may bind
+    inside = [lo if s.lo_incl else lo + eps_lo]
+    if math.isfinite(hi):
+        outside.append(hi + eps_hi if s.hi_incl else hi)
+    return outside, inside
+
+
+def _with(cfg, path, value):
+    import copy
+
+    from omegaconf import OmegaConf
+
+    out = copy.deepcopy(cfg)
+    OmegaConf.update(out, path, [value] if path == "sensitivity.thresholds_kg" else value, merge=False)
+    return out
+
+
+def test_declared_constant_ranges_are_enforced_at_their_edges(cfg_direct):
+    from sombrero_jax.app.schema import FIELDS, validate
+
+    checked = 0
+    for path, d in FIELDS.items():
+        edges = _edges(d)
+        if edges is None or d.value is not None:
+            continue
+        outside, inside = edges
+        shown = f"{path}[0]" if d.each else path
+        for v in outside:
+            with pytest.raises(ConfigError) as exc:
+                validate(_with(cfg_direct, path, v))
+            assert str(exc.value).startswith(f"{shown}=") and " is invalid: allowed " in str(exc.value), path
+        for v in inside:
+            validate(_with(cfg_direct, path, v))
+        checked += 1
+    assert checked > 60
+
+
+@pytest.mark.parametrize("path, outside, inside", [
+    ("mission.r_SOM", 0.15, 0.15 + 1e-9),  # > mission.r_sundive_AU
+    ("mission.r_target_AU", 5.2, 5.2 + 1e-9),  # > mission.r_jupiter_AU
+    ("initial.mu_pp", 0.7, 0.7 - 1e-9),  # < 1 - spacecraft.mu_s
+    ("mission.r_min_tol_AU", 0.3 - 0.15, 0.3 - 0.15 - 1e-9),  # < r_SOM - r_sundive_AU
+    ("mission.r_min_lo_AU", 0.3, 0.3 - 1e-9),  # the effective band: < r_SOM
+    ("mission.r_min_hi_AU", 0.3, 0.3 + 1e-9),  # > r_SOM
+    ("sensitivity.alpha_max", 50.0, 50.0 + 1e-9),  # > sensitivity.alpha_min
+    ("sensitivity.mu_s_max", 0.15, 0.15 + 1e-9),  # > sensitivity.mu_s_min
+    ("evolution.ranking", "best", "published"),
+    ("refine.optimizer", "sgd", "adam"),
+    ("sensitivity.reference", "table", "paper"),
+    ("mode", "plot", "simulate"),
+])
+def test_declared_field_references_and_choices_are_enforced(cfg_direct, path, outside, inside):
+    from sombrero_jax.app.schema import validate
+
+    with pytest.raises(ConfigError, match=rf"^{path.replace('.', '[.]')}={outside!r} is invalid: allowed "):
+        validate(_with(cfg_direct, path, outside))
+    validate(_with(cfg_direct, path, inside))
+
+
+def test_launch_genes_use_the_initial_fields_ranges(cfg_direct, published_genomes):
+    from sombrero_jax.app.schema import validate_launch_genes
+
+    g = published_genomes["direct"].copy()
+    g[0] = 400.0
+    with pytest.raises(ConfigError, match=r"gene 0 \(C3, km\^2/s\^2\)=400.0 is invalid: allowed \[0.0, 400.0\)"):
+        validate_launch_genes(cfg_direct, g)
+    g[0], g[1] = 0.0, -math.pi
+    validate_launch_genes(cfg_direct, g)
+    g[1] = 3.5
+    with pytest.raises(ConfigError, match=r"gene 1 \(launch angle, rad\)=3.5"):
+        validate_launch_genes(cfg_direct, g)
+
+
+def test_schema_default_mode_is_the_config_yaml_default():
+    from omegaconf import OmegaConf
+
+    from sombrero_jax.app.schema import CONF_DIR, MODES, Config
+
+    assert Config().mode == OmegaConf.load(CONF_DIR / "config.yaml").mode == "optimize"
+    assert Config().mode in MODES and load_config("direct").mode == Config().mode

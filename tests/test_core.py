@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from sombrero_jax import evaluate_population, load_genome
-from sombrero_jax.io import jsonable
-from sombrero_jax.physics.constants import G0
-from sombrero_jax.reference import CONVERGED
+from sombrero_jax.app.files import jsonable
+from sombrero_jax.model.constants import G0
+from sombrero_jax.model.reference import CONVERGED
 
 
 @pytest.mark.parametrize("case", ["direct", "jga"])
@@ -73,7 +73,7 @@ def test_mass_budget_closes(published_results, case):
 
 def test_payload_converged_in_tolerance(cfg_direct, published_genomes, published_results):
     """Halving the tolerance exponent again changes the payload by far less than 0.1 %."""
-    tight = evaluate_population(cfg_direct, published_genomes["direct"][None], rtol=1e-11, atol=1e-11)
+    tight = evaluate_population(cfg_direct, published_genomes["direct"][None], rtol=1e-11, atol=1e-11)._asdict()
     assert tight["payload_kg"][0] == pytest.approx(published_results["direct"]["payload_kg"], rel=2e-5)
     assert tight["n_accepted"][0] > published_results["direct"]["n_accepted"]
 
@@ -103,11 +103,11 @@ def mixed_batch(cfg_direct, published_genomes):
 
 @pytest.fixture(scope="module")
 def mixed_results(cfg_direct, mixed_batch):
-    return evaluate_population(cfg_direct, mixed_batch, rtol=1e-8, atol=1e-8)
+    return evaluate_population(cfg_direct, mixed_batch, rtol=1e-8, atol=1e-8)._asdict()
 
 
 def test_batched_equals_unbatched(cfg_direct, mixed_batch, mixed_results):
-    alone = evaluate_population(cfg_direct, mixed_batch[[17, 200]], rtol=1e-8, atol=1e-8)
+    alone = evaluate_population(cfg_direct, mixed_batch[[17, 200]], rtol=1e-8, atol=1e-8)._asdict()
     for key in ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness", "dv_ep_ms", "max_thrust_N"):
         np.testing.assert_allclose(mixed_results[key][[17, 200]], alone[key], rtol=1e-9, err_msg=key)
     assert mixed_results["fitness"][17] == pytest.approx(5.5506, abs=0.01)
@@ -141,7 +141,7 @@ def test_fixed_initial_conditions_override_genome(published_genomes):
     g = published_genomes["direct"].copy()
     g[2] = 0.4  # would be a very different craft
     cfg = load_config("direct", ["initial.mu_pp=0.5604", "initial.c3=0", "initial.launch_angle=0"])
-    r = evaluate_population(cfg, g[None])
+    r = evaluate_population(cfg, g[None])._asdict()
     assert r["payload_kg"][0] == pytest.approx(1551.3, rel=3e-3)
     assert r["mu_pp"][0] == 0.5604
 
@@ -151,8 +151,8 @@ def test_craft_gradient_is_finite_without_a_power_cap(cfg_direct, published_geno
     import jax
     import jax.numpy as jnp
 
-    from sombrero_jax.params import make_params
-    from sombrero_jax.physics.dynamics import make_craft
+    from sombrero_jax.app.adapters import make_params
+    from sombrero_jax.model.dynamics import make_craft
 
     params = make_params(cfg_direct)
     g = jnp.asarray(published_genomes["direct"])
@@ -168,12 +168,12 @@ def test_craft_gradient_is_finite_without_a_power_cap(cfg_direct, published_geno
 def test_cold_start_genomes_beat_the_published_ones_under_the_published_setting(case, payload, cfg_direct, cfg_jga):
     """conf/genomes/cold_*.json (the README's cold-start GA optima): C3 = 0 and angle = 0 in the genome,
     feasible at the converged tolerance with the payload the README reports, above the published genome's."""
-    from sombrero_jax.config import resolve_genome_path
+    from sombrero_jax.app.schema import resolve_genome_path
 
     cfg = {"direct": cfg_direct, "jga": cfg_jga}[case]
     g, _ = load_genome(resolve_genome_path(cfg, f"cold_{case}.json"))
     assert g[0] == 0.0 and g[1] == 0.0
-    r = {k: v[0] for k, v in evaluate_population(cfg, g[None, :]).items()}
+    r = {k: v[0] for k, v in evaluate_population(cfg, g[None, :])._asdict().items()}
     assert r["fitness"] >= 4.0 and r["t_200AU_yr"] <= 25.0 and 0.25 < r["r_min_AU"] < 0.7
     assert r["payload_kg"] == pytest.approx(payload, abs=0.05)
     assert r["payload_kg"] > CONVERGED[case]["payload_kg"]

@@ -1,4 +1,4 @@
-"""The GA operators and strategy of sombrero_jax.evolution (pure functions; synthetic fitness, no ODE)."""
+"""The GA operators and strategy of sombrero_jax.search.ga (pure functions; synthetic fitness, no ODE)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from sombrero_jax import evolution as ev
-from sombrero_jax.config import load_config
-from sombrero_jax.genome import N_INITIAL, Layout
+from sombrero_jax.search import ga as ev
+from sombrero_jax.app.schema import load_config
+from sombrero_jax.model.genome import N_INITIAL, Layout
+from sombrero_jax.app.adapters import spec_of, schedule_of
 
 LAYOUT = Layout()
 SPEC = ev.GenomeSpec(LAYOUT)
@@ -45,7 +46,7 @@ def _node_rows():
 
 def test_spec_of_config_fixes_initial_conditions():
     cfg = load_config("direct", ["initial.c3=0", "initial.launch_angle=0", "spacecraft.mu_s=0.35"])
-    spec = ev.spec_of(cfg)
+    spec = spec_of(cfg)
     assert spec.fixed == (True, True, False) and spec.fixed_value[:2] == (0.0, 0.0)
     assert spec.mu_pp_max == pytest.approx(0.65)
     g = np.asarray(ev.random_genomes(jax.random.PRNGKey(0), spec, 500))
@@ -267,7 +268,7 @@ def test_schedule_switches_from_exploration_to_exploitation():
     sch = _schedule(p_m=0.1, sigma_m=0.2, switch=4)
     assert float(ev.hyper_at(sch, 4).sigma_m) == 0.2 and float(ev.hyper_at(sch, 5).sigma_m) == 0.05
     cfg = load_config("direct", ["evolution.generations=10", "evolution.explore_fraction=0.3"])
-    sch = ev.schedule_of(cfg.evolution)
+    sch = schedule_of(cfg.evolution)
     assert int(sch.switch) == 3
     assert float(ev.hyper_at(sch, 3).p_m) == cfg.evolution.p_m
     assert float(ev.hyper_at(sch, 4).p_m) == cfg.evolution.exploit_p_m
@@ -279,14 +280,14 @@ def test_schedule_switches_from_exploration_to_exploitation():
 def test_continuation_band_narrows_in_steps_to_the_fixed_value():
     cfg = load_config("direct", ["evolution.generations=100", "evolution.continuation_fraction=0.4",
                                  "evolution.continuation_steps=4", "initial.c3=0", "initial.launch_angle=0"])
-    sch = ev.schedule_of(cfg.evolution)
+    sch = schedule_of(cfg.evolution)
     w = np.array([float(ev.release_at(sch, g)) for g in range(101)])
     assert w[0] == 1.0 and w[9] == 1.0 and w[10] == 0.75 and w[30] == 0.25 and w[39] == 0.25
     assert np.all(w[40:] == 0.0) and np.all(np.diff(w) <= 0.0)
     assert float(ev.hyper_at(sch, 25).release) == 0.5
     # off (the published GA, or a warm start): always 0
-    for off in (ev.schedule_of(load_config("direct", ["evolution.continuation_fraction=0"]).evolution),
-                ev.schedule_of(cfg.evolution, continuation=False)):
+    for off in (schedule_of(load_config("direct", ["evolution.continuation_fraction=0"]).evolution),
+                schedule_of(cfg.evolution, continuation=False)):
         assert float(ev.release_at(off, 0)) == 0.0 and float(ev.hyper_at(off, 1).release) == 0.0
 
 

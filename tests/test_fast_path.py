@@ -20,15 +20,16 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from sombrero_jax import evolution as ev
+from sombrero_jax.search import ga as ev
 from sombrero_jax import load_config
-from sombrero_jax.config import ConfigError
-from sombrero_jax.controller import Controller
-from sombrero_jax.evaluate import evaluate_batch, static_of
-from sombrero_jax.params import make_params
-from sombrero_jax.physics import fastmath
-from sombrero_jax.physics.dynamics import make_craft, rhs, rhs_fast
-from sombrero_jax.reference import CONVERGED
+from sombrero_jax.app.schema import ConfigError
+from sombrero_jax.model.controller import Controller
+from sombrero_jax.solve.batch import evaluate_batch
+from sombrero_jax.app.adapters import make_params
+from sombrero_jax.model import fastmath
+from sombrero_jax.model.dynamics import make_craft, rhs, rhs_fast
+from sombrero_jax.model.reference import CONVERGED
+from sombrero_jax.app.adapters import spec_of, static_of
 
 ROOT = Path(__file__).resolve().parents[1]
 SCREEN = 1e-7  # evolution.screen_rtol default
@@ -46,7 +47,7 @@ def _scipy_baseline():
 @pytest.fixture(scope="module")
 def batch(cfg_direct, published_genomes):
     """The published genomes, seeded exploration mutants of both, an unpowered, a NaN genome, a sun diver."""
-    spec = ev.spec_of(cfg_direct)
+    spec = spec_of(cfg_direct)
     key = jax.random.PRNGKey(2024)
     base = np.stack([published_genomes["direct"], published_genomes["jga"]] * (N_MUTANTS // 2))
     mutants = np.asarray(ev.mutate(key, spec, jnp.asarray(base), 0.1, 0.1))
@@ -69,7 +70,7 @@ def both_paths(cfg_direct, cfg_jga, batch):
     for case, cfg in (("direct", cfg_direct), ("jga", cfg_jga)):
         p = make_params(cfg, rtol=SCREEN, atol=SCREEN)
         g = jnp.asarray(batch)
-        out[case] = tuple({k: np.asarray(v) for k, v in evaluate_batch(s, p, g).items()} for s in (static, slow))
+        out[case] = tuple({k: np.asarray(v) for k, v in evaluate_batch(s, p, g)._asdict().items()} for s in (static, slow))
     return out
 
 
@@ -116,7 +117,7 @@ def test_small_pool_refills_and_compacts(cfg_direct, batch, both_paths):
     """8 lanes for 11 genomes per device: lanes are refilled and the tail is compacted to 2."""
     static = dataclasses.replace(static_of(cfg_direct), lanes=8)
     p = make_params(cfg_direct, rtol=SCREEN, atol=SCREEN)
-    res = {k: np.asarray(v) for k, v in evaluate_batch(static, p, jnp.asarray(batch)).items()}
+    res = {k: np.asarray(v) for k, v in evaluate_batch(static, p, jnp.asarray(batch))._asdict().items()}
     ref = both_paths["direct"][0]
     for key in ("payload_kg", "fitness", "t_200AU_yr", "r_min_AU", "n_steps"):
         np.testing.assert_allclose(res[key], ref[key], rtol=1e-12, err_msg=key)
@@ -163,7 +164,9 @@ def test_solver_config_is_validated():
     assert not static_of(load_config("direct", ["solver.fast=false"])).fast
 
 
-def test_bad_device_count_is_named():
-    res = subprocess.run([sys.executable, "-c", "import sombrero_jax"], capture_output=True, text=True,
+def test_bad_device_count_is_named(tmp_path):
+    """The CLI sets the device count (importing the package does not) and names a bad one."""
+    res = subprocess.run([sys.executable, "-m", "sombrero_jax.run", "+case=direct", "mode=simulate",
+                          f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,
                          env={"SOMBRERO_CPU_DEVICES": "two", "PATH": ""}, cwd=ROOT)
     assert res.returncode != 0 and "SOMBRERO_CPU_DEVICES" in res.stderr

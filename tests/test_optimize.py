@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -13,9 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sombrero_jax import evaluate_population, evolution, load_config, load_genome, optimize
-from sombrero_jax.config import ConfigError, published_genome_path
-from sombrero_jax.io import read_csv
+from sombrero_jax import evaluate_population, load_config, load_genome
+from sombrero_jax.app.modes import optimize
+from sombrero_jax.app.schema import ConfigError, published_genome_path
+from sombrero_jax.app.files import read_csv
+from sombrero_jax.app.adapters import spec_of
+from sombrero_jax.solve.batch import evaluate_batch
 
 # one small run shared by the in-process tests and the subprocess (kill / resume) test
 RUN = ["evolution.population_size=16", "evolution.generations=12", "checkpoint_every=2", "seed=3",
@@ -42,7 +46,7 @@ def test_small_run_writes_outputs_and_never_loses_the_best(small_run, cfg_direct
     np.testing.assert_array_equal(hist["generation"], np.arange(13))
     assert np.all(np.diff(hist["best_rank"]) >= 0.0)  # elitism (on what the GA ranks by) with the real evaluator
     assert np.all(hist["mean_rank"] <= hist["best_rank"])
-    genome, meta = load_genome(run_dir / "best_genome.json", evolution.spec_of(cfg_direct).layout)
+    genome, meta = load_genome(run_dir / "best_genome.json", spec_of(cfg_direct).layout)
     assert meta["fitness_screen"] == out["fitness_screen"] == pytest.approx(hist["best_J"][-1], rel=1e-9)
     assert meta["ranking"] == "shaped" and meta["rank_screen"] == pytest.approx(hist["best_rank"][-1], rel=1e-12)
     assert genome[0] == 0.0 and meta["fixed_initial_conditions"]["C3_km2_s2"] == 0.0  # the C3 used
@@ -50,28 +54,31 @@ def test_small_run_writes_outputs_and_never_loses_the_best(small_run, cfg_direct
     # the reported fitness is the genome's: re-evaluate it at the screening tolerance
     cfg = load_config("direct", ["initial.c3=0", "mission.t_target_yr=24.99"])  # ranked with a 0.01 yr margin
     again = evaluate_population(cfg, genome[None, :], rtol=cfg.evolution.screen_rtol, atol=cfg.evolution.screen_atol)
-    assert again["fitness"][0] == pytest.approx(meta["fitness_screen"], rel=1e-12, abs=1e-300)
+    assert again.fitness[0] == pytest.approx(meta["fitness_screen"], rel=1e-12, abs=1e-300)
 
 
-def test_ctrl_c_writes_checkpoint_and_outputs_then_resume_matches(small_run, tmp_path, monkeypatch):
-    run_dir_a, _ = small_run
+def _interrupted_at_call(n: int):
+    """The real evaluator, except that its n-th call raises KeyboardInterrupt (a Ctrl-C)."""
     calls = {"n": 0}
-    real = optimize.evaluate_batch
 
-    def interrupted_at_generation_5(static, params, genomes):
+    def evaluate(static, params, genomes):
         calls["n"] += 1
-        if calls["n"] == 2 + 5:  # two calls for the initial population, then one per generation
+        if calls["n"] == n:
             raise KeyboardInterrupt
-        return real(static, params, genomes)
+        return evaluate_batch(static, params, genomes)
 
-    monkeypatch.setattr(optimize, "evaluate_batch", interrupted_at_generation_5)
-    out = optimize.main(load_config("direct", RUN), tmp_path)
+    return evaluate
+
+
+def test_ctrl_c_writes_checkpoint_and_outputs_then_resume_matches(small_run, tmp_path):
+    run_dir_a, _ = small_run
+    # two calls for the initial population, then one per generation: interrupted in generation 5
+    out = optimize.main(load_config("direct", RUN), tmp_path, evaluate=_interrupted_at_call(2 + 5))
     assert out["interrupted"] and out["generation"] == 4
     assert _checkpoint_generation(tmp_path) == 4
     meta = json.loads((tmp_path / "best_genome.json").read_text())
     assert meta["interrupted"] is True and meta["generation"] == 4
     assert len(read_csv(tmp_path / "history.csv")["generation"]) == 5
-    monkeypatch.setattr(optimize, "evaluate_batch", real)
     out = optimize.main(load_config("direct", RUN + [f"resume={tmp_path}"]), tmp_path / "unused")
     assert not out["interrupted"] and out["generation"] == 12
     assert (tmp_path / "best_genome.json").read_bytes() == (run_dir_a / "best_genome.json").read_bytes()
@@ -130,12 +137,49 @@ def test_bad_resume_and_init_paths_fail_before_compiling(tmp_path):
         optimize.main(load_config("direct", ["init.genome=no_such_genome.json"]), tmp_path)
 
 
+def _never(static, params, genomes):
+    raise AssertionError("evaluated (compiled) although the checkpoint should have been refused")
+
+
+def test_old_or_foreign_checkpoint_is_refused_before_compiling(small_run, tmp_path):
+    """resume= of a version-1 checkpoint (best_payload instead of best, no continuation), of one that
+    lacks a field, and of files that are no .npz: a ConfigError naming resume= and what is wrong."""
+    run_dir_a, _ = small_run
+    with np.load(run_dir_a / optimize.CHECKPOINT) as z:
+        current = {k: z[k] for k in z.files}
+    v1 = {k: v for k, v in current.items() if k not in ("best", "continuation")}
+    v1.update(best_payload=current["best"][0], version=np.int64(1))
+    no_continuation = {k: v for k, v in current.items() if k != "continuation"}
+    ckpt = (run_dir_a / optimize.CHECKPOINT).read_bytes()
+
+    def npy(p):
+        with open(p, "wb") as fh:
+            np.save(fh, np.zeros(3))
+
+    cases = {
+        "v1": (lambda p: np.savez(p, **v1), "checkpoint format version 1; this sombrero_jax reads version 2"),
+        "lacks": (lambda p: np.savez(p, **no_continuation), "(version 2) lacks continuation: a damaged or foreign"),
+        "foreign": (lambda p: np.savez(p, x=np.zeros(3)), "not an optimize checkpoint (no version field; it holds x)"),
+        "text": (lambda p: p.write_text("not a checkpoint\n"), "not an optimize checkpoint (not a readable .npz"),
+        "truncated": (lambda p: p.write_bytes(ckpt[:200]), "not an optimize checkpoint (not a readable .npz"),
+        "npy": (npy, "not an optimize checkpoint (a single array, not an .npz archive)"),
+    }
+    for name, (write, message) in cases.items():
+        d = tmp_path / name
+        d.mkdir()
+        (d / optimize.CONFIG_FILE).write_bytes((run_dir_a / optimize.CONFIG_FILE).read_bytes())
+        write(d / optimize.CHECKPOINT)
+        where = re.escape(f"resume={str(d)!r}: checkpoint.npz")
+        with pytest.raises(ConfigError, match=f"^{where} .*{re.escape(message)}"):
+            optimize.main(load_config("direct", [f"resume={d}"]), tmp_path / "unused", evaluate=_never)
+
+
 CONT = ["evolution.population_size=16", "evolution.generations=12", "checkpoint_every=3", "seed=5",
         "evolution.report=false", "initial.c3=0", "initial.launch_angle=0", "evolution.continuation_fraction=0.5",
         "evolution.continuation_steps=3"]
 
 
-def test_continuation_releases_then_fixes_the_launch_genes_and_resumes_exactly(tmp_path, monkeypatch, capsys):
+def test_continuation_releases_then_fixes_the_launch_genes_and_resumes_exactly(tmp_path, capsys):
     """Continuation (fixed C3 / angle released, narrowed back by generation 6 in 3 steps): the final best genome
     has exactly the configured C3 = 0 and angle = 0, the best is reset at each step and never lost after the
     last one, and a run interrupted between two steps resumes to bitwise the same result."""
@@ -151,22 +195,12 @@ def test_continuation_releases_then_fixes_the_launch_genes_and_resumes_exactly(t
         assert bool(z["continuation"]) and np.all(z["population"][:, :2] == 0.0)
     cfg = load_config("direct", ["initial.c3=0", "initial.launch_angle=0", "mission.t_target_yr=24.99"])
     again = evaluate_population(cfg, genome[None, :], rtol=cfg.evolution.screen_rtol, atol=cfg.evolution.screen_atol)
-    assert again["fitness"][0] == pytest.approx(out["fitness_screen"], rel=1e-12, abs=1e-300)
+    assert again.fitness[0] == pytest.approx(out["fitness_screen"], rel=1e-12, abs=1e-300)
 
-    calls = {"n": 0}
-    real = optimize.evaluate_batch
-
-    def interrupted_in_generation_5(static, params, genomes):
-        calls["n"] += 1
-        # 2 calls for generation 0, 1 each for generations 1 and 3, 3 (step + offspring) for 2 and 4
-        if calls["n"] == 2 + 1 + 3 + 1 + 3 + 1:
-            raise KeyboardInterrupt
-        return real(static, params, genomes)
-
-    monkeypatch.setattr(optimize, "evaluate_batch", interrupted_in_generation_5)
+    # 2 calls for generation 0, 1 each for generations 1 and 3, 3 (step + offspring) for 2 and 4
     b = tmp_path / "b"
-    assert optimize.main(load_config("direct", CONT), b)["generation"] == 4
-    monkeypatch.setattr(optimize, "evaluate_batch", real)
+    stop = _interrupted_at_call(2 + 1 + 3 + 1 + 3 + 1)
+    assert optimize.main(load_config("direct", CONT), b, evaluate=stop)["generation"] == 4
     optimize.main(load_config("direct", CONT + [f"resume={b}"]), tmp_path / "unused")
     assert (b / "best_genome.json").read_bytes() == (tmp_path / "a" / "best_genome.json").read_bytes()
     # a warm start is not continued: it already solves the constrained problem

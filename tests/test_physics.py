@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from sombrero_jax.physics.coast import hyperbolic_time_to_radius, specific_energy
-from sombrero_jax.physics.constants import AU, GM_JUPITER, GM_SUN, R_JUPITER, V_JUPITER, YEAR
-from sombrero_jax.physics.flyby import jupiter_flyby
-from sombrero_jax.physics.launch import launch_mass
+from sombrero_jax.model.coast import hyperbolic_time_to_radius, specific_energy
+from sombrero_jax.model.constants import AU, GM_JUPITER, GM_SUN, R_JUPITER, V_JUPITER, YEAR
+from sombrero_jax.model.flyby import jupiter_flyby
+from sombrero_jax.model.launch import launch_mass
 
 
 def _two_body_time_to(pos, vel, r_target):

@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
-from sombrero_jax.config import ConfigError, load_config
-from sombrero_jax.fitness import ranking_fitness
+from sombrero_jax.app.schema import ConfigError, load_config
+from sombrero_jax.search.ranking import ranking_fitness
 
 T = 25.0
 
 
 def _res(J, stages, t200, hyperbolic):
-    return {"fitness": np.asarray(J, float), "fitness_stages": np.asarray(stages, float),
-            "t_200AU_yr": np.asarray(t200, float), "hyperbolic": np.asarray(hyperbolic, bool)}
+    return SimpleNamespace(fitness=np.asarray(J, float), fitness_stages=np.asarray(stages, float),
+                           t_200AU_yr=np.asarray(t200, float), hyperbolic=np.asarray(hyperbolic, bool))
 
 
 def _j4(t):
@@ -23,7 +25,7 @@ def _j4(t):
 def test_published_ranking_is_J():
     res = _res([0.0, 2.9, 5.5], [[0] * 5, [1, 1, 0.9, 0, 0], [0.999, 1, 1, 1, 1.5]], [np.inf, np.inf, 24.3],
                [False, False, True])
-    np.testing.assert_array_equal(ranking_fitness(res, t_target_yr=T, kind="published"), res["fitness"])
+    np.testing.assert_array_equal(ranking_fitness(res, t_target_yr=T, kind="published"), res.fitness)
 
 
 def test_shaped_ranking_replaces_the_flat_stage_4_and_keeps_the_order_of_on_time_trajectories():

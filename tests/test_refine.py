@@ -9,19 +9,24 @@ import numpy as np
 import pytest
 
 from sombrero_jax import ConfigError, evaluate_population, load_config
-from sombrero_jax.controller import Controller
-from sombrero_jax.evaluate import evaluate_one, static_of
-from sombrero_jax.params import layout_of, make_params
-from sombrero_jax.physics.dynamics import make_craft, rhs
-from sombrero_jax.refine import (
-    SmoothController, Smoothing, Spec, free_genes, penalised_objective, refine_genomes,
-    smooth_vector_field, soft_min_one,
+from sombrero_jax.model.controller import Controller
+from sombrero_jax.model.metrics import Metrics
+from sombrero_jax.solve.diffrax_path import evaluate_one
+from sombrero_jax.app.adapters import layout_of, make_params, refine_problem_of, static_of
+from sombrero_jax.model.dynamics import make_craft, rhs
+from sombrero_jax.search.refine import (
+    SmoothController, Smoothing, Spec, penalised_objective, refine_genomes, smooth_vector_field, soft_min_one,
 )
 
 GRAD_RTOL = 1e-10  # FD noise of the payload ~ tol / h: small enough here for a 2 % check
 FD_STEP = 5e-4
 CHECK_GENES = (2, 40, 130)  # mu_pp and two sensitive network weights
 KEYS = ("payload_kg", "t_200AU_yr", "r_min_AU")
+
+
+def free_genes(cfg):
+    """The free gene indices of the refinement problem of `cfg`, as an array."""
+    return np.asarray(refine_problem_of(cfg)[0].free)
 
 
 def _random_states(rng, n):
@@ -79,21 +84,21 @@ def test_smoothed_field_switches_thrust_at_the_mass_floor(cfg_direct, published_
 
 def test_penalties_vanish_when_feasible_and_grow_outside(cfg_direct, published_results):
     p = make_params(cfg_direct)
-    m = {k: jnp.asarray(v) for k, v in published_results["direct"].items()}
+    m = Metrics(**{k: jnp.asarray(v) for k, v in published_results["direct"].items()})
     spec = Spec(penalty_weight=100.0, t_margin_yr=0.005, r_min_margin_AU=0.001)
     score, parts = penalised_objective(m, p, spec)
     assert float(parts["penalty"]) == 0.0
-    assert float(score) == pytest.approx(float(m["payload_kg"]) / 1000.0)
-    late = dict(m, t_200AU_yr=jnp.asarray(25.1))
-    low = dict(m, r_min_AU=jnp.asarray(0.24))
-    bound = dict(m, t_200AU_yr=jnp.asarray(jnp.inf), speed_end_thrust_ms=m["v_esc_final_ms"] * 0.9,
+    assert float(score) == pytest.approx(float(m.payload_kg) / 1000.0)
+    late = m._replace(t_200AU_yr=jnp.asarray(25.1))
+    low = m._replace(r_min_AU=jnp.asarray(0.24))
+    bound = m._replace(t_200AU_yr=jnp.asarray(jnp.inf), speed_end_thrust_ms=m.v_esc_final_ms * 0.9,
                  hyperbolic=jnp.asarray(False))
     for bad in (late, low, bound):
         s, parts = penalised_objective(bad, p, spec)
         assert np.isfinite(float(s)) and float(parts["penalty"]) > 0.1
     # the fitness objective adds j1, which rewards r_min near r_SOM
     s_fit, _ = penalised_objective(m, p, Spec(objective="fitness"))
-    assert float(s_fit) - float(score) == pytest.approx(float(m["fitness_stages"][0]), rel=1e-6)
+    assert float(s_fit) - float(score) == pytest.approx(float(m.fitness_stages[0]), rel=1e-6)
 
 
 def test_free_genes_follow_the_config(cfg_direct):
@@ -123,7 +128,7 @@ def exact_jacobian(cfg_direct, published_genomes):
 
     def f(g):
         m = evaluate_one(static, params, g, vector_field=vf, adjoint=adjoint)
-        return jnp.stack([m[k] for k in KEYS])
+        return jnp.stack([getattr(m, k) for k in KEYS])
 
     g = jnp.asarray(published_genomes["direct"])
     return np.asarray(jax.jit(jax.jacrev(f))(g))
@@ -139,9 +144,9 @@ def test_gradients_match_central_differences_of_the_exact_model(cfg_direct, publ
     pool = np.concatenate([g0 + FD_STEP * dirs, g0 - FD_STEP * dirs])
     res = evaluate_population(cfg_direct, pool, rtol=GRAD_RTOL, atol=GRAD_RTOL)
     n = len(dirs)
-    assert np.all(res["fitness"] >= 4.0)  # a smooth, feasible neighbourhood
+    assert np.all(res.fitness >= 4.0)  # a smooth, feasible neighbourhood
     for j, k in enumerate(KEYS):
-        fd = (res[k][:n] - res[k][n:]) / (2 * FD_STEP)
+        fd = (getattr(res, k)[:n] - getattr(res, k)[n:]) / (2 * FD_STEP)
         ad = dirs[:, 2:] @ exact_jacobian[j, 2:]  # the C3 column is NaN at C3 = 0 (sqrt)
         scale = np.max(np.abs(fd))
         np.testing.assert_allclose(ad, fd, rtol=0.02, atol=0.01 * scale, err_msg=k)
@@ -154,7 +159,8 @@ def test_refinement_never_returns_a_worse_genome(cfg_direct, published_genomes, 
                                  "refine.learning_rate=1e-4", "refine.rtol=1e-7", "refine.atol=1e-7",
                                  "refine.progress_every=0"])
     g = published_genomes["direct"][None, :]
-    refined, hist = refine_genomes(cfg, g)
+    problem, p_refine, p_final = refine_problem_of(cfg)
+    refined, hist = refine_genomes(problem, g, p_refine, p_final)
     assert refined.shape == g.shape
     assert np.all(refined[:, :2] == g[:, :2])  # C3 and launch angle stay fixed
     fin = hist["final"]

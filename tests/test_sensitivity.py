@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 
 from sombrero_jax import evaluate_population, load_config
-from sombrero_jax.config import ConfigError
-from sombrero_jax.evaluate import evaluate_batch
-from sombrero_jax.io import read_csv
-from sombrero_jax.sensitivity import (
-    PUBLISHED_THRESHOLDS, Reference, alpha_threshold, closed_form_payload, main, paper_reference,
+from sombrero_jax.app.files import read_csv
+from sombrero_jax.app.modes.sensitivity import main
+from sombrero_jax.app.schema import ConfigError, published_genome_path
+from sombrero_jax.search.sensitivity import (
+    PUBLISHED_THRESHOLDS, Reference, alpha_threshold, closed_form_payload, paper_reference,
     reference_from_summary, thresholds,
 )
+from sombrero_jax.solve.batch import evaluate_batch
 
 HAND = Reference(m0_kg=10_000.0, propellant_kg=4_000.0, eps_mass_kg=2_000.0, alpha_EPS=100.0, mu_s=0.30)
 
@@ -82,8 +83,8 @@ def test_closed_form_is_exact_for_a_rescaled_craft(cfg_direct, published_genomes
     n_compiled = evaluate_batch._cache_size()
     res = evaluate_population(cfg, published_genomes["direct"][None, :])
     assert evaluate_batch._cache_size() == n_compiled
-    assert float(res["propellant_kg"][0]) == pytest.approx(ref.propellant_kg, rel=1e-6)
-    assert float(res["payload_kg"][0]) == pytest.approx(float(closed_form_payload(ref, alpha, mu_s)), abs=0.05)
+    assert float(res.propellant_kg[0]) == pytest.approx(ref.propellant_kg, rel=1e-6)
+    assert float(res.payload_kg[0]) == pytest.approx(float(closed_form_payload(ref, alpha, mu_s)), abs=0.05)
 
 
 @pytest.fixture(scope="module")
@@ -119,8 +120,6 @@ def test_sensitivity_mode_writes_map_csv_and_json(sensitivity_run):
 
 
 def test_paper_reference_needs_the_published_genome(tmp_path):
-    from sombrero_jax.config import published_genome_path
-
     other = tmp_path / "best_genome.json"
     other.write_text(published_genome_path("direct").read_text())
     cfg = load_config("direct", ["mode=sensitivity", "sensitivity.reference=paper", f"genome={other}"])

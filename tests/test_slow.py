@@ -7,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from sombrero_jax import evaluate_population, load_config, load_genome, optimize
-from sombrero_jax.config import published_genome_path
+from sombrero_jax import evaluate_population, load_config, load_genome
+from sombrero_jax.app.modes import optimize
+from sombrero_jax.app.schema import published_genome_path
 
 pytestmark = pytest.mark.slow
 
@@ -28,7 +29,7 @@ def test_optimize_with_refinement_stage_never_loses_payload(tmp_path):
     assert refined["feasible"] and refined["payload_kg"] >= ga["payload_kg"] - 1e-6
     g, _ = load_genome(tmp_path / "refined_genome.json")
     again = evaluate_population(cfg, g[None])
-    assert again["payload_kg"][0] == pytest.approx(refined["payload_kg"], rel=1e-9)
+    assert again.payload_kg[0] == pytest.approx(refined["payload_kg"], rel=1e-9)
     assert out["refined"]["payload_kg"] == refined["payload_kg"]
 
 

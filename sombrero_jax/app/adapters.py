@@ -1,0 +1,128 @@
+"""Config -> typed values: the only place where a hydra config becomes library arguments.
+
+Every library function below ``app/`` takes the typed objects built here (the static
+layout, :class:`ModelParams`, a :class:`GenomeSpec`, ...), never the config itself.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..model.genome import Layout
+from ..model.params import ModelParams, r_min_band
+from ..search.ga import GenomeSpec, Hyper, Schedule
+from ..search.refine import (
+    RefineProblem,
+    Smoothing,
+    Spec,
+    free_gene_indices,
+    gene_bounds,
+)
+from ..solve.static import Static
+
+
+def layout_of(cfg) -> Layout:
+    """The controller layout of a config (``controller.*``)."""
+    return Layout(hidden_width=int(cfg.controller.hidden_width), n_hidden_layers=int(cfg.controller.n_hidden_layers))
+
+
+def band_of(cfg) -> tuple[float, float]:
+    """The stage-1 r_min window (AU) of a config (``mission.r_min_*``)."""
+    mi = cfg.mission
+    return r_min_band(float(mi.r_SOM), tol_AU=mi.r_min_tol_AU, lo_AU=mi.r_min_lo_AU, hi_AU=mi.r_min_hi_AU)
+
+
+def make_params(cfg, *, rtol: float | None = None, atol: float | None = None) -> ModelParams:
+    """The traced parameters of a validated config (optionally at other solver tolerances)."""
+    sc, la, mi, cu, ini, so = cfg.spacecraft, cfg.launcher, cfg.mission, cfg.cutoffs, cfg.initial, cfg.solver
+    ic = [ini.c3, ini.launch_angle, ini.mu_pp]
+    band = band_of(cfg)
+
+    def f(x):
+        return jnp.asarray(x, dtype=jnp.float64)
+
+    return ModelParams(
+        m0_max=f(la.m0_max), gamma=f(la.gamma), alpha_EPS=f(sc.alpha_EPS), mu_s=f(sc.mu_s),
+        kappa=f(sc.kappa), isp=f(sc.isp), eta=f(sc.eta),
+        p_cap=f(np.inf if sc.p_cap is None else sc.p_cap),
+        r_SOM=f(mi.r_SOM), t_thrust=f(mi.t_thrust), t_target_yr=f(mi.t_target_yr),
+        r_target_AU=f(mi.r_target_AU), flyby=f(1.0 if mi.flyby else 0.0),
+        r_jupiter_AU=f(mi.r_jupiter_AU), r_sundive_AU=f(mi.r_sundive_AU), flyby_rp_RJ=f(mi.flyby_rp_RJ),
+        r_min_lo_AU=f(band[0]), r_min_hi_AU=f(band[1]),
+        cut_r_AU=f(cu.r_max_AU), cut_m_kg=f(cu.m_min_kg), cut_m_frac=f(cu.m_min_frac),
+        cut_p_frac=f(cu.p_min_frac),
+        ic_fixed=f([0.0 if v is None else 1.0 for v in ic]),
+        ic_value=f([0.0 if v is None else v for v in ic]),
+        rtol=f(so.rtol if rtol is None else rtol), atol=f(so.atol if atol is None else atol),
+    )
+
+
+def static_of(cfg, *, n_save: int | None = None) -> Static:
+    """The static evaluation layout of a config (``controller.*``, ``solver.*``)."""
+    so = cfg.solver
+    return Static(layout_of(cfg), int(n_save or so.n_save), int(so.max_steps), fast=bool(so.fast),
+                  lanes=int(so.lanes), devices=int(so.devices))
+
+
+def spec_of(cfg) -> GenomeSpec:
+    """The chromosome of a validated config: layout, fixed initial conditions, mu_pp bound."""
+    ini = cfg.initial
+    vals = (ini.c3, ini.launch_angle, ini.mu_pp)
+    return GenomeSpec(
+        layout=layout_of(cfg),
+        fixed=tuple(v is not None for v in vals),
+        fixed_value=tuple(0.0 if v is None else float(v) for v in vals),
+        mu_pp_max=1.0 - float(cfg.spacecraft.mu_s),
+    )
+
+
+def schedule_of(evo, *, continuation: bool = True) -> Schedule:
+    """The exploration -> exploitation schedule of an EvolutionConfig, with its continuation
+    (evolution.continuation_fraction) unless ``continuation`` is false."""
+    f = lambda x: jnp.asarray(x, dtype=jnp.float64)  # noqa: E731
+    i = lambda x: jnp.asarray(x, dtype=jnp.int32)  # noqa: E731
+    r = jnp.asarray(bool(evo.reinit_failed))
+    return Schedule(
+        explore=Hyper(f(evo.p_m), f(evo.sigma_m), r, f(0.0)),
+        exploit=Hyper(f(evo.exploit_p_m), f(evo.exploit_sigma_m), r, f(0.0)),
+        switch=i(int(round(evo.explore_fraction * evo.generations))),
+        release_until=i(int(round(evo.continuation_fraction * evo.generations)) if continuation else 0),
+        release_steps=i(max(int(evo.continuation_steps), 1)),
+    )
+
+
+def refine_problem_of(cfg, *, rtol: float | None = None, atol: float | None = None, steps: int | None = None,
+                      n_starts: int | None = None) -> tuple[RefineProblem, ModelParams, ModelParams]:
+    """(refinement problem, params at the refinement's tolerance, params at solver.rtol / solver.atol)
+    of a validated config (``refine.*``); `rtol` / `atol` / `steps` / `n_starts` override the config.
+
+    The r_min band (AU) is the mission's narrowed by refine.r_min_lo_AU / r_min_hi_AU (validate
+    rejects an empty one). The refinement's tolerance: `rtol`, else refine.rtol, else solver.rtol.
+    """
+    rf, ini = cfg.refine, cfg.initial
+    layout = layout_of(cfg)
+    m_lo, m_hi = band_of(cfg)
+    lo = max(m_lo, float(rf.r_min_lo_AU if rf.r_min_lo_AU is not None else -np.inf))
+    hi = min(m_hi, float(rf.r_min_hi_AU if rf.r_min_hi_AU is not None else np.inf))
+    spec = Spec(str(rf.objective), float(rf.penalty_weight), float(rf.t_margin_yr), float(rf.r_min_margin_AU),
+                lo, hi)
+    sm = Smoothing(
+        throttle_width=float(rf.throttle_width), cutoff_width=float(rf.cutoff_width),
+        drop_r_cut=bool(cfg.cutoffs.r_max_AU >= cfg.mission.r_jupiter_AU),
+    )
+    launch = bool(rf.free_launch)
+    free = free_gene_indices(layout, (launch and ini.c3 is None, launch and ini.launch_angle is None,
+                                      bool(rf.free_mu_pp) and ini.mu_pp is None))
+    g_lo, g_hi = gene_bounds(free, float(cfg.spacecraft.mu_s))
+    problem = RefineProblem(
+        static=static_of(cfg), smoothing=sm, spec=spec, free=free, lo=g_lo, hi=g_hi,
+        optimizer=str(rf.optimizer), learning_rate=float(rf.learning_rate),
+        steps=int(rf.steps if steps is None else steps), n_starts=int(rf.n_starts if n_starts is None else n_starts),
+        checkpoints=int(rf.checkpoints), perturb_sigma=float(rf.perturb_sigma), seed=int(cfg.seed),
+        progress_every=int(rf.progress_every),
+    )
+    so = cfg.solver
+    rt = rtol if rtol is not None else (rf.rtol if rf.rtol is not None else so.rtol)
+    at = atol if atol is not None else (rf.atol if rf.atol is not None else so.atol)
+    return problem, make_params(cfg, rtol=float(rt), atol=float(at)), make_params(cfg)

@@ -1,0 +1,59 @@
+"""Hydra entry point: ``python -m sombrero_jax.run +case=direct [mode=simulate|optimize|sensitivity|refine]``."""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from ..model.genome import GenomeError
+from .host import configure_cpu_devices
+from .schema import CASES, CONF_DIR, MODES, ConfigError, register_configs, validate
+
+# mode -> module whose main(cfg, run_dir) runs it (the names are schema.MODES; imported on use so
+# that --help and a config error do not pay for loading the others)
+MODE_DRIVERS = {
+    "simulate": "sombrero_jax.app.modes.simulate",
+    "optimize": "sombrero_jax.app.modes.optimize",
+    "sensitivity": "sombrero_jax.app.modes.sensitivity",
+    "refine": "sombrero_jax.app.modes.refine",
+}
+
+
+def dispatch(cfg: DictConfig, run_dir: Path) -> dict:
+    """Validate the composed config (once, here) and run its mode's driver."""
+    validate(cfg)
+    if cfg.case is None:
+        raise ConfigError(f"case=None is invalid: allowed one of {CASES} (add +case=direct or +case=jga)")
+    return importlib.import_module(MODE_DRIVERS[cfg.mode]).main(cfg, run_dir)
+
+
+register_configs()
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base=None)
+def main(cfg: DictConfig) -> float | None:
+    """The CLI: one hydra job (a run, or one job of a multirun)."""
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    # before JAX starts its CPU backend (SOMBRERO_CPU_DEVICES; default one device per core)
+    configure_cpu_devices()
+    for noisy in ("jax", "matplotlib"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+    try:
+        out = dispatch(cfg, run_dir)
+    except (ConfigError, GenomeError) as exc:
+        print(f"sombrero_jax: error: {exc}", file=sys.stderr, flush=True)
+        sys.exit(2)
+    # hydra sweepers (e.g. optuna) can use the returned objective
+    if isinstance(out, dict) and isinstance(out.get("fitness"), (int, float)):
+        return float(out["fitness"])
+    return None
+
+
+if __name__ == "__main__":
+    main()

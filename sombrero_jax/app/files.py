@@ -1,0 +1,76 @@
+"""Files written into run directories: JSON (non-finite -> null), CSV, all replaced atomically."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+def jsonable(x):
+    """Python scalars / lists for JSON; NaN and inf become None (null): they do not exist."""
+    if isinstance(x, dict):
+        return {k: jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, (np.bool_, bool)):
+        return bool(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def atomic_write(path: str | Path, data: bytes | str) -> None:
+    """Replace ``path`` by ``data`` (str: UTF-8) atomically and durably: the bytes go to ``<name>.tmp``
+    in the same directory, are flushed and fsynced, then renamed over ``path`` (a reader, or a run
+    killed at any moment, sees the old file or the new one, never a partial one)."""
+    p = Path(path)
+    payload = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    tmp = p.with_name(p.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(payload)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, p)
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Text file replaced atomically (see atomic_write)."""
+    atomic_write(path, text)
+
+
+def write_json(path: str | Path, data) -> None:
+    """``data`` as indented JSON (non-finite numbers -> null), replaced atomically."""
+    atomic_write(path, json.dumps(jsonable(data), indent=1))
+
+
+def write_csv(path: str | Path, columns: dict[str, np.ndarray], *, fmt: str = "%.10g") -> None:
+    """Columns of equal length -> CSV with a header row, replaced atomically."""
+    names = list(columns)
+    rows = np.column_stack([np.asarray(columns[n], dtype=np.float64) for n in names])
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(names)
+    for row in rows:
+        w.writerow([fmt % v for v in row])
+    atomic_write(path, buf.getvalue())
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """The columns of a CSV written by write_csv (all values as float64)."""
+    with open(path, newline="") as fh:
+        r = csv.reader(fh)
+        names = next(r)
+        data = np.asarray([[float(v) for v in row] for row in r], dtype=np.float64)
+    data = data.reshape(-1, len(names))
+    return {n: data[:, i] for i, n in enumerate(names)}

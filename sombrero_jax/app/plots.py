@@ -1,0 +1,242 @@
+"""Figures of one trajectory and of an optimisation history (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+
+from ..model.constants import R_JUPITER_ORBIT_AU  # noqa: E402
+
+
+def _coloured_path(ax, x, y, c, norm, cmap="viridis", lw=1.6):
+    pts = np.column_stack([x, y]).reshape(-1, 1, 2)
+    seg = np.concatenate([pts[:-1], pts[1:]], axis=1)
+    lc = LineCollection(seg, cmap=cmap, norm=norm, linewidths=lw)
+    lc.set_array(0.5 * (c[:-1] + c[1:]))
+    ax.add_collection(lc)
+    return lc
+
+
+def _orbits(ax, lim):
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), color="tab:blue", lw=0.8, ls="--", label="Earth orbit (1 AU)")
+    if lim > 4:
+        ax.plot(R_JUPITER_ORBIT_AU * np.cos(th), R_JUPITER_ORBIT_AU * np.sin(th), color="tab:orange",
+                lw=0.8, ls="--", label="Jupiter orbit (5.2 AU)")
+    ax.plot(0, 0, marker="o", color="gold", ms=10 if lim > 2 else 16, mec="darkorange", zorder=5)
+
+
+def plot_trajectory(traj: dict, summary: dict, path: str | Path, *, title: str = "") -> None:
+    """Thrust-phase trajectory coloured by |v|, with a zoomed near-Sun panel."""
+    x, y, v = traj["x_AU"], traj["y_AU"], traj["v_kms"]
+    thrusting = traj["thrust_N"] > 0
+    norm = plt.Normalize(v.min(), v.max())
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.2))
+    for ax, lim in zip(axes, (max(5.6, np.nanmax(np.abs(np.r_[x, y])) * 1.05), 0.9)):
+        _orbits(ax, lim)
+        lc = _coloured_path(ax, x, y, v, norm)
+        ax.scatter(x[~thrusting][:: max(1, (~thrusting).sum() // 60)],
+                   y[~thrusting][:: max(1, (~thrusting).sum() // 60)],
+                   s=4, color="grey", zorder=4, label="coasting (no thrust)")
+        ax.plot(x[0], y[0], "s", color="tab:blue", ms=6, label="launch")
+        ax.plot(x[-1], y[-1], "^", color="tab:red", ms=7, label="end of thrust phase")
+        i_p = int(np.argmin(np.where(traj["t_yr"] > 0.1, traj["r_AU"], np.inf)))
+        ax.plot(x[i_p], y[i_p], "*", color="k", ms=9,
+                label=f"perihelion {summary.get('r_min_AU') or traj['r_AU'][i_p]:.4f} AU")
+        ax.set_xlim(-lim, lim)
+        ax.set_ylim(-lim, lim)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [AU]")
+        ax.set_ylabel("y [AU]")
+        ax.grid(alpha=0.3)
+    axes[0].set_title("heliocentric thrust phase")
+    axes[1].set_title("near-Sun pass (solar Oberth manoeuvre)")
+    axes[0].legend(loc="lower left", fontsize=7)
+    cb = fig.colorbar(lc, ax=axes, shrink=0.85, pad=0.02)
+    cb.set_label("|v| [km/s]")
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str = "") -> None:
+    """Cumulative delta-v and energy gain on top; controller inputs and outputs below."""
+    t = traj["t_yr"]
+    fig, ax = plt.subplots(3, 2, figsize=(13, 9.5), sharex=True)
+    a = ax[0, 0]
+    a.plot(t, traj["dv_ms"] / 1e3, color="tab:blue")
+    a.set_ylabel("cumulative EP delta-v [km/s]")
+    a2 = ax[0, 1]
+    a2.plot(t, traj["energy_gain_ep_J_per_kg"] / 1e9, color="tab:red")
+    a2.set_ylabel("EP energy gain [GJ/kg]")
+    ax[1, 0].plot(t, traj["in_r_AU"], label="r [AU]")
+    ax[1, 0].plot(t, traj["in_angle_rev"], label="true anomaly / 2 pi (unwrapped)")
+    ax[1, 0].set_ylabel("controller inputs")
+    ax[1, 0].legend(fontsize=8)
+    ax[1, 1].plot(t, traj["in_phi_rad"], label="flight-path angle phi [rad]")
+    ax[1, 1].plot(t, traj["in_v_over_vE"], label="|v| / v_E")
+    ax[1, 1].set_ylabel("controller inputs")
+    ax[1, 1].legend(fontsize=8)
+    ax[2, 0].plot(t, np.degrees(traj["theta_rad"]), color="tab:purple")
+    ax[2, 0].set_ylabel("thrust angle theta [deg] (0 = prograde)")
+    ax[2, 1].plot(t, traj["throttle"], color="tab:green", label="throttle u")
+    ax[2, 1].set_ylabel("throttle (after cut-offs)")
+    ax3 = ax[2, 1].twinx()
+    ax3.plot(t, traj["thrust_N"], color="tab:gray", lw=0.8, label="thrust [N]")
+    ax3.set_ylabel("thrust [N]", color="tab:gray")
+    tp = summary.get("t_perihelion_yr")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+        if tp is not None:
+            a.axvline(tp, color="k", lw=0.6, ls=":")
+    for a in ax[2]:
+        a.set_xlabel("time since launch [yr]")
+    fig.suptitle(title + ("\n(dotted line: perihelion)" if tp is not None else ""))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _level_crossing(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, level: float,
+                    s: float) -> float | None:
+    """alpha_EPS (W/kg) where the payload map reaches `level` (kg) at structure fraction s; None off the map.
+
+    Linear in mu_s and in 1 / alpha_EPS between grid points: exact for the closed form.
+    """
+    i = int(np.clip(np.searchsorted(mu_s, s) - 1, 0, len(mu_s) - 2))
+    w = (s - mu_s[i]) / (mu_s[i + 1] - mu_s[i])
+    row = (1.0 - w) * payload[i] + w * payload[i + 1]
+    if not (np.all(np.diff(row) > 0.0) and row[0] <= level <= row[-1]):
+        return None
+    return float(1.0 / np.interp(level, row, 1.0 / alpha))
+
+
+def plot_map(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, path: str | Path, *,
+             ref_point: tuple[float, float, float], ref_label: str = "", title: str = "",
+             step_kg: float = 1000.0, threshold_mu_s: float | None = None,
+             threshold_values: dict[float, float] | None = None) -> None:
+    """Closed-form sensitivity map: payload (kg, shape (n_mu_s, n_alpha)) over alpha_EPS (W/kg) x mu_s.
+
+    Heat map with labelled isolines every step_kg (kg), the m_pl = 0 boundary, the 100 kg isoline
+    dashed, the reference point ref_point = (alpha_EPS W/kg, mu_s, payload kg) and, optionally, the
+    thresholds {payload kg: alpha_EPS W/kg} at threshold_mu_s marked.
+    """
+    fig, ax = plt.subplots(figsize=(7.6, 5.6), constrained_layout=True)
+    top = float(np.ceil(max(float(np.nanmax(payload)), step_kg) / 500.0) * 500.0)
+    ax.set_facecolor("0.88")
+    # contourf leaves values below the lowest level (m_pl < 0) unfilled, with an exact boundary
+    mesh = ax.contourf(alpha, mu_s, payload, levels=np.linspace(0.0, top, 41), cmap="viridis")
+    cb = fig.colorbar(mesh, ax=ax)
+    cb.set_label("payload at 200 AU (kg)")
+    if payload.min() < 0.0:
+        ax.contourf(alpha, mu_s, payload, levels=[payload.min() - 1.0, 0.0], colors="none", hatches=["//"])
+
+    levels = np.arange(step_kg, top, step_kg)
+    if levels.size:
+        cs = ax.contour(alpha, mu_s, payload, levels=levels, colors="white", linewidths=1.0)
+        ax.clabel(cs, fmt=lambda v: f"{v:,.0f} kg", fontsize=8)
+    ax.contour(alpha, mu_s, payload, levels=[0.0], colors="black", linewidths=2.0)
+    ax.contour(alpha, mu_s, payload, levels=[100.0], colors="aqua", linewidths=1.4, linestyles="--")
+    # the two lines run close together: label them by hand, on either side
+    box = dict(boxstyle="round,pad=0.2", fc="white", ec="0.4", alpha=0.9)
+    for level, frac, offset, text in ((0.0, 0.75, (-78, 12), "m_pl = 0"), (100.0, 0.2, (22, -4), "100 kg")):
+        s_lab = mu_s[0] + frac * (mu_s[-1] - mu_s[0])
+        a_lab = _level_crossing(alpha, mu_s, payload, level, s_lab)
+        if a_lab is not None:
+            ax.annotate(text, (a_lab, s_lab), xytext=offset, textcoords="offset points", fontsize=8,
+                        bbox=box, arrowprops=dict(arrowstyle="-", color="0.2", lw=0.8))
+
+    if threshold_mu_s is not None:
+        ax.axhline(threshold_mu_s, color="0.3", lw=0.6, ls=":")
+        for i, (m, a) in enumerate(sorted((threshold_values or {}).items())):
+            if np.isfinite(a) and alpha[0] <= a <= alpha[-1]:
+                ax.plot(a, threshold_mu_s, marker="o", ms=5, color="tab:red", zorder=6)
+                # alternate below-left / above-right so that close thresholds stay readable
+                xy, ha = ((-6, -28), "right") if i % 2 == 0 else ((6, 8), "left")
+                ax.annotate(f"{a:.2f} W/kg\n({m:g} kg)", (a, threshold_mu_s), xytext=xy, ha=ha,
+                            textcoords="offset points", fontsize=7, color="tab:red",
+                            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
+    a_ref, s_ref, m_ref = ref_point
+    ax.plot(a_ref, s_ref, marker="*", ms=15, color="tab:orange", mec="black", zorder=7,
+            label=f"reference: {a_ref:g} W/kg, mu_s = {s_ref:.2f}, {m_ref:,.0f} kg")
+    ax.plot([], [], color="black", lw=2.0, label="m_pl = 0 (feasibility boundary)")
+    ax.plot([], [], color="aqua", lw=1.4, ls="--", label="100 kg")
+    ax.plot([], [], color="white", lw=1.0, label=f"every {step_kg:,.0f} kg")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.9, facecolor="0.7", edgecolor="0.3")
+    ax.set_xlabel("specific power alpha_EPS (W/kg)")
+    ax.set_ylabel("structure fraction mu_s")
+    ax.set_title(title or ref_label, fontsize=9)
+    fig.savefig(path, dpi=140)
+    plt.close(fig)
+
+
+def plot_history(hist: dict, path: str | Path, *, title: str = "") -> None:
+    """Best / mean fitness and best payload per generation (for optimise and refine)."""
+    g = hist["generation"]
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    ax[0].plot(g, hist["best_J"], label="best J")
+    for key, label in (("best_rank", "best ranking value"), ("mean_rank", "mean ranking value")):
+        if key in hist:
+            ax[0].plot(g, hist[key], label=label, alpha=0.7, lw=1.0)
+    ax[0].axhline(4.0, color="k", lw=0.6, ls=":", label="feasible (J = 4)")
+    released = np.asarray(hist.get("release", np.zeros_like(g))) > 0.0
+    if released.any():  # the continuation phase: fixed launch genes still released
+        for a in ax:
+            a.axvspan(g[0], g[released].max(), color="0.9", zorder=0)
+        ax[0].plot([], [], color="0.8", lw=6, label="continuation (launch genes released)")
+    ax[0].set_xlabel("generation")
+    ax[0].set_ylabel("fitness J")
+    ax[0].legend(loc="lower right", fontsize=8)
+    ax[1].plot(g, hist["best_payload_kg"], color="tab:green")
+    ax[1].set_xlabel("generation")
+    ax[1].set_ylabel("payload of the best [kg]")
+    ax[1].ticklabel_format(axis="y", useOffset=False, style="plain")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_refine_history(hist: dict, path: str | Path, *, target_yr: float, band: tuple[float, float],
+                        title: str = "") -> None:
+    """Exact-model payload (kg), t_200AU (yr, target_yr dashed) and r_min (AU, band dashed) of every
+    refinement start against the iteration (the history columns of search.refine.refine_genomes)."""
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+    keys = np.unique(np.stack([hist["genome"], hist["start"]], axis=1), axis=0)
+    for gk, sk in keys:
+        sel = (hist["genome"] == gk) & (hist["start"] == sk)
+        st, feas = hist["step"][sel], hist["feasible"][sel] > 0.5
+        lab = f"genome {int(gk)} start {int(sk)}"
+        line, = ax[0].plot(st, np.where(feas, hist["payload_kg"][sel], np.nan), lw=1.2, label=lab)
+        ax[0].plot(st, np.where(feas, np.nan, hist["payload_kg"][sel]), ".", ms=2, color=line.get_color(), alpha=0.4)
+        ax[1].plot(st, hist["t_200AU_yr"][sel], lw=1.0, color=line.get_color())
+        ax[2].plot(st, hist["r_min_AU"][sel], lw=1.0, color=line.get_color())
+    first = hist["step"] == 0
+    for p0 in np.unique(hist["payload_kg"][first & (hist["start"] == 0)]):
+        ax[0].axhline(p0, color="k", lw=0.6, ls=":")
+    ax[0].set_ylabel("payload, exact model [kg] (dots: infeasible)")
+    ax[1].axhline(target_yr, color="r", lw=0.8, ls="--", label="target")
+    t_all = hist["t_200AU_yr"][np.isfinite(hist["t_200AU_yr"])]
+    if t_all.size:  # zoom on the constraint; far-off early iterates leave the frame
+        lo_t = max(float(t_all.min()), target_yr - 0.1)
+        ax[1].set_ylim(lo_t - 0.005, min(float(t_all.max()), target_yr + 0.05) + 0.005)
+    ax[1].set_ylabel("t_200AU [yr] (zoomed on the target)")
+    for b in band:
+        ax[2].axhline(b, color="r", lw=0.8, ls="--")
+    ax[2].set_ylabel("r_min after aphelion [AU]")
+    for a in ax:
+        a.set_xlabel("iteration")
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

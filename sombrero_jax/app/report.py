@@ -1,0 +1,120 @@
+"""Everything simulate mode writes for one genome: summary.json, trajectory.csv and the figures."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import plots as P
+from .evaluate import dense_trajectory, evaluate_population
+from .files import jsonable, write_csv, write_json
+from .schema import Config
+from ..model.fitness import FEASIBLE_J
+from ..model.reference import CONVERGED, PAPER
+
+SUMMARY_KEYS = (
+    "payload_kg", "propellant_kg", "eps_mass_kg", "structure_mass_kg", "launch_mass_kg",
+    "P0_kW", "P_at_rmin_kW", "max_thrust_N", "r_min_AU", "r_aphelion_AU", "dv_ep_ms",
+    "dv_tsiolkovsky_ms", "dv_jga_ms", "speed_after_flyby_ms", "t_200AU_yr", "v_inf_AU_per_yr",
+    "fitness", "fitness_stages", "energy_gain_ep_J_per_kg", "energy_gain_jga_J_per_kg",
+    "energy_gain_analytic_J_per_kg", "oberth_leverage", "reached_5p2AU", "sun_dive", "hyperbolic",
+    "som_candidate", "c3_km2_s2", "launch_angle_rad", "mu_pp", "t_perihelion_yr", "t_end_thrust_yr",
+    "n_accepted", "n_rejected",
+)
+
+# (key, label, unit, scale, format) for the printed table
+TABLE = (
+    ("payload_kg", "payload", "kg", 1.0, "{:.1f}"),
+    ("t_200AU_yr", "t_200AU", "yr", 1.0, "{:.3f}"),
+    ("r_min_AU", "r_min after aphelion", "AU", 1.0, "{:.4f}"),
+    ("P0_kW", "P0", "kW", 1.0, "{:.2f}"),
+    ("eps_mass_kg", "m_EPS", "kg", 1.0, "{:.1f}"),
+    ("propellant_kg", "propellant", "kg", 1.0, "{:.1f}"),
+    ("structure_mass_kg", "structure", "kg", 1.0, "{:.1f}"),
+    ("launch_mass_kg", "m0", "kg", 1.0, "{:.0f}"),
+    ("dv_ep_ms", "EP delta-v", "m/s", 1.0, "{:.0f}"),
+    ("max_thrust_N", "peak thrust", "N", 1.0, "{:.1f}"),
+    ("P_at_rmin_kW", "P at r_min", "kW", 1.0, "{:.1f}"),
+    ("speed_after_flyby_ms", "speed after flyby", "km/s", 1e-3, "{:.3f}"),
+    ("dv_jga_ms", "JGA delta-v", "m/s", 1.0, "{:.0f}"),
+    ("v_inf_AU_per_yr", "v_inf_sun", "AU/yr", 1.0, "{:.3f}"),
+    ("fitness", "fitness J", "", 1.0, "{:.4f}"),
+)
+
+
+def summarize(cfg, genome, *, rtol=None, atol=None) -> dict:
+    """Metrics of one genome at the config's (converged) tolerance, JSON-ready (non-finite -> None)."""
+    res = evaluate_population(cfg, np.asarray(genome)[None, :], rtol=rtol, atol=atol)
+    out = {k: getattr(res, k)[0] for k in SUMMARY_KEYS}
+    out["case"] = cfg.case
+    out["alpha_EPS_W_per_kg"] = float(cfg.spacecraft.alpha_EPS)
+    out["mu_s"] = float(cfg.spacecraft.mu_s)
+    out["r_SOM_AU"] = float(cfg.mission.r_SOM)
+    out["t_target_yr"] = float(cfg.mission.t_target_yr)
+    out["rtol"] = float(cfg.solver.rtol if rtol is None else rtol)
+    out["feasible"] = bool(res.fitness[0] >= FEASIBLE_J)
+    return jsonable(out)
+
+
+def write_report(cfg, genome, run_dir, *, label: str = "", plots: bool = True) -> dict:
+    """Write summary.json, trajectory.csv, trajectory.png, controller.png into run_dir; return the summary."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    prefix = f"{label}_" if label else ""
+    summary = summarize(cfg, genome)
+    write_json(run_dir / f"{prefix}summary.json", summary)
+    traj = dense_trajectory(cfg, genome)
+    write_csv(run_dir / f"{prefix}trajectory.csv", traj)
+    if plots:
+        title = f"{cfg.case or ''}  payload {_fmt(summary['payload_kg'], '{:.1f}')} kg, " \
+                f"t_200AU {_fmt(summary['t_200AU_yr'], '{:.2f}')} yr, J = {_fmt(summary['fitness'], '{:.3f}')}"
+        P.plot_trajectory(traj, summary, run_dir / f"{prefix}trajectory.png", title=title)
+        P.plot_controller(traj, summary, run_dir / f"{prefix}controller.png", title=title)
+    return summary
+
+
+def _fmt(v, f):
+    return "-" if v is None else f.format(v)
+
+
+def format_summary(summary: dict, case: str | None, *, reference: bool = True) -> str:
+    """The results table; with reference=True next to the paper's and the converged published values."""
+    paper = PAPER.get(case, {}) if reference else {}
+    conv = CONVERGED.get(case, {}) if reference else {}
+    head = f"{'quantity':<22}{'unit':<7}{'sombrero_jax':>14}"
+    if reference:
+        head += f"{'paper':>12}{'converged':>12}{'diff %':>9}"
+    lines = [head, "-" * len(head)]
+    for key, label, unit, scale, f in TABLE:
+        v = summary.get(key)
+        row = f"{label:<22}{unit:<7}{_fmt(None if v is None else v * scale, f):>14}"
+        if reference:
+            p, c = paper.get(key), conv.get(key)
+            row += f"{_fmt(None if p is None else p * scale, f):>12}{_fmt(None if c is None else c * scale, f):>12}"
+            row += f"{(100 * (v / c - 1)):>+9.3f}" if (v is not None and c) else f"{'':>9}"
+        lines.append(row)
+    st = summary.get("fitness_stages") or []
+    lines.append(f"{'fitness stages':<22}{'':<7}" + " ".join(f"{s:.4f}" for s in st))
+    lines.append(
+        f"reached 5.2 AU: {summary.get('reached_5p2AU')}   feasible (J >= 4): {summary.get('feasible')}   "
+        f"Oberth leverage: {_fmt(summary.get('oberth_leverage'), '{:.2f}')}"
+    )
+    return "\n".join(lines)
+
+
+def print_summary(summary: dict, case: str | None, *, reference: bool = True, file=None) -> None:
+    print(format_summary(summary, case, reference=reference), file=file or sys.stdout, flush=True)
+
+
+def published_settings(cfg) -> bool:
+    """True when the config is the published model (reference columns are meaningful)."""
+    d = Config()
+    sc, la, mi = cfg.spacecraft, cfg.launcher, cfg.mission
+    return (
+        sc.alpha_EPS == d.spacecraft.alpha_EPS and sc.mu_s == d.spacecraft.mu_s
+        and sc.kappa == d.spacecraft.kappa and sc.isp == d.spacecraft.isp and sc.eta == d.spacecraft.eta
+        and sc.p_cap is None and la.m0_max == d.launcher.m0_max and mi.r_SOM == d.mission.r_SOM
+        and mi.t_target_yr == d.mission.t_target_yr
+    )

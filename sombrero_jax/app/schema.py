@@ -1,0 +1,654 @@
+"""Typed structured configs (registered with hydra's ConfigStore) and their validation.
+
+Every field here can be overridden on the command line with the same dotted
+path, e.g. ``spacecraft.alpha_EPS=150`` or ``mission.r_SOM=0.4``.
+Validation runs on the composed config before anything is traced or compiled.
+
+Each field declares its allowed values once, next to the field, with one of the helpers
+:func:`bounded` (an interval), :func:`integer`, :func:`choice` (an enumeration) or
+:func:`unbounded` (explicitly any value); :func:`validate` walks the dataclasses and checks
+the composed config against those declarations.  An interval bound is a number or a
+reference to other fields: a dotted path (``"mission.r_sundive_AU"``) or a difference of two
+terms (``"1.0 - spacecraft.mu_s"``); a field is checked after the fields it refers to.
+The few checks that are not a range of one field are small rules registered with
+:func:`rule` right after their dataclass.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import DictConfig, OmegaConf
+
+from ..model.genome import C3_MAX_KM2_S2
+from ..search.ranking import RANKINGS
+from ..solve.static import DEFAULT_LANES
+from .adapters import band_of
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+inf = math.inf
+
+
+class ConfigError(ValueError):
+    """An invalid configuration value: names the field, the value and the allowed range."""
+
+
+def _fail(path: str, value: Any, allowed: str) -> None:
+    raise ConfigError(f"{path}={value!r} is invalid: allowed {allowed}")
+
+
+# --- declarations of the allowed values ---------------------------------------------------------
+
+CHECK = "check"  # metadata key of a field's declaration (Range | Integer | Choice | Unbounded)
+_MISSING = object()
+
+Bound = typing.Union[float, str]  # a number, a dotted field path, or "a - b" of those
+
+
+def _terms(bound: Bound) -> tuple:
+    if not isinstance(bound, str):
+        return (float(bound),)
+    out = []
+    for t in bound.split(" - "):
+        t = t.strip()
+        try:
+            out.append(float(t))
+        except ValueError:
+            out.append(t)
+    return tuple(out)
+
+
+def _resolve(bound: Bound, cfg) -> float | None:
+    """The value of a bound in a config; None where a referenced field is null or absent."""
+    vals = []
+    for t in _terms(bound):
+        v = t if isinstance(t, float) else _lookup(cfg, t)
+        if v is None or v is _MISSING:
+            return None
+        vals.append(float(v))
+    out = vals[0]
+    for v in vals[1:]:
+        out = out - v
+    return out
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not math.isnan(value)
+
+
+class _Spec:
+    """What a field's metadata[CHECK] holds: ``check(path, value, cfg)`` raises ConfigError."""
+
+    def refs(self) -> tuple[str, ...]:
+        """The fields that this declaration's bounds refer to."""
+        return ()
+
+
+@dataclass(frozen=True)
+class Range(_Spec):
+    """An interval: ``(lo, hi)``, ``[lo, hi)``, ... (bounds may refer to other fields)."""
+
+    lo: Bound
+    hi: Bound
+    lo_incl: bool = False
+    hi_incl: bool = False
+
+    def refs(self) -> tuple[str, ...]:
+        return tuple(t for b in (self.lo, self.hi) for t in _terms(b) if isinstance(t, str))
+
+    def check(self, path: str, value: Any, cfg) -> None:
+        lo, hi = _resolve(self.lo, cfg), _resolve(self.hi, cfg)
+        if lo is None or hi is None:
+            return  # a referenced field is null / absent: nothing to compare with
+        ok = _is_number(value) and (value >= lo if self.lo_incl else value > lo) and (
+            value <= hi if self.hi_incl else value < hi)
+        if not ok:
+            _fail(path, value, f"{'[' if self.lo_incl else '('}{lo}, {hi}{']' if self.hi_incl else ')'}")
+
+
+@dataclass(frozen=True)
+class Integer(_Spec):
+    """An integer ``>= min`` (and ``<= max`` where given; even where ``even``); ``note`` explains it."""
+
+    min: int
+    max: Optional[int] = None
+    even: bool = False
+    note: str = ""
+
+    def allowed(self) -> str:
+        if self.max is not None:
+            text = f"an integer in [{self.min}, {self.max}]"
+        else:
+            text = f"an {'even ' if self.even else ''}integer >= {self.min}"
+        return f"{text} {self.note}" if self.note else text
+
+    def check(self, path: str, value: Any, cfg) -> None:
+        if (isinstance(value, bool) or not isinstance(value, int) or value < self.min
+                or (self.max is not None and value > self.max) or (self.even and value % 2)):
+            _fail(path, value, self.allowed())
+
+
+@dataclass(frozen=True)
+class Choice(_Spec):
+    """One of ``options`` (``joined``: the message lists them comma-separated instead of as a tuple)."""
+
+    options: tuple
+    joined: bool = False
+
+    def check(self, path: str, value: Any, cfg) -> None:
+        if value not in self.options:
+            _fail(path, value, f"one of {', '.join(self.options) if self.joined else self.options}")
+
+
+@dataclass(frozen=True)
+class Unbounded(_Spec):
+    """Explicitly any value (``why`` says so), e.g. a PRNG seed."""
+
+    why: str
+
+    def check(self, path: str, value: Any, cfg) -> None:
+        return None
+
+
+def _declared(default, spec, *, each: bool = False, value: Callable | None = None, after: tuple = (),
+              gene: tuple | None = None):
+    md = {CHECK: spec, "each": each, "value": value, "after": tuple(after), "gene": gene}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=md)
+    return field(default=default, metadata=md)
+
+
+def bounded(default, lo: Bound, hi: Bound, *, lo_incl: bool = False, hi_incl: bool = False, each: bool = False,
+            value: Callable | None = None, after: tuple = (), gene: tuple | None = None):
+    """A number in an interval (null passes where the field is Optional).
+
+    each: the field is a list and every element must lie in the interval; value: ``cfg -> number``,
+    the effective value to check instead of the field's own (checked after the fields named in
+    ``after``); gene: ``(index, label)`` of the genome gene that this field fixes (validate_launch_genes).
+    """
+    return _declared(default, Range(lo, hi, lo_incl, hi_incl), each=each, value=value, after=after, gene=gene)
+
+
+def integer(default: int, min: int, *, max: int | None = None, even: bool = False, note: str = ""):
+    return _declared(default, Integer(min, max, even, note))
+
+
+def choice(default, options: tuple, *, joined: bool = False):
+    return _declared(default, Choice(tuple(options), joined))
+
+
+def unbounded(default, why: str):
+    return _declared(default, Unbounded(why))
+
+
+_RULES: dict[type, list[Callable]] = {}
+
+
+def rule(cls: type):
+    """Register ``fn(section, prefix)``: a check of ``cls`` that is not one field's range (runs after the ranges)."""
+
+    def register(fn):
+        _RULES.setdefault(cls, []).append(fn)
+        return fn
+
+    return register
+
+
+# --- the schema -----------------------------------------------------------------------------------
+
+
+@dataclass
+class SpacecraftConfig:
+    alpha_EPS: float = bounded(200.0, 0.0, inf)  # W/kg, specific power of arrays + PPU at 1 AU
+    mu_s: float = bounded(0.30, 0.0, 1.0, lo_incl=True)  # structure mass fraction of m0
+    kappa: float = bounded(1.5, 0.0, 10.0, lo_incl=True)  # effective exponent of P(r) = P0 (1 AU / r)^kappa
+    isp: float = bounded(6000.0, 0.0, inf)  # s
+    eta: float = bounded(0.75, 0.0, 1.0, hi_incl=True)  # thruster efficiency
+    p_cap: Optional[float] = bounded(None, 0.0, inf)  # W, cap on processed power; null = no cap
+
+
+@dataclass
+class LauncherConfig:
+    m0_max: float = bounded(15189.0, 0.0, inf)  # kg, launch mass at C3 = 0
+    gamma: float = bounded(0.02165, 0.0, inf, lo_incl=True)  # s^2/km^2, m0 = m0_max exp(-gamma C3)
+
+
+def _band_lo(cfg) -> float:
+    return band_of(cfg)[0]
+
+
+def _band_hi(cfg) -> float:
+    return band_of(cfg)[1]
+
+
+@dataclass
+class MissionConfig:
+    # AU, targeted perihelion of the solar Oberth manoeuvre
+    r_SOM: float = bounded(0.30, "mission.r_sundive_AU", "mission.r_jupiter_AU")
+    t_thrust: float = bounded(141_912_000.0, 0.0, inf)  # s, length of the thrust phase (4.5 yr)
+    t_target_yr: float = bounded(25.0, 0.0, inf)  # yr, time allowed to reach r_target_AU
+    r_target_AU: float = bounded(200.0, "mission.r_jupiter_AU", inf)  # AU
+    flyby: bool = False  # model the Jupiter gravity assist at 5.2 AU
+    r_jupiter_AU: float = bounded(5.2, 1.0, inf)  # AU, terminal event radius and flyby radius
+    r_sundive_AU: float = bounded(0.15, 0.0, 1.0)  # AU, terminal event: failed (sun dive)
+    flyby_rp_RJ: float = bounded(1.34, 1.0, inf, lo_incl=True)  # flyby periapsis in Jupiter radii
+    # fitness stage 1 passes when r_min_lo < r_min < r_min_hi (AU); null = the published
+    # 0.25 / 0.70, widened to r_SOM - 0.05 / r_SOM + 0.2 when r_SOM lies near or outside them
+    # (checked as the effective window, adapters.band_of, so also when null)
+    r_min_lo_AU: Optional[float] = bounded(None, 0.0, "mission.r_SOM", value=_band_lo,
+                                           after=("mission.r_min_tol_AU",))
+    r_min_hi_AU: Optional[float] = bounded(None, "mission.r_SOM", "mission.r_jupiter_AU", value=_band_hi,
+                                           after=("mission.r_min_tol_AU",))
+    # if set, the window is r_SOM -/+ r_min_tol_AU (holds the perihelion in r_SOM sweeps)
+    r_min_tol_AU: Optional[float] = bounded(None, 0.0, "mission.r_SOM - mission.r_sundive_AU")
+
+
+@dataclass
+class CutoffConfig:
+    """Thrust is off when any of these holds (MODEL.md section 2)."""
+
+    r_max_AU: float = bounded(5.2, 0.0, inf)  # no thrust beyond this radius
+    m_min_kg: float = bounded(250.0, 0.0, inf, lo_incl=True)  # remaining payload + propellant floor, kg
+    m_min_frac: float = bounded(0.1, 0.0, 1.0, lo_incl=True)  # ... and floor as a fraction of m0
+    p_min_frac: float = bounded(0.01, 0.0, 1.0, lo_incl=True)  # no thrust when P(r) < p_min_frac * P(r_SOM)
+
+
+@dataclass
+class InitialConfig:
+    """Launch conditions; null = taken from the genome (and evolved by the optimiser).
+
+    The same ranges bound genome genes 0-2 where these are null (validate_launch_genes).
+    """
+
+    c3: Optional[float] = bounded(None, 0.0, C3_MAX_KM2_S2, lo_incl=True, gene=(0, "C3, km^2/s^2"))  # km^2/s^2
+    launch_angle: Optional[float] = bounded(None, -math.pi, math.pi, lo_incl=True, hi_incl=True,
+                                            gene=(1, "launch angle, rad"))  # rad
+    # payload + propellant fraction of m0
+    mu_pp: Optional[float] = bounded(None, 0.0, "1.0 - spacecraft.mu_s", gene=(2, "mu_pp"))
+
+
+@dataclass
+class ControllerConfig:
+    hidden_width: int = integer(20, 1)
+    n_hidden_layers: int = integer(0, 0)
+
+
+@dataclass
+class SolverConfig:
+    """Dopri5 + PID on the scaled state (AU, v_E, TU, m0)."""
+
+    rtol: float = bounded(1e-9, 0.0, 1e-2)
+    atol: float = bounded(1e-9, 0.0, 1e-2)
+    max_steps: int = integer(20000, 16)
+    n_save: int = integer(512, 16)  # save points of the thrust phase for the r(t) filter
+    dense_points: int = integer(4000, 16)  # save points of the reported trajectory
+    fast: bool = True  # lane-pool Dopri5 + vectorised RHS (same method); false = MODEL.md's vmap(diffeqsolve)
+    # fast path: most trajectories integrated at once per CPU device (64 for small shares)
+    lanes: int = integer(DEFAULT_LANES, 1)
+    # fast path: CPU devices a population is split over (0 = all; see README Performance)
+    devices: int = integer(0, 0, note="(0 = all CPU devices)")
+
+
+
+
+@dataclass
+class EvolutionConfig:
+    """The GA of MODEL.md section 7 (a vectorised population)."""
+
+    # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well inside
+    # 15 minutes on 2 CPU cores (N/2 new genomes per generation)
+    population_size: int = integer(512, 4, even=True, note="(binary tournaments pair the population)")
+    generations: int = integer(5000, 0)
+    p_m: float = bounded(0.1, 0.0, 1.0, lo_incl=True, hi_incl=True)  # exploration: per-gene mutation probability
+    sigma_m: float = bounded(0.1, 0.0, 10.0, lo_incl=True, hi_incl=True)  # exploration: relative mutation size
+    exploit_p_m: float = bounded(0.05, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    exploit_sigma_m: float = bounded(0.05, 0.0, 10.0, lo_incl=True, hi_incl=True)
+    # share of generations spent exploring
+    explore_fraction: float = bounded(0.5, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    reinit_failed: bool = True  # replace fitness-0 individuals with fresh random ones
+    # what tournaments compare: published (J) | shaped (fitness.ranking_fitness)
+    ranking: str = choice("shaped", RANKINGS, joined=True)
+    # shaped ranking: payload-equivalent bonus per year of t_200AU margin
+    time_bonus_kg_per_yr: float = bounded(2.0, 0.0, 100.0, lo_incl=True, hi_incl=True)
+    # continuation for fixed launch genes (initial.c3 / launch_angle / mu_pp set), cold starts only: released
+    # for the first continuation_fraction of the generations, narrowed back in continuation_steps steps
+    # (0 = off, as published)
+    continuation_fraction: float = bounded(0.5, 0.0, 1.0, lo_incl=True)
+    continuation_steps: int = integer(20, 1)
+    screen_rtol: float = bounded(1e-7, 0.0, 1e-2)  # solver tolerance while ranking
+    screen_atol: float = bounded(1e-7, 0.0, 1e-2)
+    # rank against t_target_yr - this margin, so that the best genome stays on time when re-simulated at
+    # solver.rtol (the GA otherwise pushes t_200AU onto the boundary at the screening tolerance)
+    screen_t_margin_yr: float = bounded(0.01, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    progress: bool = True  # one line per generation on stdout
+    report: bool = True  # at the end: re-simulate the best genome at solver.rtol and write the report files
+
+
+@dataclass
+class InitConfig:
+    """Where the first population comes from: cold start (genome=null) or a warm start."""
+
+    genome: Optional[str] = None
+    # share of the population that are jittered copies
+    copy_fraction: float = bounded(0.5, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    jitter_sigma: float = bounded(0.05, 0.0, 10.0, lo_incl=True, hi_incl=True)
+
+
+@rule(InitConfig)
+def _init_genome_is_a_path(ini, prefix: str) -> None:
+    if ini.genome is not None and not str(ini.genome).strip():
+        _fail(f"{prefix}genome", ini.genome, "null (cold start) or the path of a genome file")
+
+
+REFINE_OPTIMIZERS = ("adam", "lbfgs")
+REFINE_OBJECTIVES = ("payload", "fitness")
+
+
+@dataclass
+class RefineConfig:
+    """Gradient refinement of genomes (sombrero_jax/search/refine.py): optax on a smoothed, penalised payload."""
+
+    steps: int = integer(100, 1)  # optimiser iterations
+    # Adam: peak step per gene (cosine-decayed); L-BFGS: ignored (line search)
+    learning_rate: float = bounded(1e-4, 0.0, 1.0)
+    n_starts: int = integer(4, 1)  # starts per genome: the genome itself plus perturbed copies (vmapped)
+    top_k: int = integer(0, 0)  # optimize mode: refine the top-k genomes at the end (0 = off)
+    optimizer: str = choice("lbfgs", REFINE_OPTIMIZERS)  # lbfgs | adam
+    objective: str = choice("payload", REFINE_OBJECTIVES)  # payload (kg) | fitness (payload + j1 of the r_min stage)
+    # relative size of the perturbations of the extra starts
+    perturb_sigma: float = bounded(1e-3, 0.0, 1.0, lo_incl=True)
+    penalty_weight: float = bounded(100.0, 0.0, inf)  # t per squared normalised constraint violation
+    t_margin_yr: float = bounded(5e-3, 0.0, 1.0, lo_incl=True)  # aim at t_200AU <= t_target_yr - margin
+    # aim at r_min inside the band shrunk by this margin
+    r_min_margin_AU: float = bounded(1e-3, 0.0, 0.05, lo_incl=True)
+    # band for r_min while refining; null = mission.r_min_lo_AU (and lo < hi where both are set)
+    r_min_lo_AU: Optional[float] = bounded(None, 0.0, inf)
+    r_min_hi_AU: Optional[float] = bounded(None, 0.0, inf)  # null = mission.r_min_hi_AU
+    # width of the soft min(u_raw / 0.8, 1); 0 = exact kink
+    throttle_width: float = bounded(1e-3, 0.0, 0.2, lo_incl=True)
+    # relative width of the logistic thrust cut-offs; 0 = exact switches
+    cutoff_width: float = bounded(1e-4, 0.0, 0.1, lo_incl=True)
+    free_launch: bool = False  # also move the C3 / launch-angle genes (where cfg.initial leaves them free)
+    free_mu_pp: bool = True  # move the mu_pp gene (where cfg.initial leaves it free)
+    rtol: Optional[float] = bounded(None, 0.0, 1e-2)  # solver tolerance while refining; null = solver.rtol
+    atol: Optional[float] = bounded(None, 0.0, 1e-2)
+    # diffrax RecursiveCheckpointAdjoint checkpoints (>= steps of a solve: no recomputation)
+    checkpoints: int = integer(1024, 1)
+    progress_every: int = integer(10, 0)  # print a progress line every this many iterations (0 = quiet)
+
+
+@rule(RefineConfig)
+def _refine_band_is_ordered(rf, prefix: str) -> None:
+    if rf.r_min_lo_AU is not None and rf.r_min_hi_AU is not None and rf.r_min_lo_AU >= rf.r_min_hi_AU:
+        _fail(f"{prefix}r_min_lo_AU", rf.r_min_lo_AU, f"< {prefix}r_min_hi_AU={rf.r_min_hi_AU}")
+
+
+SENSITIVITY_REFERENCES = ("trajectory", "paper")
+
+
+@dataclass
+class SensitivityConfig:
+    """Closed-form payload map over alpha_EPS x mu_s of one reference trajectory (MODEL.md section 8)."""
+
+    alpha_min: float = bounded(50.0, 0.0, inf)  # W/kg
+    alpha_max: float = bounded(300.0, "sensitivity.alpha_min", inf)  # W/kg
+    n_alpha: int = integer(101, 2, max=4001)
+    mu_s_min: float = bounded(0.15, 0.0, 1.0, lo_incl=True)
+    mu_s_max: float = bounded(0.45, "sensitivity.mu_s_min", 1.0)
+    n_mu_s: int = integer(61, 2, max=4001)
+    # "trajectory": evaluate the genome (cfg.solver tolerance); "paper": the published
+    # table's masses of the case's published genome (coarse integration of the paper)
+    reference: str = choice("trajectory", SENSITIVITY_REFERENCES)
+    # mu_s at which the alpha_EPS thresholds are reported
+    threshold_mu_s: float = bounded(0.30, 0.0, 1.0, lo_incl=True)
+    # payloads of the thresholds, kg (each checked; the list must not be empty)
+    thresholds_kg: list[float] = bounded([100.0, 1000.0], 0.0, inf, lo_incl=True, each=True)
+    isoline_step_kg: float = bounded(1000.0, 0.0, inf)  # labelled isolines every this many kg
+
+
+@rule(SensitivityConfig)
+def _thresholds_not_empty(se, prefix: str) -> None:
+    if len(se.thresholds_kg) == 0:
+        _fail(f"{prefix}thresholds_kg", list(se.thresholds_kg), "a non-empty list of payloads >= 0 kg")
+
+
+@dataclass
+class SweepConfig:
+    """Re-optimised sweeps (hydra multirun): where each job's first population comes from."""
+
+    # null: off (init.genome / cold start as usual); "published": the case's published
+    # genome; "sweep": the nearest finished job of this multirun (or the published genome);
+    # a directory: the nearest best_genome.json under it (or the published genome); a file: that genome
+    warm_start: Optional[str] = None
+    # distance between sweep points = sqrt(sum((difference / scale)^2))
+    scale_alpha_EPS: float = bounded(50.0, 0.0, inf)  # W/kg
+    scale_mu_s: float = bounded(0.05, 0.0, inf)
+    scale_r_SOM: float = bounded(0.05, 0.0, inf)  # AU
+    scale_t_target_yr: float = bounded(5.0, 0.0, inf)  # yr
+
+
+@rule(SweepConfig)
+def _warm_start_not_blank(sw, prefix: str) -> None:
+    if sw.warm_start is not None and not str(sw.warm_start).strip():
+        _fail(f"{prefix}warm_start", sw.warm_start, "null, 'published', 'sweep' or a path")
+
+
+CASES = ("direct", "jga")  # conf/case/<case>.yaml
+# what `mode=` runs: the single list of modes (the CLI's dispatch table is keyed by these names)
+MODES = ("simulate", "optimize", "sensitivity", "refine")
+
+
+@dataclass
+class Config:
+    case: Optional[str] = choice(None, CASES)
+    mode: str = choice("optimize", MODES)  # = conf/config.yaml's default
+    genome: Optional[str] = None
+    seed: int = unbounded(0, "any integer PRNG seed")
+    spacecraft: SpacecraftConfig = field(default_factory=SpacecraftConfig)
+    launcher: LauncherConfig = field(default_factory=LauncherConfig)
+    mission: MissionConfig = field(default_factory=MissionConfig)
+    cutoffs: CutoffConfig = field(default_factory=CutoffConfig)
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    resume: Optional[str] = None  # optimize: path of a run dir to continue
+    checkpoint_every: int = integer(10, 1, note="(generations between checkpoints)")  # optimize: generations
+    evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
+    init: InitConfig = field(default_factory=InitConfig)
+    refine: RefineConfig = field(default_factory=RefineConfig)
+    sensitivity: SensitivityConfig = field(default_factory=SensitivityConfig)
+    sweep: SweepConfig = field(default_factory=SweepConfig)
+
+
+@rule(Config)
+def _refine_band_not_empty(cfg, prefix: str) -> None:
+    """The refinement's r_min band (AU), the mission's narrowed by refine.r_min_lo_AU / r_min_hi_AU, is not empty."""
+    rf = _lookup(cfg, "refine")
+    if rf is _MISSING or _lookup(cfg, "mission") is _MISSING:
+        return
+    m_lo, m_hi = band_of(cfg)
+    r_lo, r_hi = _lookup(rf, "r_min_lo_AU"), _lookup(rf, "r_min_hi_AU")
+    lo = m_lo if r_lo is None or r_lo is _MISSING else max(m_lo, float(r_lo))
+    hi = m_hi if r_hi is None or r_hi is _MISSING else min(m_hi, float(r_hi))
+    if lo >= hi:
+        raise ConfigError(f"{prefix}refine.r_min_lo_AU / r_min_hi_AU: the band ({lo}, {hi}) inside the mission's "
+                          f"({m_lo}, {m_hi}) is empty")
+
+
+def register_configs() -> None:
+    """Register the structured schema so that conf/config.yaml is type-checked."""
+    cs = ConfigStore.instance()
+    cs.store(name="sombrero_schema", node=Config)
+
+
+# --- validation: walks the declarations above ----------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Declared:
+    """One declared field of the schema: its dotted path and what its metadata says."""
+
+    path: str
+    spec: _Spec  # Range | Integer | Choice | Unbounded
+    optional: bool  # null passes (the field is Optional)
+    each: bool = False
+    value: Optional[Callable] = None
+    after: tuple = ()
+    gene: Optional[tuple] = None
+
+    @property
+    def deps(self) -> tuple[str, ...]:
+        return tuple(self.spec.refs()) + tuple(self.after)
+
+
+def _walk(cls: type, prefix: str = ""):
+    """(declared fields, (section class, prefix) pairs) of a schema dataclass, in declaration order."""
+    hints = typing.get_type_hints(cls)
+    fields_, sections = [], [(cls, prefix)]
+    for f in dataclasses.fields(cls):
+        hint = hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            sub_fields, sub_sections = _walk(hint, f"{prefix}{f.name}.")
+            fields_ += sub_fields
+            sections += sub_sections
+        elif CHECK in f.metadata:
+            md = f.metadata
+            optional = type(None) in typing.get_args(hint)
+            fields_.append(Declared(f"{prefix}{f.name}", md[CHECK], optional, md["each"], md["value"],
+                                    md["after"], md["gene"]))
+    return fields_, sections
+
+
+def _ordered(declared: list[Declared]) -> tuple[Declared, ...]:
+    """Declaration order, except that a field comes after every field its bounds refer to."""
+    by_path = {d.path: d for d in declared}
+    for d in declared:
+        unknown = [p for p in d.deps if p not in by_path]
+        if unknown:
+            raise AssertionError(f"{d.path}: its declaration refers to unknown fields {unknown}")
+    depth: dict[str, int] = {}
+
+    def depth_of(path: str, seen: tuple = ()) -> int:
+        if path in seen:
+            raise AssertionError(f"circular field references: {' -> '.join(seen + (path,))}")
+        if path not in depth:
+            deps = by_path[path].deps
+            depth[path] = 1 + max(depth_of(p, seen + (path,)) for p in deps) if deps else 0
+        return depth[path]
+
+    order = {d.path: i for i, d in enumerate(declared)}
+    return tuple(sorted(declared, key=lambda d: (depth_of(d.path), order[d.path])))
+
+
+_DECLARED, _SECTIONS = _walk(Config)
+_CHECKS = _ordered(_DECLARED)
+FIELDS: dict[str, Declared] = {d.path: d for d in _DECLARED}  # dotted path -> declaration
+
+
+def _lookup(node, path: str):
+    """``node.a.b`` for ``path="a.b"`` in a DictConfig / dict / dataclass; _MISSING where absent."""
+    for name in path.split("."):
+        if isinstance(node, (DictConfig, dict)):
+            if name not in node:
+                return _MISSING
+            node = node[name]
+        else:
+            node = getattr(node, name, _MISSING)
+            if node is _MISSING:
+                return _MISSING
+    return node
+
+
+def _check_declared(d: Declared, value: Any, cfg) -> None:
+    if value is None and d.optional:
+        return
+    if d.each:
+        for i, v in enumerate(value):
+            d.spec.check(f"{d.path}[{i}]", v, cfg)
+    else:
+        d.spec.check(d.path, value, cfg)
+
+
+def validate(cfg: DictConfig | Any) -> None:
+    """Check every declared field of a composed config against its declaration; raise ConfigError naming it.
+
+    Sections or fields absent from ``cfg`` (e.g. the saved config of an older run) are skipped.
+    """
+    for d in _CHECKS:
+        value = _lookup(cfg, d.path)
+        if value is not _MISSING:
+            _check_declared(d, value if d.value is None else d.value(cfg), cfg)
+    for cls, prefix in _SECTIONS:
+        node = _lookup(cfg, prefix[:-1]) if prefix else cfg
+        if node is _MISSING:
+            continue
+        for fn in _RULES.get(cls, ()):
+            fn(node, prefix)
+
+
+def to_container(cfg: DictConfig) -> dict:
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def load_config(case: str | None = "direct", overrides: list[str] | None = None) -> DictConfig:
+    """Compose the same hydra config the CLI uses, e.g. ``load_config("jga", ["spacecraft.alpha_EPS=150"])``.
+
+    Raises ConfigError for an unknown case or an invalid value.
+    """
+
+    _check_declared(FIELDS["case"], case, None)
+    register_configs()
+    ov = list(overrides or [])
+    if case is not None:
+        ov = [f"+case={case}"] + ov
+    gh = GlobalHydra.instance()
+    if gh.is_initialized():
+        cfg = compose(config_name="config", overrides=ov)
+    else:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+            cfg = compose(config_name="config", overrides=ov)
+    validate(cfg)
+    return cfg
+
+
+def published_genome_path(case: str) -> Path:
+    return CONF_DIR / "genomes" / f"genome_{case}.json"
+
+
+def resolve_genome_path(cfg, value: str | None = None) -> Path:
+    """The genome file to hot-start: `genome=` (absolute, cwd- or conf-relative) or the published one."""
+    v = cfg.genome if value is None else value
+    if v is None:
+        if cfg.case is None:
+            _fail("case", None, f"one of {CASES} (use +case=direct or +case=jga)")
+        return published_genome_path(cfg.case)
+    p = Path(str(v)).expanduser()
+    for cand in (p, CONF_DIR / p, CONF_DIR / "genomes" / p):
+        if cand.is_file():
+            return cand.resolve()
+    raise ConfigError(f"genome={str(v)!r}: no such file (looked in the working directory and {CONF_DIR})")
+
+
+_GENES = tuple(sorted((d for d in _DECLARED if d.gene is not None), key=lambda d: d.gene[0]))
+
+
+def validate_launch_genes(cfg, genome, *, source: str = "genome") -> None:
+    """Check a genome file's C3 / launch angle / mu_pp genes where the config does not fix them.
+
+    The ranges are those of initial.c3 / initial.launch_angle / initial.mu_pp (the fields with a ``gene``).
+    """
+    for d in _GENES:
+        if _lookup(cfg, d.path) is not None:
+            continue  # the config fixes this launch condition: the gene is not used
+        index, label = d.gene
+        refs = "; ".join(f"{p}={_lookup(cfg, p)}" for p in d.spec.refs())
+        label = f"{label}; {refs}" if refs else label
+        d.spec.check(f"{source} gene {index} ({label})", float(genome[index]), cfg)

@@ -1,0 +1,190 @@
+"""Re-optimised parameter sweeps (hydra multirun): the warm-start genome of each job.
+
+Each job of e.g. ``python -m sombrero_jax.run -m +case=direct mode=optimize
+spacecraft.alpha_EPS=200,150,100 sweep.warm_start=sweep`` re-optimises at its
+own parameters. Its first population is seeded from the nearest available
+optimum: a ``best_genome.json`` of a finished job whose sweep point
+(alpha_EPS, mu_s, r_SOM, t_target_yr) is closest, or the case's published
+genome, which counts as an optimum at the default point.
+
+Distance: sqrt(sum(((p_i - q_i) / scale_i)^2)) with the ``sweep.scale_*`` fields.
+
+Jobs of one process (hydra's basic launcher; each joblib worker) share JAX's
+compile cache: every swept number is a traced parameter, so only the first job
+with a given population size / controller layout compiles.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from ..model.reference import CONVERGED, PUBLISHED_DESIGN
+from .adapters import layout_of
+from .schema import CASES, ConfigError, published_genome_path, resolve_genome_path
+
+GENOME_FILE = "best_genome.json"
+# sweep coordinate -> (config path, sweep.* scale field); units W/kg, -, AU, yr
+COORDS = {
+    "alpha_EPS": ("spacecraft.alpha_EPS", "scale_alpha_EPS"),
+    "mu_s": ("spacecraft.mu_s", "scale_mu_s"),
+    "r_SOM": ("mission.r_SOM", "scale_r_SOM"),
+    "t_target_yr": ("mission.t_target_yr", "scale_t_target_yr"),
+}
+# where the published genomes were optimised, as sweep coordinates
+PUBLISHED_POINT = {
+    "alpha_EPS": PUBLISHED_DESIGN.alpha_EPS_W_per_kg, "mu_s": PUBLISHED_DESIGN.mu_s,
+    "r_SOM": PUBLISHED_DESIGN.r_SOM_AU, "t_target_yr": PUBLISHED_DESIGN.t_target_yr,
+}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A genome that may seed a job, with the sweep point it was optimised at."""
+
+    path: Path
+    case: str | None
+    point: dict
+    fitness: float = math.nan
+    n_genes: int | None = None
+
+
+def point_of(cfg: DictConfig) -> dict[str, float]:
+    """The sweep coordinates of a config: alpha_EPS (W/kg), mu_s, r_SOM (AU), t_target_yr (yr)."""
+    return {name: float(OmegaConf.select(cfg, path)) for name, (path, _) in COORDS.items()}
+
+
+def distance(p: dict[str, float], q: dict[str, float], scales: dict[str, float]) -> float:
+    """Scaled distance between two sweep points (dimensionless: each coordinate in units of its scale)."""
+    return math.sqrt(sum(((p[k] - q[k]) / scales[k]) ** 2 for k in COORDS))
+
+
+def scales_of(cfg: DictConfig) -> dict[str, float]:
+    """The sweep.scale_* of each coordinate, in the coordinate's units (W/kg, -, AU, yr)."""
+    return {name: float(getattr(cfg.sweep, field)) for name, (_, field) in COORDS.items()}
+
+
+# where a run dir keeps its config: hydra's copy, or the one optimize mode writes for resume
+CONFIG_FILES = (".hydra/config.yaml", "optimize_config.yaml")
+
+
+def job_config(genome_path: Path) -> DictConfig | None:
+    """The config saved with a job's best_genome.json (None if there is none)."""
+    for d in (genome_path.parent, genome_path.parent.parent):
+        for name in CONFIG_FILES:
+            if (d / name).is_file():
+                return OmegaConf.load(d / name)
+    return None
+
+
+def genome_length(data: dict) -> int | None:
+    """Number of genes of a genome file's JSON contents (None if it holds no gene list)."""
+    genes = data.get("genome")
+    return len(genes) if isinstance(genes, list) else None
+
+
+def _fitness(genome_path: Path, data: dict) -> float:
+    """The job's converged fitness (summary.json), else the screening one stored with the genome."""
+    f = None
+    s = genome_path.parent / "summary.json"
+    if s.is_file():
+        try:
+            f = json.loads(s.read_text()).get("fitness")
+        except json.JSONDecodeError:
+            f = None
+    if not isinstance(f, (int, float)):
+        f = data.get("fitness", data.get("fitness_screen"))
+    return float(f) if isinstance(f, (int, float)) else math.nan
+
+
+def find_candidates(root: str | Path, *, exclude: Path | None = None) -> list[Candidate]:
+    """Every readable best_genome.json under root with the sweep point of its job's config.
+
+    Files without a job config (CONFIG_FILES in their dir or its parent) are skipped:
+    their sweep point is unknown. ``exclude``: a job dir to leave out (the running job).
+    """
+    root = Path(root)
+    ex = exclude.resolve() if exclude is not None else None
+    out = []
+    for gp in sorted(root.rglob(GENOME_FILE)):
+        if ex is not None and gp.parent.resolve() == ex:
+            continue
+        jc = job_config(gp)
+        if jc is None:
+            continue
+        try:
+            data = json.loads(gp.read_text())
+            point = point_of(jc)
+        except (json.JSONDecodeError, TypeError, ValueError):
+            continue
+        out.append(Candidate(gp, jc.get("case", data.get("case")), point, _fitness(gp, data),
+                             genome_length(data)))
+    return out
+
+
+def nearest(cfg: DictConfig, candidates: list[Candidate]) -> Candidate:
+    """The candidate of cfg.case closest to cfg's sweep point; the published genome unless one is closer.
+
+    Ties go to the fitter candidate, then to the published genome.
+    """
+    here, sc = point_of(cfg), scales_of(cfg)
+    n_genes = layout_of(cfg).length
+    pub_path = published_genome_path(cfg.case)
+    published = Candidate(pub_path, cfg.case, dict(PUBLISHED_POINT), CONVERGED[cfg.case]["fitness"],
+                          genome_length(json.loads(pub_path.read_text())))
+    pool = [c for c in candidates if c.case == cfg.case and c.n_genes in (None, n_genes)]
+    if n_genes == published.n_genes:
+        pool.append(published)
+    if not pool:
+        raise ConfigError(f"sweep.warm_start={cfg.sweep.warm_start!r}: no genome of case {cfg.case!r} with "
+                          f"{n_genes} genes (controller layout) to start from")
+
+    def key(c: Candidate):
+        f = c.fitness if math.isfinite(c.fitness) else -math.inf
+        return (round(distance(here, c.point, sc), 9), -f, c is not published)
+
+    return min(pool, key=key)
+
+
+def choose_warm_start(cfg: DictConfig, run_dir: str | Path | None = None) -> Path | None:
+    """The genome file that seeds this job's first population, or None for a cold start.
+
+    ``init.genome`` set: that file. Otherwise by ``sweep.warm_start``: null -> None;
+    "published" -> the case's published genome; "sweep" -> the nearest finished job of
+    this multirun (run_dir's parent) or the published genome; a directory -> the nearest
+    best_genome.json under it or the published genome; a file -> that file.
+    """
+    if cfg.init.genome is not None:
+        return resolve_genome_path(cfg, cfg.init.genome)
+    ws = cfg.sweep.warm_start
+    if ws is None:
+        return None
+    if cfg.case not in CASES:
+        raise ConfigError(f"case={cfg.case!r} is invalid: allowed one of {CASES} (sweep.warm_start needs it)")
+    ws = str(ws)
+    if ws == "published":
+        return published_genome_path(cfg.case)
+    run = Path(run_dir) if run_dir is not None else None
+    if ws == "sweep":
+        if run is None:
+            raise ConfigError("sweep.warm_start='sweep' needs the job's run dir (inside a hydra multirun)")
+        root = run.parent
+    else:
+        root = Path(ws).expanduser()
+        if root.is_file():
+            return root.resolve()
+        if not root.is_dir():
+            raise ConfigError(f"sweep.warm_start={ws!r}: no such file or directory "
+                              "(allowed null, 'published', 'sweep' or a path)")
+    return nearest(cfg, find_candidates(root, exclude=run)).path
+
+
+def describe_choice(cfg: DictConfig, path: Path | None) -> str:
+    """One log line: where this job's first population comes from."""
+    if path is None:
+        return "cold start (random initial population)"
+    return f"warm start from {path}"

@@ -1,0 +1,62 @@
+"""Staged fitness J with the SOM-candidate filter (MODEL.md section 6)."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+# Tests at 5.2 AU use a relative tolerance: the event state sits on 5.2 AU only
+# to root-finding precision.
+REL_TOL_5P2 = 1e-9
+FEASIBLE_J = 4.0  # J >= 4: all four trajectory stages passed (reaches r_target within t_target)
+
+
+def som_candidate(m, params, craft):
+    """The filter (a)-(e): a single aphelion >= 2 AU before one solar pass, ending beyond 1 AU."""
+    return (
+        (m.r_mean_AU > 1.2)
+        & (m.n_local_max == 1)
+        & (m.r_aphelion_AU >= 2.0)
+        & (m.r_final_AU > 1.0)
+        & (craft.P0 > 0.0)
+    )
+
+
+def staged_fitness(m, params, craft):
+    """Return (J, stages (5,), som_candidate) for one individual's metrics.
+
+    Failed individuals (solver failure, sun dive, NaN anywhere) score exactly 0.
+    """
+    cand = som_candidate(m, params, craft)
+    r_min, r_som = m.r_min_AU, params.r_SOM
+    d2 = (r_min - r_som) ** 2
+    j1 = jnp.where(r_min < r_som, jnp.exp(-1000.0 * d2), jnp.exp(-50.0 * d2))
+    pass1 = (r_min > params.r_min_lo_AU) & (r_min < params.r_min_hi_AU)
+
+    r_max = m.r_max_after_rmin_AU
+    j2 = jnp.minimum(r_max / params.r_jupiter_AU, 1.0)
+    pass2 = r_max >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2)
+
+    speed = jnp.where(params.flyby > 0.5, m.speed_after_flyby_ms, m.speed_end_thrust_ms)
+    j3 = jnp.minimum(speed**2 / m.v_esc_final_ms ** 2, 1.0)
+    pass3 = m.hyperbolic
+
+    t200, t_target = m.t_200AU_yr, params.t_target_yr
+    on_time = t200 <= t_target
+    j4 = jnp.where(on_time, 1.0, 1.0 - jnp.tanh(0.5 * (t200 / t_target - 1.0)))
+    j5 = jnp.where(on_time, m.payload_kg / 1000.0, 0.0)
+
+    g1 = cand
+    g2 = g1 & pass1
+    g3 = g2 & pass2
+    g4 = g3 & pass3
+    stages = jnp.stack([
+        jnp.where(g1, j1, 0.0),
+        jnp.where(g2, j2, 0.0),
+        jnp.where(g3, j3, 0.0),
+        jnp.where(g4, j4, 0.0),
+        jnp.where(g4, j5, 0.0),
+    ])
+    ok = m.solver_ok & ~m.sun_dive & jnp.all(jnp.isfinite(stages))
+    stages = jnp.where(ok, stages, 0.0)
+    J = jnp.sum(stages)
+    return J, stages, cand & ok

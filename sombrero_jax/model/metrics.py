@@ -1,0 +1,276 @@
+"""Per-genome metrics of a finished thrust phase: perihelion filter, masses, flyby, coast, fitness.
+
+Input is the save grid of the thrust phase (see :class:`Outcome` and ``compute_metrics``); both
+solver paths (diffrax and the lane pool) produce it, so one piece of code computes every metric.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from .coast import hyperbolic_time_to_radius, specific_energy
+from .constants import AU, AU_PER_YR, G0, GM_SUN, R_JUPITER, TU, V_EARTH, YEAR
+from .dynamics import Craft, LaneNet, launch_genes, net_of_controller, rhs, thrust, thrust_lanes, to_si
+from .fitness import REL_TOL_5P2, staged_fitness
+from .flyby import jupiter_flyby
+from .params import ModelParams
+
+
+class Outcome(NamedTuple):
+    """How an individual's thrust phase ended (what the metrics need besides the save grid)."""
+
+    event_out: jnp.ndarray  # the outward 5.2 AU event fired
+    event_in: jnp.ndarray  # the sun-dive event fired
+    ok: jnp.ndarray  # solver finished (successfully or by an event)
+    n_steps: jnp.ndarray
+    n_accepted: jnp.ndarray
+    n_rejected: jnp.ndarray
+
+
+def _hermite_extremum(t0, t1, y0, y1, d0, d1, n_iter: int = 48):
+    """Extremum of the cubic Hermite interpolant on [t0, t1] (bracketed: d0 * d1 <= 0).
+
+    Returns (s in [0,1], t*, value of the interpolant at t*).
+    """
+    h = t1 - t0
+    c0, c1 = y0, h * d0
+    c2 = 3.0 * (y1 - y0) - 2.0 * h * d0 - h * d1
+    c3 = 2.0 * (y0 - y1) + h * d0 + h * d1
+    dp = lambda s: c1 + 2.0 * c2 * s + 3.0 * c3 * s * s  # noqa: E731
+    sign0 = jnp.sign(dp(0.0))
+
+    def bisect(_, lohi):
+        lo, hi = lohi
+        mid = 0.5 * (lo + hi)
+        same = jnp.sign(dp(mid)) == sign0
+        return jnp.where(same, mid, lo), jnp.where(same, hi, mid)
+
+    lo, hi = jax.lax.fori_loop(0, n_iter, bisect, (0.0, 1.0))
+    s = 0.5 * (lo + hi)
+    return s, t0 + s * h, c0 + c1 * s + c2 * s * s + c3 * s**3
+
+
+def _hermite_state(t0, t1, y0, y1, d0, d1, s):
+    """Cubic Hermite interpolation of a whole state vector at fraction s of [t0, t1]."""
+    h = t1 - t0
+    h00 = 2 * s**3 - 3 * s**2 + 1
+    h10 = s**3 - 2 * s**2 + s
+    h01 = -2 * s**3 + 3 * s**2
+    h11 = s**3 - s**2
+    return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
+
+
+def _grid_thrust(ys, craft: Craft, ctrl, fast: bool):
+    """Thrust (N) at every save-grid state (n, 9)."""
+    if not fast:
+        return jax.vmap(lambda y: thrust(y, craft, ctrl))(ys).thrust_N
+    net = net_of_controller(ctrl)
+    net = LaneNet(tuple(w[..., None] for w in net.weights), tuple(b[..., None] for b in net.biases))
+    return thrust_lanes(ys.T, craft, net).thrust_N
+
+
+class Metrics(NamedTuple):
+    """Everything reported for one genome (or, batched, arrays with a leading genome axis).
+
+    Quantities that do not exist for an individual (t_200AU of a bound orbit, the flyby of
+    the direct case, r_min without an aphelion) are NaN or inf.
+    """
+
+    # MODEL.md section 1: masses and power
+    payload_kg: jnp.ndarray  # final mass - structure - EPS
+    propellant_kg: jnp.ndarray  # m0 - final mass
+    eps_mass_kg: jnp.ndarray  # arrays + PPU, mu_EPS m0
+    structure_mass_kg: jnp.ndarray  # mu_s m0
+    launch_mass_kg: jnp.ndarray  # m0 = m0_max exp(-gamma C3)
+    final_mass_kg: jnp.ndarray  # at the end of the thrust phase
+    P0_kW: jnp.ndarray  # array power at 1 AU
+    P_at_rmin_kW: jnp.ndarray  # available power at the perihelion (after the cap)
+    max_thrust_N: jnp.ndarray  # peak thrust on the save grid and at the perihelion
+    # section 6: the r(t) filter of the SOM candidate
+    r_min_AU: jnp.ndarray  # perihelion after the first aphelion
+    r_aphelion_AU: jnp.ndarray  # first aphelion
+    r_max_after_rmin_AU: jnp.ndarray  # largest radius after the perihelion
+    r_final_AU: jnp.ndarray  # radius at the end of the thrust phase
+    r_mean_AU: jnp.ndarray  # time-averaged radius of the thrust phase
+    n_local_max: jnp.ndarray  # local maxima of r(t) on the save grid
+    t_perihelion_yr: jnp.ndarray  # time of the perihelion
+    t_end_thrust_yr: jnp.ndarray  # end of the thrust phase (event or t_thrust)
+    # section 2: delta-v
+    dv_ep_ms: jnp.ndarray  # integral of the thrust acceleration
+    dv_tsiolkovsky_ms: jnp.ndarray  # g0 Isp ln(m0 / m_f)
+    # sections 4 and 5: flyby and coast
+    dv_jga_ms: jnp.ndarray  # speed gained at the flyby (NaN without one)
+    speed_end_thrust_ms: jnp.ndarray  # heliocentric speed at the end of the thrust phase
+    speed_after_flyby_ms: jnp.ndarray  # heliocentric speed after the flyby (NaN without one)
+    v_esc_final_ms: jnp.ndarray  # local escape speed at the end of the thrust phase
+    t_200AU_yr: jnp.ndarray  # launch to r_target (inf: bound orbit)
+    v_inf_AU_per_yr: jnp.ndarray  # hyperbolic excess speed (NaN: bound orbit)
+    # energy bookkeeping (J/kg)
+    energy_gain_ep_J_per_kg: jnp.ndarray  # work of the thrust per unit mass
+    energy_gain_jga_J_per_kg: jnp.ndarray  # specific energy gained at the flyby
+    energy_gain_analytic_J_per_kg: jnp.ndarray  # specific orbital energy after - at launch
+    oberth_leverage: jnp.ndarray  # EP energy gain / that of a spiral with the same delta-v
+    # outcome flags
+    reached_5p2AU: jnp.ndarray  # the outward r_jupiter event fired
+    sun_dive: jnp.ndarray  # the r_sundive event fired
+    hyperbolic: jnp.ndarray  # escapes the Sun after the thrust phase (and flyby)
+    solver_ok: jnp.ndarray  # the solver finished (at t_thrust or an event)
+    n_steps: jnp.ndarray  # solver steps
+    n_accepted: jnp.ndarray
+    n_rejected: jnp.ndarray
+    # the launch genes used (after the config's fixed values)
+    c3_km2_s2: jnp.ndarray
+    launch_angle_rad: jnp.ndarray
+    mu_pp: jnp.ndarray  # payload + propellant fraction of m0
+    # section 6: fitness
+    fitness: jnp.ndarray  # staged J (0 = failed)
+    fitness_stages: jnp.ndarray  # (5,) the stage terms j1..j5
+    som_candidate: jnp.ndarray  # passed the SOM filter (a)-(e)
+
+
+class _Perihelion(NamedTuple):
+    """The r(t) filter on the save grid (MODEL.md section 6), refined by Hermite cubics."""
+
+    r_min: jnp.ndarray
+    r_aphelion: jnp.ndarray
+    r_max_after: jnp.ndarray
+    n_max: jnp.ndarray
+    has_bracket: jnp.ndarray
+    t_p: jnp.ndarray  # TU
+    y_p: jnp.ndarray  # (9,) interpolated state at the perihelion
+
+
+def _perihelion(ts, ys, craft: Craft, ctrl, valid, r, rdot) -> _Perihelion:
+    nan = jnp.nan
+    idx = jnp.arange(ts.shape[0])
+    pair = valid[:-1] & valid[1:]
+    # a pair (i, i+1) brackets a maximum when rdot changes sign from + to -
+    up = pair & (rdot[:-1] > 0.0) & (rdot[1:] <= 0.0)
+    n_max = jnp.sum(up)
+    has_max = n_max >= 1
+    i_max = jnp.argmax(up)
+    after_max = valid & (idx > i_max) & has_max
+    r_after = jnp.where(after_max, r, jnp.inf)
+    i_min = jnp.argmin(r_after)
+    r_min_grid = r_after[i_min]
+    down = pair & (rdot[:-1] < 0.0) & (rdot[1:] >= 0.0) & (idx[:-1] > i_max) & has_max
+    has_bracket = jnp.any(down)
+    k = jnp.argmax(down)
+
+    args = (craft, ctrl)
+    d_k, d_k1 = rhs(ts[k], ys[k], args), rhs(ts[k + 1], ys[k + 1], args)
+    s_p, t_p, r_herm = _hermite_extremum(ts[k], ts[k + 1], r[k], r[k + 1], rdot[k], rdot[k + 1])
+    r_min = jnp.where(has_bracket, jnp.minimum(r_herm, r_min_grid), r_min_grid)
+    r_min = jnp.where(jnp.isfinite(r_min) & has_max, r_min, nan)
+    # refine the aphelion value the same way
+    ka = i_max
+    _, _, r_ap = _hermite_extremum(ts[ka], ts[ka + 1], r[ka], r[ka + 1], rdot[ka], rdot[ka + 1])
+    r_aphelion = jnp.where(has_max, jnp.maximum(r_ap, jnp.maximum(r[ka], r[ka + 1])), nan)
+    after_min = valid & (idx >= i_min) & has_max
+    r_max_after = jnp.where(jnp.any(after_min), jnp.max(jnp.where(after_min, r, -jnp.inf)), nan)
+    y_p = _hermite_state(ts[k], ts[k + 1], ys[k], ys[k + 1], d_k, d_k1, s_p)
+    return _Perihelion(r_min, r_aphelion, r_max_after, n_max, has_bracket, t_p, y_p)
+
+
+def compute_metrics(params: ModelParams, genome, craft: Craft, ctrl, ts, ys, out: Outcome, *,
+                    fast: bool = False) -> Metrics:
+    """All reported quantities of one individual (SI / AU / yr), plus the fitness.
+
+    ts, ys: the save grid up to the end of the thrust phase, then the final state,
+    then inf padding (diffrax's SaveAt(ts=..., t1=True) layout).
+    """
+    nan = jnp.nan
+    valid = jnp.isfinite(ts)
+    # after an event diffrax writes the final state right after the last used grid
+    # slot and fills the rest with inf
+    last = jnp.sum(valid) - 1
+    yf = ys[last]
+    tf = ts[last]
+    r = jnp.where(valid, jnp.sqrt(ys[:, 0] ** 2 + ys[:, 1] ** 2), nan)
+    rdot = jnp.where(valid, (ys[:, 0] * ys[:, 2] + ys[:, 1] * ys[:, 3]) / r, nan)
+    peri = _perihelion(ts, ys, craft, ctrl, valid, r, rdot)
+
+    # section 2: thrust diagnostics on the grid and at the interpolated perihelion
+    th_grid = _grid_thrust(jnp.where(valid[:, None], ys, ys[0]), craft, ctrl, fast)
+    th_p = thrust(peri.y_p, craft, ctrl)
+    thrust_grid = jnp.where(valid, th_grid, 0.0)
+    max_thrust = jnp.maximum(jnp.max(thrust_grid), jnp.where(peri.has_bracket, th_p.thrust_N, 0.0))
+    p_rmin = craft.P0 * jnp.minimum(peri.r_min ** (-craft.kappa), craft.cap_rel)
+
+    # section 1: masses
+    m0 = craft.m0
+    m_f = yf[4] * m0
+    structure = params.mu_s * m0
+    eps_mass = craft.mu_eps * m0
+
+    # sections 4 and 5: thrust-phase end state, flyby, coast
+    pos, vel = to_si(yf)
+    r_f_AU = jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
+    reached = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
+    do_flyby = reached & (params.flyby > 0.5)
+    vel_fb = jupiter_flyby(pos, vel, params.flyby_rp_RJ * R_JUPITER)
+    vel_post = jnp.where(do_flyby, vel_fb, vel)
+    speed_pre = jnp.sqrt(jnp.sum(vel**2))
+    speed_post = jnp.sqrt(jnp.sum(vel_post**2))
+    energy_post = specific_energy(pos, vel_post)
+    hyperbolic = energy_post > 0.0
+    tof = hyperbolic_time_to_radius(pos, vel_post, params.r_target_AU * AU)
+    v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
+
+    # energy and delta-v bookkeeping
+    pos0, vel0 = to_si(ys[0])
+    e_ep = yf[7] * V_EARTH**2
+    dv_ep = yf[5] * V_EARTH
+    v_spiral = jnp.maximum(dv_ep - V_EARTH, 0.0)
+    e_spiral = 0.5 * v_spiral**2 + GM_SUN / (2.0 * AU)
+    c3, angle, mu_pp = launch_genes(params, genome)
+
+    m = Metrics(
+        payload_kg=m_f - structure - eps_mass,
+        propellant_kg=m0 - m_f,
+        eps_mass_kg=eps_mass,
+        structure_mass_kg=structure,
+        launch_mass_kg=m0,
+        final_mass_kg=m_f,
+        P0_kW=craft.P0 / 1e3,
+        P_at_rmin_kW=p_rmin / 1e3,
+        max_thrust_N=max_thrust,
+        r_min_AU=peri.r_min,
+        r_aphelion_AU=peri.r_aphelion,
+        r_max_after_rmin_AU=peri.r_max_after,
+        r_final_AU=r_f_AU,
+        r_mean_AU=yf[8] / tf,
+        n_local_max=peri.n_max,
+        t_perihelion_yr=jnp.where(peri.has_bracket, peri.t_p * TU / YEAR, nan),
+        t_end_thrust_yr=tf * TU / YEAR,
+        dv_ep_ms=dv_ep,
+        dv_tsiolkovsky_ms=G0 * params.isp * jnp.log(m0 / m_f),
+        dv_jga_ms=jnp.where(do_flyby, speed_post - speed_pre, nan),
+        speed_end_thrust_ms=speed_pre,
+        speed_after_flyby_ms=jnp.where(do_flyby, speed_post, nan),
+        v_esc_final_ms=jnp.sqrt(2.0 * GM_SUN / (r_f_AU * AU)),
+        t_200AU_yr=(tf * TU + tof) / YEAR,
+        v_inf_AU_per_yr=v_inf / AU_PER_YR,
+        energy_gain_ep_J_per_kg=e_ep,
+        energy_gain_jga_J_per_kg=jnp.where(do_flyby, 0.5 * (speed_post**2 - speed_pre**2), nan),
+        energy_gain_analytic_J_per_kg=energy_post - specific_energy(pos0, vel0),
+        oberth_leverage=e_ep / e_spiral,
+        reached_5p2AU=reached,
+        sun_dive=out.event_in,
+        hyperbolic=hyperbolic,
+        solver_ok=out.ok,
+        n_steps=out.n_steps,
+        n_accepted=out.n_accepted,
+        n_rejected=out.n_rejected,
+        c3_km2_s2=c3,
+        launch_angle_rad=angle,
+        mu_pp=mu_pp,
+        fitness=nan,
+        fitness_stages=jnp.full(5, nan),
+        som_candidate=False,
+    )
+    J, stages, cand = staged_fitness(m, params, craft)
+    return m._replace(fitness=J, fitness_stages=stages, som_candidate=cand)

@@ -1,0 +1,52 @@
+"""Numeric model parameters as a pytree of traced scalars (one compile serves every sweep point)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+
+class ModelParams(NamedTuple):
+    """All numbers of the model that do not change array shapes (SI unless stated)."""
+
+    m0_max: jnp.ndarray  # kg
+    gamma: jnp.ndarray  # s^2/km^2
+    alpha_EPS: jnp.ndarray  # W/kg
+    mu_s: jnp.ndarray
+    kappa: jnp.ndarray
+    isp: jnp.ndarray  # s
+    eta: jnp.ndarray
+    p_cap: jnp.ndarray  # W (inf = no cap)
+    r_SOM: jnp.ndarray  # AU
+    t_thrust: jnp.ndarray  # s
+    t_target_yr: jnp.ndarray  # yr
+    r_target_AU: jnp.ndarray  # AU
+    flyby: jnp.ndarray  # 1.0 = model the JGA
+    r_jupiter_AU: jnp.ndarray
+    r_sundive_AU: jnp.ndarray
+    flyby_rp_RJ: jnp.ndarray
+    r_min_lo_AU: jnp.ndarray
+    r_min_hi_AU: jnp.ndarray
+    cut_r_AU: jnp.ndarray
+    cut_m_kg: jnp.ndarray
+    cut_m_frac: jnp.ndarray
+    cut_p_frac: jnp.ndarray
+    ic_fixed: jnp.ndarray  # (3,) 1.0 where C3 / launch angle / mu_pp come from the config
+    ic_value: jnp.ndarray  # (3,) the fixed values
+    rtol: jnp.ndarray
+    atol: jnp.ndarray
+
+
+def r_min_band(r_SOM: float, *, tol_AU: float | None = None, lo_AU: float | None = None,
+               hi_AU: float | None = None) -> tuple[float, float]:
+    """The stage-1 window (AU) of r_min: ``lo_AU`` / ``hi_AU`` where given, else r_SOM -/+ ``tol_AU``,
+    else the published 0.25 / 0.70 widened around r_SOM (so that a perihelion sweep, e.g. r_SOM = 0.25
+    or 0.7, keeps a window around it)."""
+    if tol_AU is not None:
+        lo_default, hi_default = r_SOM - tol_AU, r_SOM + tol_AU
+    else:
+        lo_default, hi_default = min(0.25, r_SOM - 0.05), max(0.70, r_SOM + 0.20)
+    lo = lo_default if lo_AU is None else lo_AU
+    hi = hi_default if hi_AU is None else hi_AU
+    return float(lo), float(hi)

@@ -1,0 +1,22 @@
+"""Dense output of one genome's thrust phase (for the reported trajectory, not the hot path)."""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+
+from ..model.dynamics import thrust
+from ..model.params import ModelParams
+from .diffrax_path import solve_thrust_phase
+from .static import Static
+
+
+@partial(jax.jit, static_argnums=0)
+def dense_states(static: Static, params: ModelParams, genome):
+    craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome)
+    valid = jnp.isfinite(ts)
+    ys_safe = jnp.where(valid[:, None], ys, ys[0])
+    th = jax.vmap(lambda y: thrust(y, craft, ctrl))(ys_safe)
+    return ts, ys, th

@@ -1,0 +1,335 @@
+"""The thrust phases of a whole population with diffrax's Dopri5 on a pool of refilled lanes.
+
+A plain ``vmap(diffeqsolve)`` runs every member for as many steps as the slowest
+one (step counts of a random population range from ~30 to ~1500), so most
+lane-steps are idle. Here a fixed number of lanes integrate at once; a lane whose
+trajectory ends (event, t_thrust, failure) is refilled with the next genome of
+the queue, so nearly every lane-step is useful until the queue runs dry. The tail
+(queue empty, lanes finishing one by one) is cut by compacting the live lanes
+into a narrower pool (a quarter of the width) once fewer than that are live.
+
+The numerical method is diffrax's: the Dopri5 tableau and its dense-output
+coefficients, the PID controller's defaults (I-control, safety 0.9, factors
+0.2 / 10, RMS norm of the error scaled by atol + rtol max(|y0|, |y1|)), diffrax's
+end-point clipping and its event semantics (the sign-change tests of
+diffrax.Event and a root find on the dense interpolant). Only the driver is
+batched by hand: state arrays keep the lane axis last, so every operation is
+elementwise over contiguous lanes, and the six stages are unrolled (a stage loop
+compiles 40 % faster but runs 35 % slower: it round-trips the stage buffer
+through memory). Step sequences equal those of ``evaluate.solve_thrust_phase`` up
+to rounding (which can flip a near-threshold accept/reject at tight tolerances).
+
+One addition: a lane whose step size collapses below ``1e-12 * t_thrust`` or
+becomes NaN (only a NaN right-hand side does that) stops as a solver failure at
+once, instead of spinning to max_steps; its fitness is 0 either way.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..model.genome import Layout
+from ..model.constants import TU
+from ..model.dynamics import Craft, lane_net, make_craft, rhs_lanes
+
+_TABLEAU = diffrax.Dopri5.tableau
+_A = tuple(tuple(float(v) for v in row) for row in _TABLEAU.a_lower)
+_B_ERR = tuple(float(v) for v in _TABLEAU.b_error)
+_C_MID = tuple(float(v) for v in diffrax.Dopri5.interpolation_cls.c_mid)
+_PID = diffrax.PIDController(rtol=1.0, atol=1.0)
+_ERROR_ORDER = float(diffrax.Dopri5().error_order(diffrax.ODETerm(lambda t, y, args: y)))
+DT0 = 1e-3  # initial step (TU), as in evaluate.solve_thrust_phase
+STUCK_FRACTION = 1e-12  # of t_thrust: a smaller step means a NaN right-hand side
+N_NEWTON = 8  # event root: Newton from the secant guess (converged to rounding after ~4)
+# state components kept on the save grid: the metrics read position, velocity, mass and the
+# polar angle there (the integrals dv, EP energy and r dt only at the final state)
+GRID_COMPONENTS = (0, 1, 2, 3, 4, 6)
+GRID_COMPONENTS_IDX = np.asarray(GRID_COMPONENTS)
+
+
+class Lanes(NamedTuple):
+    """Integration state of the W lanes (lane axis last)."""
+
+    gid: jnp.ndarray  # (W,) genome index; N = idle
+    t0: jnp.ndarray  # (W,) TU, current time
+    t1: jnp.ndarray  # (W,) TU, end of the step to try
+    y: jnp.ndarray  # (9, W) state at t0
+    f: jnp.ndarray  # (9, W) dy/dt at (t0, y) (first same as last)
+    ev: jnp.ndarray  # (2, W) event functions at (t0, y): r - r_out, r - r_in
+    save_i: jnp.ndarray  # (W,) next save-grid index
+    n_steps: jnp.ndarray  # (W,) int32
+    n_acc: jnp.ndarray
+    genes: jnp.ndarray  # (L, W)
+    craft: Craft  # fields (W,)
+
+
+class PoolOut(NamedTuple):
+    """Per-genome outcome of the thrust phase (genome axis first)."""
+
+    grid: jnp.ndarray  # (N, n_save, 6) GRID_COMPONENTS of the states on the save grid
+    n_grid: jnp.ndarray  # (N,) grid points saved
+    t_final: jnp.ndarray  # (N,) TU
+    y_final: jnp.ndarray  # (N, 9)
+    event_mask: jnp.ndarray  # (N, 2) which terminal event fired (outward 5.2 AU, sun dive)
+    ok: jnp.ndarray  # (N,) finished successfully or by an event
+    n_steps: jnp.ndarray  # (N,)
+    n_accepted: jnp.ndarray  # (N,)
+
+
+class PoolStats(NamedTuple):
+    lane_steps: jnp.ndarray  # lane-steps paid (iterations x width, summed over phases)
+    iterations: jnp.ndarray
+
+
+def _dot_rows(coeffs, k):
+    """sum_j coeffs[j] k[:, j] for k (9, S, W), skipping zero coefficients."""
+    out = None
+    for j, c in enumerate(coeffs):
+        if c != 0.0:
+            out = c * k[:, j] if out is None else out + c * k[:, j]
+    return out
+
+
+def _interp_coeffs(y0, y1, ks):
+    """diffrax's Dopri5 dense output as polynomial coefficients [a, b, c, f0, y0] in s in [0, 1]."""
+    ymid = y0 + _dot_rows(_C_MID, ks)
+    f0, f1 = ks[:, 0], ks[:, -1]
+    a = 2.0 * (f1 - f0) - 8.0 * (y1 + y0) + 16.0 * ymid
+    b = 5.0 * f0 - 3.0 * f1 + 18.0 * y0 + 14.0 * y1 - 32.0 * ymid
+    c = f1 - 4.0 * f0 - 11.0 * y0 - 5.0 * y1 + 16.0 * ymid
+    return a, b, c, f0, y0
+
+
+def _interp(coeffs, s):
+    a, b, c, f0, y0 = coeffs
+    return (((a * s + b) * s + c) * s + f0) * s + y0
+
+
+def _interp_dot(coeffs, s):
+    a, b, c, f0, _ = coeffs
+    return ((4.0 * a * s + 3.0 * b) * s + 2.0 * c) * s + f0
+
+
+def _event_root(coeffs, g0, g1, radius):
+    """Fraction s in [0, 1] of the step where |position(s)| = radius (Newton from the secant guess)."""
+    pos = tuple(q[0:2] for q in coeffs)
+
+    def newton(_, s):
+        p, dp = _interp(pos, s), _interp_dot(pos, s)
+        r = jnp.sqrt(p[0] ** 2 + p[1] ** 2)
+        dr = (p[0] * dp[0] + p[1] * dp[1]) / r
+        return jnp.clip(s - (r - radius) / jnp.where(dr != 0.0, dr, 1.0), 0.0, 1.0)
+
+    s0 = jnp.clip(g0 / jnp.where(g0 != g1, g0 - g1, 1.0), 0.0, 1.0)
+    return jax.lax.fori_loop(0, N_NEWTON, newton, s0)
+
+
+def _take(tree, idx):
+    """Columns idx (W,) of arrays whose last axis is the genome axis."""
+    return jax.tree_util.tree_map(lambda a: jnp.take(a, idx, axis=-1, mode="clip"), tree)
+
+
+def _select(mask, new, old):
+    return jax.tree_util.tree_map(lambda a, b: jnp.where(mask, a, b), new, old)
+
+
+def _prev_floats(x, n: int = 100):
+    for _ in range(n):
+        x = jnp.nextafter(x, -jnp.inf)
+    return x
+
+
+def _count_le(grid, t):
+    """Number of points of the uniform grid (from 0) that are <= t: searchsorted(side="right")
+    without its binary-search loop (one guess, corrected by one comparison either side)."""
+    n = grid.shape[0]
+    spacing = grid[1] - grid[0]
+    k = jnp.clip(jnp.floor(t / spacing).astype(jnp.int32), 0, n - 1)  # grid[k] ~ t
+    k = jnp.where(grid[k] > t, k - 1, k)
+    k = jnp.where((k + 1 < n) & (grid[jnp.minimum(k + 1, n - 1)] <= t), k + 1, k)
+    return jnp.clip(k + 1, 0, n).astype(jnp.int32)
+
+
+def _stages(y0, f0, h, craft, net):
+    """The six new Dopri5 stages: (ks (9, 7, W) stage increments h f_i, f(t1, y1) (9, W))."""
+    ks = [h * f0]
+    for row in _A:
+        yi = y0
+        for a_ij, k in zip(row, ks):
+            if a_ij != 0.0:
+                yi = yi + a_ij * k
+        f = jnp.stack(rhs_lanes(tuple(yi[c] for c in range(yi.shape[0])), craft, net))
+        ks.append(h * f)
+    return jnp.stack(ks, axis=1), f
+
+
+def integrate_population(layout: Layout, n_save: int, max_steps: int, params, genomes, *,
+                         width: int = 128, tail_widths: tuple[int, ...] | None = None, save_chunk: int = 8):
+    """Thrust phases of genomes (N, L); returns (PoolOut, PoolStats).
+
+    width: lanes integrated at once; once the queue is empty and fewer than
+    tail_widths[0] lanes are live, they are compacted into a pool of that width,
+    and so on. Each width compiles one more copy of the step (~5 s); the default
+    is one tail pool of width / 4.
+    """
+    n = genomes.shape[0]
+    width = int(max(1, min(width, n)))
+    t_end = params.t_thrust / TU
+    t_floor = _prev_floats(t_end)
+    grid_ts = jnp.linspace(0.0, t_end, n_save + 1)[:-1]
+    r_out, r_in = params.r_jupiter_AU, params.r_sundive_AU
+    rtol, atol = params.rtol, params.atol
+
+    # everything a lane needs when it picks up genome q, for all q at once
+    crafts, y0s = jax.vmap(make_craft, in_axes=(None, 0))(params, genomes)
+    genes_all = genomes.T  # (L, N)
+    y0s = y0s.T  # (9, N)
+    f0s = jnp.stack(rhs_lanes(y0s, crafts, lane_net(layout, genes_all)))
+    r0 = jnp.sqrt(y0s[0] ** 2 + y0s[1] ** 2)
+    queue = dict(y=y0s, f=f0s, ev=jnp.stack([r0 - r_out, r0 - r_in]), genes=genes_all, craft=crafts)
+
+    def load(q):
+        """Fresh lanes for genome ids q (W,) (ids >= N give idle lanes)."""
+        src = _take(queue, q)
+        zero_i = jnp.zeros(q.shape, jnp.int32)
+        return Lanes(gid=jnp.where(q < n, q, n).astype(jnp.int32), t0=jnp.zeros(q.shape),
+                     t1=jnp.full(q.shape, jnp.minimum(DT0, t_end)), y=src["y"], f=src["f"], ev=src["ev"],
+                     save_i=zero_i, n_steps=zero_i, n_acc=zero_i, genes=src["genes"], craft=src["craft"])
+
+    out = PoolOut(
+        grid=jnp.full((n, n_save, len(GRID_COMPONENTS)), jnp.inf), n_grid=jnp.zeros(n, jnp.int32), t_final=jnp.zeros(n),
+        y_final=jnp.zeros((n, 9)), event_mask=jnp.zeros((n, 2), bool), ok=jnp.zeros(n, bool),
+        n_steps=jnp.zeros(n, jnp.int32), n_accepted=jnp.zeros(n, jnp.int32),
+    )
+
+    def step(lanes: Lanes, out: PoolOut, next_q):
+        """One Dopri5 step of every lane, then saving, termination and refill."""
+        active = lanes.gid < n
+        h = lanes.t1 - lanes.t0
+        y0 = lanes.y
+        ks, f1 = _stages(y0, lanes.f, h, lanes.craft, lane_net(layout, lanes.genes))
+        y1 = y0 + _dot_rows(_A[-1], ks)  # the 5th-order solution (where f1 was evaluated: FSAL)
+        y_err = _dot_rows(_B_ERR, ks)
+
+        # diffrax.PIDController.adapt_step_size with the default (I-control) coefficients
+        y_err = jnp.where(jnp.isnan(y_err), jnp.inf, y_err)
+        y1_safe = jnp.where(jnp.any(jnp.isnan(y1), axis=0), y0, y1)
+        scale = atol + rtol * jnp.maximum(jnp.abs(y0), jnp.abs(y1_safe))
+        err = jnp.sqrt(jnp.mean((y_err / scale) ** 2, axis=0))
+        keep = err < 1.0
+        factor = jnp.clip(_PID.safety * (1.0 / err) ** (1.0 / _ERROR_ORDER),
+                          jnp.where(keep, 1.0, _PID.factormin), jnp.where(keep, _PID.factormax, _PID.safety))
+        dt = h * factor
+        t0n = jnp.where(keep, lanes.t1, lanes.t0)
+        t1n = t0n + dt
+        t0n = jnp.minimum(t0n, t_end)
+        t1n = jnp.where(t1n > t_floor, jnp.where(keep, t_end, t0n + 0.5 * (t_end - t0n)), t1n)
+
+        # terminal events (diffrax.Event sign tests: outward crossing, then sun dive)
+        r1 = jnp.sqrt(y1[0] ** 2 + y1[1] ** 2)
+        ev1 = jnp.stack([r1 - r_out, r1 - r_in])
+        ev_out = keep & (jnp.sign(lanes.ev[0]) <= 0) & (jnp.sign(ev1[0]) > 0)
+        ev_in = keep & (jnp.sign(lanes.ev[1]) > 0) & (jnp.sign(ev1[1]) <= 0) & ~ev_out
+        fired = ev_out | ev_in
+        coeffs = _interp_coeffs(y0, y1, ks)
+
+        def root():
+            g0 = jnp.where(ev_out, lanes.ev[0], lanes.ev[1])
+            g1 = jnp.where(ev_out, ev1[0], ev1[1])
+            return _event_root(coeffs, g0, g1, jnp.where(ev_out, r_out, r_in))
+
+        s_ev = jax.lax.cond(jnp.any(fired & active), root, lambda: jnp.ones_like(h))
+        t_ev = lanes.t0 + s_ev * h
+
+        # save-grid points inside the accepted step (up to the event time)
+        t_lim = jnp.where(fired, t_ev, lanes.t1)
+        n_le = _count_le(grid_ts, t_lim)
+        pending = jnp.where(keep & active, jnp.maximum(n_le - lanes.save_i, 0), 0)
+        inv_h = 1.0 / jnp.where(h != 0.0, h, 1.0)
+        j = jnp.arange(save_chunk, dtype=jnp.int32)[:, None]
+        # the saved components, lane-major so that the K x W x 6 values are written contiguously
+        coeffs_k = tuple(jnp.take(q, GRID_COMPONENTS_IDX, axis=0).T[None] for q in coeffs)
+
+        def save_body(c):
+            grid, save_i, pend = c
+            idx = save_i[None, :] + j  # (K, W)
+            s = (grid_ts[jnp.minimum(idx, n_save - 1)] - lanes.t0[None, :]) * inv_h[None, :]
+            vals = _interp(coeffs_k, s[..., None])  # (K, W, 6)
+            rows = jnp.where(j < pend[None, :], lanes.gid[None, :], n)
+            grid = grid.at[rows, idx].set(vals, mode="drop")
+            taken = jnp.minimum(pend, save_chunk)
+            return grid, save_i + taken, pend - taken
+
+        grid, save_i, _ = jax.lax.while_loop(lambda c: jnp.any(c[2] > 0), save_body,
+                                             (out.grid, lanes.save_i, pending))
+
+        n_steps = lanes.n_steps + 1
+        n_acc = lanes.n_acc + keep.astype(jnp.int32)
+        y_new = jnp.where(keep, y1, y0)
+        reached_end = t0n >= t_end
+        stuck = ~reached_end & ~(dt > STUCK_FRACTION * t_end)  # NaN counts as stuck
+        done = active & (fired | reached_end | (n_steps >= max_steps) | stuck)
+        rows = jnp.where(done, lanes.gid, n)
+        t_fin = jnp.where(fired, t_ev, t0n)
+        y_fin = jnp.where(fired, _interp(coeffs, s_ev), y_new)
+        out = PoolOut(
+            grid=grid,
+            n_grid=out.n_grid.at[rows].set(save_i, mode="drop"),
+            t_final=out.t_final.at[rows].set(t_fin, mode="drop"),
+            y_final=out.y_final.at[rows].set(y_fin.T, mode="drop"),
+            event_mask=out.event_mask.at[rows].set(jnp.stack([ev_out, ev_in], axis=-1), mode="drop"),
+            ok=out.ok.at[rows].set(fired | reached_end, mode="drop"),
+            n_steps=out.n_steps.at[rows].set(n_steps, mode="drop"),
+            n_accepted=out.n_accepted.at[rows].set(n_acc, mode="drop"),
+        )
+        lanes = Lanes(gid=lanes.gid, t0=t0n, t1=t1n, y=y_new, f=jnp.where(keep, f1, lanes.f),
+                      ev=jnp.where(keep, ev1, lanes.ev), save_i=save_i, n_steps=n_steps, n_acc=n_acc,
+                      genes=lanes.genes, craft=lanes.craft)
+
+        # refill finished lanes from the queue, in genome order
+        def refill(args):
+            lanes, next_q = args
+            q = next_q + jnp.cumsum(done, dtype=jnp.int32) - 1
+            lanes = _select(done, load(jnp.where(done, q, n)), lanes)
+            return lanes, next_q + jnp.sum(done, dtype=jnp.int32)
+
+        lanes, next_q = jax.lax.cond(jnp.any(done), refill, lambda args: args, (lanes, next_q))
+        return lanes, out, next_q
+
+    def run_phase(lanes, out, next_q, stop_live):
+        """Step until the queue is empty and fewer than stop_live lanes are live."""
+        w = lanes.gid.shape[0]
+
+        def cond(c):
+            lanes, _, next_q, _ = c
+            live = jnp.sum(lanes.gid < n, dtype=jnp.int32)
+            return (live > 0) & ((next_q < n) | (live >= stop_live))
+
+        def body(c):
+            lanes, out, next_q, it = c
+            lanes, out, next_q = step(lanes, out, next_q)
+            return lanes, out, next_q, it + 1
+
+        lanes, out, next_q, it = jax.lax.while_loop(cond, body, (lanes, out, next_q, jnp.int32(0)))
+        return lanes, out, next_q, it, it * w
+
+    if tail_widths is None:
+        tail_widths = (width // 4,) if width >= 8 else ()
+    widths = [width] + [w for w in tail_widths if 0 < w < width]
+    lanes = load(jnp.arange(width, dtype=jnp.int32))
+    next_q = jnp.int32(width)
+    iters, paid = jnp.int32(0), jnp.int32(0)
+    for k, w in enumerate(widths):
+        if k > 0:
+            # compact: the (fewer than w) live lanes go first, into a pool of width w
+            order = jnp.argsort(lanes.gid >= n, stable=True)[:w]
+            lanes = jax.tree_util.tree_map(lambda a: jnp.take(a, order, axis=-1), lanes)
+        stop_live = widths[k + 1] if k + 1 < len(widths) else 1
+        lanes, out, next_q, it, lane_steps = run_phase(lanes, out, next_q, stop_live)
+        iters, paid = iters + it, paid + lane_steps
+    return out, PoolStats(lane_steps=paid, iterations=iters)

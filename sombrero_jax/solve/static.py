@@ -1,0 +1,26 @@
+"""The static layout of an evaluation: what fixes array shapes and the compiled program (a jit key)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..model.genome import Layout
+
+DEFAULT_LANES = 128  # lane-pool width per CPU device (solver.lanes)
+
+
+@dataclass(frozen=True)
+class Static:
+    """Everything that fixes array shapes / the compiled program.
+
+    fast: solve with the lane pool (see module docstring); lanes: its largest width
+    per device (a share of n genomes uses min(lanes, max(64, n // 16))); devices: CPU
+    devices to split a population over (0 = all).
+    """
+
+    layout: Layout = Layout()
+    n_save: int = 512
+    max_steps: int = 20000
+    fast: bool = True
+    lanes: int = DEFAULT_LANES
+    devices: int = 0

@@ -1,0 +1,172 @@
+"""The package installs like any other: a wheel built from this repo, installed (non-editable)
+into a fresh virtual environment, runs the CLI from an empty directory (configs and published
+genomes shipped as package data) and explains itself with ``--help``.
+
+Offline: the wheel is built with the test environment's setuptools (``--no-build-isolation``,
+``--no-index``; ``pip install -e ".[test]"`` provides setuptools >= 77) from a copy of the
+sources, so nothing is written into the repo. The fresh venv has no pip and gets the wheel via
+``pip --python``; its dependencies (jax, hydra, ...) come from the test environment through a
+``.pth`` line, which adds that site-packages directory to ``sys.path`` without running its
+``.pth`` files, so the editable install of this repo is not picked up.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import venv
+import zipfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+PACKAGE_DATA = ("*.yaml", "*.json", "*.md")  # what pyproject.toml ships from sombrero_jax/conf/
+
+
+def _run(cmd, *, cwd, env=None, timeout=300):
+    return subprocess.run(
+        [str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def _check(proc, what):
+    assert proc.returncode == 0, f"{what} failed (rc {proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+def _conf_files() -> set[str]:
+    conf = REPO / "sombrero_jax" / "conf"
+    return {
+        p.relative_to(REPO).as_posix()
+        for pattern in PACKAGE_DATA
+        for p in conf.rglob(pattern)
+        if "__pycache__" not in p.parts
+    }
+
+
+def build_wheel(src_root: Path, out: Path) -> Path:
+    """A wheel of the sources under src_root, built offline into out."""
+    import setuptools
+
+    major = int(setuptools.__version__.split(".")[0])
+    assert major >= 77, f"setuptools {setuptools.__version__} < 77 (pyproject's build-system): pip install -e '.[test]'"
+    _check(
+        _run(
+            [sys.executable, "-m", "pip", "wheel", src_root, "--no-deps", "--no-build-isolation",
+             "--no-index", "--disable-pip-version-check", "-q", "-w", out],
+            cwd=out,
+        ),
+        "pip wheel",
+    )
+    (wheel,) = out.glob("sombrero_jax-*.whl")
+    return wheel
+
+
+def copy_sources(dst: Path) -> Path:
+    """What the build needs (pyproject.toml, README.md, sombrero_jax/), without caches."""
+    dst.mkdir(parents=True)
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(REPO / name, dst / name)
+    shutil.copytree(REPO / "sombrero_jax", dst / "sombrero_jax",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    return dst
+
+
+def fresh_env(root: Path, wheel: Path) -> tuple[Path, dict]:
+    """A new venv holding the wheel (non-editable) + the test environment's dependencies."""
+    venv.EnvBuilder(with_pip=False, clear=True).create(root)
+    py = root / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
+    _check(
+        _run([sys.executable, "-m", "pip", "--python", py, "install", "--no-deps", "--no-index",
+              "--disable-pip-version-check", "-q", wheel], cwd=root),
+        "pip install of the wheel",
+    )
+    site = _run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], cwd=root)
+    # dependencies only: a plain path line, so the outer site-packages' .pth files (the editable
+    # finder of this repo among them) are not run
+    Path(_check(site, "venv sysconfig").stdout.strip(), "_test_env_deps.pth").write_text(
+        sysconfig.get_paths()["purelib"] + "\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    env["PYTHONNOUSERSITE"] = "1"
+    return py, env
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("wheel")
+    (tmp / "dist").mkdir()
+    return build_wheel(copy_sources(tmp / "src"), tmp / "dist")
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory, wheel):
+    """(python of the fresh venv, its env, an empty working directory, the venv root)."""
+    tmp = tmp_path_factory.mktemp("install")
+    py, env = fresh_env(tmp / "venv", wheel)
+    empty = tmp / "empty"
+    empty.mkdir()
+    return py, env, empty, tmp / "venv"
+
+
+def test_wheel_ships_the_configs(wheel):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    expected = _conf_files()
+    assert "sombrero_jax/conf/config.yaml" in expected
+    assert "sombrero_jax/conf/genomes/genome_direct.json" in expected
+    assert "sombrero_jax/conf/hydra/help/sombrero.yaml" in expected
+    assert not expected - names, f"missing from the wheel: {sorted(expected - names)}"
+
+
+def test_installed_package_simulates_from_an_empty_dir(installed):
+    py, env, empty, root = installed
+    where = _check(_run([py, "-c", "import sombrero_jax; print(sombrero_jax.__file__)"], cwd=empty, env=env),
+                   "import sombrero_jax")
+    pkg = Path(where.stdout.strip()).resolve()
+    assert pkg.is_relative_to(root.resolve()), f"sombrero_jax imported from {pkg}, not the fresh venv"
+    assert not pkg.is_relative_to(REPO), f"sombrero_jax imported from the repo ({pkg})"
+
+    run_dir = empty.parent / "run"
+    proc = _check(
+        _run([py, "-m", "sombrero_jax.run", "+case=direct", "mode=simulate", f"hydra.run.dir={run_dir}"],
+             cwd=empty, env=env),
+        "python -m sombrero_jax.run +case=direct mode=simulate",
+    )
+    out = proc.stdout
+    # the published genome comes from the installed package data
+    sim = next(line for line in out.splitlines() if line.startswith("simulating "))
+    genome = Path(sim.split()[1]).resolve()
+    assert genome.is_relative_to(root.resolve()) and genome.name == "genome_direct.json", sim
+    # the published results table
+    payload = next(line for line in out.splitlines() if line.startswith("payload"))
+    assert "1551" in payload, out
+    assert "fitness J" in out and "feasible (J >= 4): True" in out, out
+    assert (run_dir / "summary.json").is_file()
+    assert list(empty.iterdir()) == [], "the run wrote into the working directory"
+
+
+def test_help_explains_the_cli(installed):
+    from sombrero_jax.app.schema import CASES, MODES
+
+    py, env, empty, _ = installed
+    proc = _check(_run([py, "-m", "sombrero_jax.run", "--help"], cwd=empty, env=env, timeout=120),
+                  "python -m sombrero_jax.run --help")
+    text = proc.stdout
+    assert text.startswith("sombrero_jax: a JAX-vectorised batch optimiser"), text[:300]
+    lines = text.splitlines()
+    # one line per mode and per case, in their sections
+    modes = lines[lines.index("== Modes (mode=...) =="):lines.index("== Cases (+case=..., required) ==")]
+    cases = lines[lines.index("== Cases (+case=..., required) =="):lines.index("== Main commands ==")]
+    for mode in MODES:
+        assert any(line.split()[:1] == [mode] for line in modes), f"mode {mode!r} not listed:\n{text}"
+    for case in CASES:
+        assert any(line.split()[:1] == [case] for line in cases), f"case {case!r} not listed:\n{text}"
+    for cmd in ("python -m sombrero_jax.run +case=direct", "python -m sombrero_jax.run -m +case=direct",
+                "python -m sombrero_jax.collect MULTIRUN_DIR", "+experiment=sweep_alpha_mu_s"):
+        assert cmd in text, f"{cmd!r} not in --help"
+    # hydra's generated parts: the config groups and the composed config
+    assert "case: direct, jga" in text and "spacecraft:" in text and "alpha_EPS: 200.0" in text
