@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Every experiment of experiments/README.md, one after the other (~35 min on 2 CPU cores).
+# Every experiment of experiments/README.md, one after the other (the four sweeps took 565 s
+# together on 2 CPU cores, docs/results.md; the sensitivity maps take seconds).
 #   experiments/run_all.sh [hydra overrides passed to every experiment]
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)

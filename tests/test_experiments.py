@@ -28,6 +28,7 @@ CASES = ("direct", "jga")
 
 # --- the README's tables ------------------------------------------------------
 
+
 def _table(heading: str, first_column: str) -> list[dict[str, str]]:
     """The markdown table under `heading` whose first header cell is `first_column`."""
     text = README.read_text()
@@ -86,6 +87,7 @@ SHARED_ROWS = {_strip(r["setting"]): r for r in _table("### Shared settings", "s
 
 # --- the configs ---------------------------------------------------------------
 
+
 def _experiment_files() -> list[str]:
     return sorted(p.stem for p in EXPERIMENTS.glob("*.yaml") if not p.stem.startswith("_"))
 
@@ -124,7 +126,9 @@ def _sweeper_params(name: str) -> dict[str, list[str]]:
     load_config(None, [])  # registers the structured schema with hydra's ConfigStore
 
     def run():
-        cfg = compose(config_name="config", overrides=[f"+experiment={name}"], return_hydra_config=True)
+        cfg = compose(
+            config_name="config", overrides=[f"+experiment={name}"], return_hydra_config=True
+        )
         params = OmegaConf.to_container(cfg.hydra.sweeper.params, resolve=False) or {}
         return {k: [v.strip() for v in str(vals).split(",")] for k, vals in params.items()}
 
@@ -139,6 +143,7 @@ def _composed(name: str):
 
 
 # --- the tests -----------------------------------------------------------------
+
 
 def test_every_experiment_config_is_documented_and_every_documented_one_exists():
     assert sorted(EXPERIMENT_ROWS) == _experiment_files()
@@ -170,9 +175,13 @@ def test_documented_mode_case_and_budget_match_the_composed_config(name):
         assert cfg.case is None and "+case" not in swept
     pop, gens = _strip(row["population"]), _strip(row["generations"])
     if cfg.mode == "optimize":
-        assert (int(pop), int(gens)) == (cfg.evolution.population_size, cfg.evolution.generations), (
+        assert (int(pop), int(gens)) == (
+            cfg.evolution.population_size,
+            cfg.evolution.generations,
+        ), (
             f"{name}: README says {pop} x {gens}, the config composes "
-            f"{cfg.evolution.population_size} x {cfg.evolution.generations}")
+            f"{cfg.evolution.population_size} x {cfg.evolution.generations}"
+        )
     else:
         assert (pop, gens) == ("-", "-"), f"{name} does not optimise: its budget should read '-'"
 
@@ -185,7 +194,8 @@ def test_documented_sweep_values_and_job_count_match_hydra_sweeper_params(name):
     assert list(documented) == list(swept), f"{name}: swept parameters"
     for key, values in documented.items():
         assert len(values) == len(swept[key]) and all(
-            _same(d, a) for d, a in zip(values, swept[key])), f"{name}: {key} = {swept[key]}, README: {values}"
+            _same(d, a) for d, a in zip(values, swept[key])
+        ), f"{name}: {key} = {swept[key]}, README: {values}"
     assert int(_strip(row["jobs"])) == math.prod(len(v) for v in swept.values())
 
 
@@ -196,7 +206,9 @@ def test_documented_fixed_values_are_what_the_config_sets(name):
     cfg = _composed(name)
     for key, (value, *more) in fixed.items():
         assert not more, f"{name}: fixed {key} has one value"
-        assert _same(value, OmegaConf.select(cfg, key)), f"{name}: {key} = {OmegaConf.select(cfg, key)}"
+        assert _same(value, OmegaConf.select(cfg, key)), (
+            f"{name}: {key} = {OmegaConf.select(cfg, key)}"
+        )
     # nothing the file sets itself goes undocumented
     documented = set(fixed) | {"mode"}
     if _includes_shared(name):

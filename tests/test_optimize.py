@@ -160,9 +160,9 @@ def test_old_or_foreign_checkpoint_is_refused_before_compiling(small_run, tmp_pa
         "v1": (lambda p: np.savez(p, **v1), "checkpoint format version 1; this sombrero_jax reads version 2"),
         "lacks": (lambda p: np.savez(p, **no_continuation), "(version 2) lacks continuation: a damaged or foreign"),
         "foreign": (lambda p: np.savez(p, x=np.zeros(3)), "not an optimize checkpoint (no version field; it holds x)"),
-        "text": (lambda p: p.write_text("not a checkpoint\n"), "not an optimize checkpoint (not a readable .npz"),
-        "truncated": (lambda p: p.write_bytes(ckpt[:200]), "not an optimize checkpoint (not a readable .npz"),
-        "npy": (npy, "not an optimize checkpoint (a single array, not an .npz archive)"),
+        "text": (lambda p: p.write_text("not a checkpoint\n"), "not an optimize checkpoint (no .npz archive)"),
+        "truncated": (lambda p: p.write_bytes(ckpt[:200]), "not an optimize checkpoint (a damaged .npz archive"),
+        "npy": (npy, "not an optimize checkpoint (a single .npy array)"),
     }
     for name, (write, message) in cases.items():
         d = tmp_path / name

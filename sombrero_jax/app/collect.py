@@ -28,17 +28,18 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import NamedTuple
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 from omegaconf import OmegaConf
 
 from ..model.fitness import FEASIBLE_J
 from ..model.reference import CONVERGED, PAPER, PUBLISHED_DESIGN, DesignPoint
 from ..search.sensitivity import (
-    THRESHOLD_PREFIX, Reference, SensitivityError, closed_form_payload, reference_from_summary,
+    THRESHOLD_PREFIX,
+    Reference,
+    SensitivityError,
+    closed_form_payload,
+    reference_from_summary,
 )
 from .sweep import CONFIG_FILES
 
@@ -285,7 +286,8 @@ INFEASIBLE_LABEL = f"open: not feasible (fitness < {FEASIBLE_J:g})"
 def plot_payload_vs(ok_rows: list[dict], x_key: str, path: Path, *, xlabel: str, title: str,
                     group_keys: tuple[str, ...] = (ALPHA, MU_S, R_SOM, T_TARGET)) -> None:
     """Payload (kg) vs the config value x_key, one curve per case and varying group_keys value."""
-    fig, ax = plt.subplots(figsize=(7, 4.6), constrained_layout=True)
+    fig = Figure(figsize=(7, 4.6), constrained_layout=True)
+    ax = fig.subplots()
     for label, rs in _curves(ok_rows, x_key, [k for k in group_keys if k != x_key]).items():
         _line(ax, rs, x_key, label=label)
     ax.plot([], [], "o", mfc="white", color="0.3", label=INFEASIBLE_LABEL)
@@ -296,7 +298,6 @@ def plot_payload_vs(ok_rows: list[dict], x_key: str, path: Path, *, xlabel: str,
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.savefig(path, dpi=130)
-    plt.close(fig)
 
 
 def plot_reopt_vs_closed_form(rows: list[dict], refs: Mapping[str, ClosedFormRef], path: Path) -> bool:
@@ -313,8 +314,8 @@ def plot_reopt_vs_closed_form(rows: list[dict], refs: Mapping[str, ClosedFormRef
     grid = {c: len(_varying([r for r in cmp_rows if r["case"] == c], ALPHA)) > 1
             and len(_varying([r for r in cmp_rows if r["case"] == c], MU_S)) > 1 for c in cases}
     ncol = 3 if any(grid.values()) else 2
-    fig, axes = plt.subplots(len(cases), ncol, figsize=(4.6 * ncol, 4.0 * len(cases)),
-                             constrained_layout=True, squeeze=False)
+    fig = Figure(figsize=(4.6 * ncol, 4.0 * len(cases)), constrained_layout=True)
+    axes = fig.subplots(len(cases), ncol, squeeze=False)
     for ax_row, case in zip(axes, cases):
         rs = [r for r in cmp_rows if r["case"] == case]
         ref = refs[case]
@@ -327,7 +328,6 @@ def plot_reopt_vs_closed_form(rows: list[dict], refs: Mapping[str, ClosedFormRef
     fig.suptitle("re-optimised vs closed-form payload (closed form: same trajectory, rescaled masses)",
                  fontsize=10)
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return True
 
 

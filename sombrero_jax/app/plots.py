@@ -1,17 +1,20 @@
-"""Figures of one trajectory and of an optimisation history (matplotlib, Agg backend)."""
+"""Figures: one trajectory, an optimisation or refinement history, a sensitivity map.
+
+Figures are drawn on ``matplotlib.figure.Figure`` objects and saved to files, without
+pyplot: no GUI backend is chosen or needed, and importing this module changes no
+global matplotlib state.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.collections import LineCollection
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-
-from ..model.constants import R_JUPITER_ORBIT_AU  # noqa: E402
+from ..model.constants import R_JUPITER_ORBIT_AU
 
 
 def _coloured_path(ax, x, y, c, norm, cmap="viridis", lw=1.6):
@@ -36,8 +39,9 @@ def plot_trajectory(traj: dict, summary: dict, path: str | Path, *, title: str =
     """Thrust-phase trajectory coloured by |v|, with a zoomed near-Sun panel."""
     x, y, v = traj["x_AU"], traj["y_AU"], traj["v_kms"]
     thrusting = traj["thrust_N"] > 0
-    norm = plt.Normalize(v.min(), v.max())
-    fig, axes = plt.subplots(1, 2, figsize=(13, 6.2))
+    norm = Normalize(v.min(), v.max())
+    fig = Figure(figsize=(13, 6.2))
+    axes = fig.subplots(1, 2)
     for ax, lim in zip(axes, (max(5.6, np.nanmax(np.abs(np.r_[x, y])) * 1.05), 0.9)):
         _orbits(ax, lim)
         lc = _coloured_path(ax, x, y, v, norm)
@@ -62,13 +66,13 @@ def plot_trajectory(traj: dict, summary: dict, path: str | Path, *, title: str =
     cb.set_label("|v| [km/s]")
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str = "") -> None:
     """Cumulative delta-v and energy gain on top; controller inputs and outputs below."""
     t = traj["t_yr"]
-    fig, ax = plt.subplots(3, 2, figsize=(13, 9.5), sharex=True)
+    fig = Figure(figsize=(13, 9.5))
+    ax = fig.subplots(3, 2, sharex=True)
     a = ax[0, 0]
     a.plot(t, traj["dv_ms"] / 1e3, color="tab:blue")
     a.set_ylabel("cumulative EP delta-v [km/s]")
@@ -100,7 +104,6 @@ def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str =
     fig.suptitle(title + ("\n(dotted line: perihelion)" if tp is not None else ""))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _level_crossing(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, level: float,
@@ -127,7 +130,8 @@ def plot_map(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, path: str
     dashed, the reference point ref_point = (alpha_EPS W/kg, mu_s, payload kg) and, optionally, the
     thresholds {payload kg: alpha_EPS W/kg} at threshold_mu_s marked.
     """
-    fig, ax = plt.subplots(figsize=(7.6, 5.6), constrained_layout=True)
+    fig = Figure(figsize=(7.6, 5.6), constrained_layout=True)
+    ax = fig.subplots()
     top = float(np.ceil(max(float(np.nanmax(payload)), step_kg) / 500.0) * 500.0)
     ax.set_facecolor("0.88")
     # contourf leaves values below the lowest level (m_pl < 0) unfilled, with an exact boundary
@@ -173,13 +177,13 @@ def plot_map(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, path: str
     ax.set_ylabel("structure fraction mu_s")
     ax.set_title(title or ref_label, fontsize=9)
     fig.savefig(path, dpi=140)
-    plt.close(fig)
 
 
 def plot_history(hist: dict, path: str | Path, *, title: str = "") -> None:
     """Best / mean fitness and best payload per generation (for optimise and refine)."""
     g = hist["generation"]
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig = Figure(figsize=(12, 4.5))
+    ax = fig.subplots(1, 2)
     ax[0].plot(g, hist["best_J"], label="best J")
     for key, label in (("best_rank", "best ranking value"), ("mean_rank", "mean ranking value")):
         if key in hist:
@@ -202,14 +206,14 @@ def plot_history(hist: dict, path: str | Path, *, title: str = "") -> None:
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_refine_history(hist: dict, path: str | Path, *, target_yr: float, band: tuple[float, float],
                         title: str = "") -> None:
     """Exact-model payload (kg), t_200AU (yr, target_yr dashed) and r_min (AU, band dashed) of every
     refinement start against the iteration (the history columns of search.refine.refine_genomes)."""
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig = Figure(figsize=(15, 4.5))
+    ax = fig.subplots(1, 3)
     keys = np.unique(np.stack([hist["genome"], hist["start"]], axis=1), axis=0)
     for gk, sk in keys:
         sel = (hist["genome"] == gk) & (hist["start"] == sk)
@@ -239,4 +243,3 @@ def plot_refine_history(hist: dict, path: str | Path, *, target_yr: float, band:
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)

@@ -1,4 +1,4 @@
-"""Batched evaluation: thrust phase (diffrax Dopri5 + events), flyby, coast, metrics, fitness.
+"""Batched evaluation of a population: thrust phases, then :func:`model.metrics.compute_metrics`.
 
 One call of :func:`evaluate_batch` evaluates the whole population in one jitted
 call. The static shape (controller layout, number of save points, step budget,
@@ -7,17 +7,15 @@ sweeps and GA generations reuse the compiled evaluator.
 
 Two solver paths give the same numbers (``Static.fast``, config ``solver.fast``):
 
-- published settings (``fast=False``): ``vmap`` of :func:`evaluate_one`, i.e.
-  ``diffrax.diffeqsolve`` with Dopri5, the PID controller and the two terminal
+- published settings (``fast=False``): ``vmap`` of :func:`.diffrax_path.evaluate_one`,
+  i.e. ``diffrax.diffeqsolve`` with Dopri5, the PID controller and the two terminal
   events on the MODEL.md right-hand side, exactly as specified;
 - fast (``fast=True``, the default): the same Dopri5 method, step-size control
   and events driven by :mod:`.lane_pool` (refilled lanes instead of a vmap that
   waits for its slowest member) on the vectorised right-hand side
-  ``physics.dynamics.rhs_lanes``, with the population split over the host's
-  CPU devices (see ``sombrero_jax/__init__.py``). The metrics are computed by
-  the same code (:func:`_metrics`) from the same save grid.
-
-:func:`evaluate_one` (single genome, differentiable) always takes the diffrax path.
+  ``model.dynamics.rhs_lanes``, with the population split over the host's
+  CPU devices (see ``app/host.py``). The metrics are computed by the same code
+  (``compute_metrics``) from the same save grid.
 """
 
 from __future__ import annotations
@@ -59,7 +57,7 @@ def _evaluate_pool(static: Static, params: ModelParams, genomes):
         genome, grid, n_grid, t_f, y_f, ev, ok, n_steps, n_acc = args
         # the layout of diffrax's SaveAt(ts=grid, t1=True): grid, final state, inf
         ts = jnp.where(idx < n_grid, jnp.append(grid_ts, 0.0), jnp.where(idx == n_grid, t_f, jnp.inf))
-        # components the pool does not keep on the grid are NaN: _metrics reads them only at the end
+        # components the pool does not keep on the grid are NaN: compute_metrics reads them only at the end
         grid_full = jnp.full((n_save + 1, 9), jnp.nan).at[:n_save, GRID_COMPONENTS].set(grid)
         ys = jnp.where((idx < n_grid)[:, None], grid_full, jnp.where((idx == n_grid)[:, None], y_f, jnp.inf))
         craft, _ = make_craft(params, genome)

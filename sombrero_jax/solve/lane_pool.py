@@ -16,7 +16,7 @@ diffrax.Event and a root find on the dense interpolant). Only the driver is
 batched by hand: state arrays keep the lane axis last, so every operation is
 elementwise over contiguous lanes, and the six stages are unrolled (a stage loop
 compiles 40 % faster but runs 35 % slower: it round-trips the stage buffer
-through memory). Step sequences equal those of ``evaluate.solve_thrust_phase`` up
+through memory). Step sequences equal those of ``diffrax_path.solve_thrust_phase`` up
 to rounding (which can flip a near-threshold accept/reject at tight tolerances).
 
 One addition: a lane whose step size collapses below ``1e-12 * t_thrust`` or
@@ -43,7 +43,7 @@ _B_ERR = tuple(float(v) for v in _TABLEAU.b_error)
 _C_MID = tuple(float(v) for v in diffrax.Dopri5.interpolation_cls.c_mid)
 _PID = diffrax.PIDController(rtol=1.0, atol=1.0)
 _ERROR_ORDER = float(diffrax.Dopri5().error_order(diffrax.ODETerm(lambda t, y, args: y)))
-DT0 = 1e-3  # initial step (TU), as in evaluate.solve_thrust_phase
+DT0 = 1e-3  # initial step (TU), as in diffrax_path.solve_thrust_phase
 STUCK_FRACTION = 1e-12  # of t_thrust: a smaller step means a NaN right-hand side
 N_NEWTON = 8  # event root: Newton from the secant guess (converged to rounding after ~4)
 # state components kept on the save grid: the metrics read position, velocity, mass and the

@@ -39,7 +39,6 @@ from ...model.metrics import Metrics
 from ...model.params import ModelParams
 from ...search import ga as ev
 from ...search.ranking import ranking_fitness
-from ...search.refine import refine_top_k
 from ...solve.batch import evaluate_batch
 from ...solve.static import Static
 from ..adapters import make_params, schedule_of, spec_of, static_of
@@ -48,6 +47,7 @@ from ..plots import plot_history
 from ..report import print_summary, write_report
 from ..schema import ConfigError, validate
 from ..sweep import choose_warm_start
+from .refine import refine_stage
 
 CHECKPOINT = "checkpoint.npz"
 CONFIG_FILE = "optimize_config.yaml"
@@ -63,6 +63,7 @@ _CHECKPOINT_VERSION = 2
 _CHECKPOINT_FIELDS = (*ev.GAState._fields, "best", "history", "elapsed_s", "continuation", "version")
 # what np.load / NpzFile raise on a file that is not (or no longer) a readable .npz
 _NPZ_ERRORS = (OSError, ValueError, EOFError, zipfile.BadZipFile)
+_ZIP_MAGIC, _NPY_MAGIC = b"PK\x03\x04", b"\x93NUMPY"  # an .npz is a zip archive of .npy files
 
 Evaluator = Callable[[Static, ModelParams, jax.Array], Metrics]
 
@@ -132,11 +133,17 @@ def load_checkpoint(path: Path) -> tuple[ev.GAState, np.ndarray, list, float, bo
     written by save_checkpoint; ConfigError (naming ``resume=``) for any other file."""
     where = f"resume={str(path.parent)!r}: {path.name}"
     try:
+        with open(path, "rb") as fh:
+            head = fh.read(len(_NPY_MAGIC))
+    except OSError as exc:
+        raise ConfigError(f"{where} cannot be read ({exc})") from exc
+    if not head.startswith(_ZIP_MAGIC):
+        what = "a single .npy array" if head == _NPY_MAGIC else "no .npz archive"
+        raise ConfigError(f"{where} is not an optimize checkpoint ({what})")
+    try:
         z = np.load(path)
     except _NPZ_ERRORS as exc:
-        raise ConfigError(f"{where} is not an optimize checkpoint (not a readable .npz file: {exc})") from exc
-    if not isinstance(z, np.lib.npyio.NpzFile):
-        raise ConfigError(f"{where} is not an optimize checkpoint (a single array, not an .npz archive)")
+        raise ConfigError(f"{where} is not an optimize checkpoint (a damaged .npz archive: {exc})") from exc
     with z:
         if "version" not in z.files:
             raise ConfigError(f"{where} is not an optimize checkpoint (no version field; it holds "
@@ -234,7 +241,7 @@ def _refine_stage(cfg, run_dir: Path, state: ev.GAState, spec) -> dict | None:
     """refine.top_k > 0: polish the best distinct feasible genomes by gradient ascent (mode=refine's core)."""
     k = int(cfg.refine.top_k)
     print(f"refining the top {k} feasible genomes ({cfg.refine.steps} {cfg.refine.optimizer} steps each)", flush=True)
-    genome, payload, _ = refine_top_k(cfg, np.asarray(state.population), np.asarray(state.fitness), run_dir)
+    genome, payload, _ = refine_stage(cfg, np.asarray(state.population), np.asarray(state.fitness), run_dir)
     if genome is None:
         print("no feasible genome to refine", flush=True)
         return None

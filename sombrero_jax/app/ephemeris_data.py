@@ -1,0 +1,42 @@
+"""The packaged DE421 excerpt (``conf/ephemeris/de421_excerpt.npz``) read into a model Ephemeris.
+
+The file is written by ``experiments/make_ephemeris_excerpt.py``; the evaluation lives in
+:mod:`sombrero_jax.model.ephemeris`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..model.ephemeris import Chebyshev, Ephemeris, make_ephemeris
+
+DEFAULT_PATH = Path(__file__).resolve().parent.parent / "conf" / "ephemeris" / "de421_excerpt.npz"
+SEGMENT_NAMES = ("sun", "emb", "jupiter")
+METADATA_KEYS = ("source", "segments", "date_range", "frame", "units")
+
+
+def load_ephemeris(path: str | Path | None = None) -> Ephemeris:
+    """The ephemeris tables in ``path`` (default: the packaged DE421 excerpt)."""
+    p = DEFAULT_PATH if path is None else Path(path)
+    with np.load(p, allow_pickle=False) as data:
+        segments = []
+        for name in SEGMENT_NAMES:
+            coef = np.asarray(data[f"{name}_coef"], dtype=np.float64)
+            if coef.ndim != 3 or coef.shape[1] != 3:
+                raise ValueError(f"{p}: {name}_coef has shape {coef.shape}, expected (n, 3, k)")
+            segments.append(Chebyshev(
+                init_jd=jnp.asarray(float(data[f"{name}_init_jd"]), dtype=jnp.float64),
+                interval_days=jnp.asarray(float(data[f"{name}_interval_days"]), dtype=jnp.float64),
+                coef=jnp.asarray(coef),
+            ))
+    return make_ephemeris(*segments)
+
+
+def load_ephemeris_metadata(path: str | Path | None = None) -> dict[str, str]:
+    """The provenance strings stored with the tables (source, segment ids, dates, frame, units)."""
+    p = DEFAULT_PATH if path is None else Path(path)
+    with np.load(p, allow_pickle=False) as data:
+        return {k: str(data[k]) for k in METADATA_KEYS if k in data.files}
