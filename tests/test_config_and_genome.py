@@ -13,7 +13,7 @@ import pytest
 from sombrero_jax import ConfigError, GenomeError, Layout, load_config, load_genome
 from sombrero_jax.app.schema import published_genome_path, resolve_genome_path
 from sombrero_jax.model.controller import Controller, flatten_controller
-from sombrero_jax.model.genome import save_genome
+from sombrero_jax.app.files import save_genome
 
 
 @pytest.mark.parametrize(
@@ -214,7 +214,10 @@ def test_declared_constant_ranges_are_enforced_at_their_edges(cfg_direct):
                 validate(_with(cfg_direct, path, v))
             assert str(exc.value).startswith(f"{shown}=") and " is invalid: allowed " in str(exc.value), path
         for v in inside:
-            validate(_with(cfg_direct, path, v))
+            try:
+                validate(_with(cfg_direct, path, v))
+            except ConfigError as exc:  # a cross-field rule may reject the combination, the field's range not
+                assert not str(exc).startswith(f"{shown}="), path
         checked += 1
     assert checked > 60
 

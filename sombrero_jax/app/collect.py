@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import math
 import os
@@ -41,6 +42,7 @@ from ..search.sensitivity import (
     closed_form_payload,
     reference_from_summary,
 )
+from .files import atomic_write
 from .sweep import CONFIG_FILES
 
 ALPHA, MU_S, R_SOM, T_TARGET = "spacecraft.alpha_EPS", "spacecraft.mu_s", "mission.r_SOM", "mission.t_target_yr"
@@ -229,13 +231,12 @@ def add_closed_form(rows: list[dict], refs: Mapping[str, ClosedFormRef]) -> None
 def write_rows_csv(path: Path, rows: list[dict]) -> None:
     """Rows -> CSV (columns: every key in first-seen order; None -> empty), written atomically."""
     cols = list(dict.fromkeys(k for r in rows for k in r))
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=cols, restval="")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
-    os.replace(tmp, path)
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=cols, restval="")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if v is None else v) for k, v in r.items()})
+    atomic_write(path, buf.getvalue())
 
 
 def _num(r, k):

@@ -1,4 +1,5 @@
-"""Files written into run directories: JSON (non-finite -> null), CSV, all replaced atomically."""
+"""Files: genome files, and what run directories hold: JSON (non-finite -> null), CSV; all
+written atomically (temporary file, fsync, rename)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import os
 from pathlib import Path
 
 import numpy as np
+
+from ..model.genome import GenomeError, Layout
 
 
 def jsonable(x):
@@ -74,3 +77,46 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
         data = np.asarray([[float(v) for v in row] for row in r], dtype=np.float64)
     data = data.reshape(-1, len(names))
     return {n: data[:, i] for i, n in enumerate(names)}
+
+
+def load_genome(path: str | Path, layout: Layout | None = None) -> tuple[np.ndarray, dict]:
+    """Read a genome JSON file; return (genome (L,), metadata). Checks its length against `layout`."""
+    p = Path(path)
+    if not p.is_file():
+        raise GenomeError(f"genome={str(path)!r}: no such file")
+    try:
+        data = json.loads(p.read_text())
+        genome = np.asarray(data["genome"], dtype=np.float64)
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise GenomeError(f"genome={str(path)!r}: not a genome file ({exc})") from None
+    if genome.ndim != 1 or not np.all(np.isfinite(genome)):
+        raise GenomeError(f"genome={str(path)!r}: 'genome' must be a flat list of finite numbers")
+    if layout is not None and genome.size != layout.length:
+        raise GenomeError(
+            f"genome={str(path)!r} has {genome.size} genes but the controller "
+            f"(controller.hidden_width={layout.hidden_width}, "
+            f"controller.n_hidden_layers={layout.n_hidden_layers}) needs {layout.length}"
+        )
+    return genome, data
+
+
+def save_genome(path: str | Path, genome, layout: Layout, *, case: str | None, note: str,
+                fixed_initial_conditions: dict | None = None, extra: dict | None = None) -> None:
+    """Write a genome file in the format of conf/genomes/*.json (atomically)."""
+    g = np.asarray(genome, dtype=np.float64)
+    ic = fixed_initial_conditions or {
+        "C3_km2_s2": float(g[0]), "launch_angle_rad": float(g[1]), "mu_pp": float(g[2]),
+    }
+    data = {
+        "case": case,
+        "genome": [float(x) for x in g],
+        "layout": {
+            "n_inputs": layout.n_inputs, "hidden_width": layout.hidden_width,
+            "n_hidden_layers": layout.n_hidden_layers, "n_outputs": layout.n_outputs,
+        },
+        "fixed_initial_conditions": ic,
+        "note": note,
+    }
+    if extra:
+        data.update(extra)
+    atomic_write(path, json.dumps(data, indent=1))

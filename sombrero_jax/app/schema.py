@@ -28,8 +28,10 @@ from hydra.core.config_store import ConfigStore
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
-from ..model.genome import C3_MAX_KM2_S2
+from ..model.genome import LAUNCH_GENE_BOUNDS
 from ..search.ranking import RANKINGS
+from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
+from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
 from ..solve.static import DEFAULT_LANES
 from .adapters import band_of
 
@@ -268,9 +270,9 @@ class InitialConfig:
     The same ranges bound genome genes 0-2 where these are null (validate_launch_genes).
     """
 
-    c3: Optional[float] = bounded(None, 0.0, C3_MAX_KM2_S2, lo_incl=True, gene=(0, "C3, km^2/s^2"))  # km^2/s^2
-    launch_angle: Optional[float] = bounded(None, -math.pi, math.pi, lo_incl=True, hi_incl=True,
-                                            gene=(1, "launch angle, rad"))  # rad
+    c3: Optional[float] = bounded(None, *LAUNCH_GENE_BOUNDS[0], lo_incl=True, gene=(0, "C3, km^2/s^2"))
+    launch_angle: Optional[float] = bounded(None, *LAUNCH_GENE_BOUNDS[1], lo_incl=True, hi_incl=True,
+                                            gene=(1, "launch angle, rad"))
     # payload + propellant fraction of m0
     mu_pp: Optional[float] = bounded(None, 0.0, "1.0 - spacecraft.mu_s", gene=(2, "mu_pp"))
 
@@ -348,8 +350,6 @@ def _init_genome_is_a_path(ini, prefix: str) -> None:
         _fail(f"{prefix}genome", ini.genome, "null (cold start) or the path of a genome file")
 
 
-REFINE_OPTIMIZERS = ("adam", "lbfgs")
-REFINE_OBJECTIVES = ("payload", "fitness")
 
 
 @dataclass

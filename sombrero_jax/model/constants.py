@@ -20,6 +20,11 @@ R_JUPITER = 71492e3  # m
 V_JUPITER = 13060.0  # m / s, Jupiter's circular speed
 R_JUPITER_ORBIT_AU = 5.2
 
+# the solar arrays' radiative equilibrium (model/thermal.py)
+I0_SUN = 1361.0  # W / m^2, solar irradiance at 1 AU
+SIGMA_SB = 5.670374419e-8  # W / (m^2 K^4), Stefan-Boltzmann constant
+ZERO_C_K = 273.15  # K at 0 degC
+
 TU = AU / V_EARTH  # s, the time unit of the scaled state
 MU_SCALED = GM_SUN / (AU * V_EARTH**2)  # GM_sun in AU^3 / TU^2 (about 1.00025)
 

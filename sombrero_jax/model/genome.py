@@ -1,4 +1,4 @@
-"""Flat genome layout (MODEL.md section 3) and genome files.
+"""Flat genome layout (MODEL.md section 3); genome files are read and written by app/files.py.
 
 A genome is ``[C3, launch_angle, mu_pp, layer_1, ..., layer_out]`` where each
 layer is its bias vector (n_out) followed by its weight matrix (n_out x n_in,
@@ -8,16 +8,18 @@ neuron: its bias and its weight row, which are not contiguous in the layout.
 
 from __future__ import annotations
 
-import json
+import math
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 
 N_INITIAL = 3  # C3 (km^2/s^2), launch angle (rad), mu_pp
 LAUNCH_GENES = ("C3", "launch angle", "mu_pp")  # names of genes 0-2
 C3_MAX_KM2_S2 = 400.0  # largest launch C3 (km^2/s^2) a genome or config may ask for
+# (lo, hi) of the launch genes: C3 (km^2/s^2), launch angle (rad), mu_pp (whose upper end is
+# 1 - mu_s, not 1: the structure takes mu_s of the launch mass)
+LAUNCH_GENE_BOUNDS = ((0.0, C3_MAX_KM2_S2), (-math.pi, math.pi), (0.0, 1.0))
 N_INPUTS = 4
 N_OUTPUTS = 2
 
@@ -96,55 +98,3 @@ def split_layers(layout: Layout, genome):
         b = genome[..., off : off + n_out]
         w = genome[..., off + n_out : off + n_out + n_out * n_in]
         yield b, w.reshape(w.shape[:-1] + (n_out, n_in))
-
-
-def load_genome(path: str | Path, layout: Layout | None = None) -> tuple[np.ndarray, dict]:
-    """Read a genome JSON file; return (genome (L,), metadata). Checks its length against `layout`."""
-    p = Path(path)
-    if not p.is_file():
-        raise GenomeError(f"genome={str(path)!r}: no such file")
-    try:
-        data = json.loads(p.read_text())
-        genome = np.asarray(data["genome"], dtype=np.float64)
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise GenomeError(f"genome={str(path)!r}: not a genome file ({exc})") from None
-    if genome.ndim != 1 or not np.all(np.isfinite(genome)):
-        raise GenomeError(f"genome={str(path)!r}: 'genome' must be a flat list of finite numbers")
-    if layout is not None and genome.size != layout.length:
-        raise GenomeError(
-            f"genome={str(path)!r} has {genome.size} genes but the controller "
-            f"(controller.hidden_width={layout.hidden_width}, "
-            f"controller.n_hidden_layers={layout.n_hidden_layers}) needs {layout.length}"
-        )
-    return genome, data
-
-
-def save_genome(path: str | Path, genome, layout: Layout, *, case: str | None, note: str,
-                fixed_initial_conditions: dict | None = None, extra: dict | None = None) -> None:
-    """Write a genome file in the format of conf/genomes/*.json (atomically)."""
-    g = np.asarray(genome, dtype=np.float64)
-    ic = fixed_initial_conditions or {
-        "C3_km2_s2": float(g[0]), "launch_angle_rad": float(g[1]), "mu_pp": float(g[2]),
-    }
-    data = {
-        "case": case,
-        "genome": [float(x) for x in g],
-        "layout": {
-            "n_inputs": layout.n_inputs, "hidden_width": layout.hidden_width,
-            "n_hidden_layers": layout.n_hidden_layers, "n_outputs": layout.n_outputs,
-        },
-        "fixed_initial_conditions": ic,
-        "note": note,
-    }
-    if extra:
-        data.update(extra)
-    p = Path(path)
-    tmp = p.with_suffix(p.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(p)
-
-
-# Box of the launch genes 0-2 (the ranges of initial.c3 / initial.launch_angle / initial.mu_pp):
-# C3 in [0, 400] km^2/s^2, launch angle in [-pi, pi] rad, mu_pp in (0, 1 - mu_s): the upper end
-# of mu_pp given here (1) is less the structure fraction mu_s of the spacecraft.
-LAUNCH_GENE_BOUNDS = ((0.0, 400.0), (-float(np.pi), float(np.pi)), (0.0, 1.0))

@@ -34,7 +34,6 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from ...model.fitness import FEASIBLE_J
-from ...model.genome import load_genome, save_genome
 from ...model.metrics import Metrics
 from ...model.params import ModelParams
 from ...search import ga as ev
@@ -42,7 +41,7 @@ from ...search.ranking import ranking_fitness
 from ...solve.batch import evaluate_batch
 from ...solve.static import Static
 from ..adapters import make_params, schedule_of, spec_of, static_of
-from ..files import atomic_write, atomic_write_text, write_csv
+from ..files import atomic_write, atomic_write_text, load_genome, save_genome, write_csv
 from ..plots import plot_history
 from ..report import print_summary, write_report
 from ..schema import ConfigError, validate
@@ -340,9 +339,9 @@ def generation(ctx: RunContext, rs: RunState) -> RunState:
 
 
 def setup(cfg: DictConfig, run_dir: str | Path, evaluate: Evaluator = evaluate_batch) -> tuple[RunContext, RunState]:
-    """Validate, then resume (cfg.resume: the run's saved config and checkpoint) or start fresh (warm
-    start choice, optimize_config.yaml, initial population evaluated, first checkpoint)."""
-    validate(cfg)
+    """Resume (cfg.resume: the run's saved config and checkpoint) or start fresh (warm start choice,
+    optimize_config.yaml, initial population evaluated, first checkpoint). ``cfg`` is validated
+    (by the entry point: the CLI or load_config); a resumed run's saved config is validated here."""
     resuming = cfg.resume is not None
     if resuming:
         run_dir, cfg = _resume_setup(cfg)

@@ -15,14 +15,13 @@ import numpy as np
 from omegaconf import DictConfig
 
 from ...model.fitness import FEASIBLE_J
-from ...model.genome import load_genome
 from ...model.reference import PAPER, PUBLISHED_DESIGN
 from ...search.sensitivity import (
     PUBLISHED_THRESHOLDS, Reference, SensitivityError, format_thresholds, paper_reference, payload_grid,
     reference_from_summary, threshold_key, thresholds,
 )
 from ..adapters import layout_of
-from ..files import write_csv, write_json
+from ..files import load_genome, write_csv, write_json
 from ..plots import plot_map
 from ..report import summarize
 from ..schema import ConfigError, published_genome_path, resolve_genome_path, validate_launch_genes

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from ...model.genome import load_genome
+from ..files import load_genome
 from ..adapters import layout_of
 from ..report import print_summary, published_settings, write_report
 from ..schema import CONF_DIR, resolve_genome_path, validate_launch_genes
