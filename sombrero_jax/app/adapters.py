@@ -6,11 +6,15 @@ layout, :class:`ModelParams`, a :class:`GenomeSpec`, ...), never the config itse
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import jax.numpy as jnp
 import numpy as np
 
 from ..model.genome import Layout
 from ..model.params import ModelParams, r_min_band
+from ..model.thermal import ALPHA_NET_DEFAULT, EPS_DEFAULT, kelvin, r_of_T
 from ..search.ga import GenomeSpec, Hyper, Schedule
 from ..search.refine import (
     RefineProblem,
@@ -27,10 +31,71 @@ def layout_of(cfg) -> Layout:
     return Layout(hidden_width=int(cfg.controller.hidden_width), n_hidden_layers=int(cfg.controller.n_hidden_layers))
 
 
-def band_of(cfg) -> tuple[float, float]:
-    """The stage-1 r_min window (AU) of a config (``mission.r_min_*``)."""
+class ArrayLimit(NamedTuple):
+    """The arrays' temperature limit of a config (``spacecraft.array``)."""
+
+    T_max_C: float | None  # degC, None = no limit
+    alpha_net: float
+    eps_front: float
+    eps_rear: float
+    limit: str  # "hard" | "tilt"
+
+    @property
+    def on(self) -> bool:
+        return self.T_max_C is not None
+
+    @property
+    def hard(self) -> bool:
+        return self.on and self.limit == "hard"
+
+    @property
+    def tilt(self) -> bool:
+        return self.on and self.limit == "tilt"
+
+    @property
+    def T_max_K(self) -> float:
+        """K; NaN without a limit."""
+        return kelvin(float(self.T_max_C)) if self.on else math.nan
+
+    @property
+    def r_T_AU(self) -> float:
+        """r(T_max) (AU), where the arrays reach T_max; NaN without a limit."""
+        return float(r_of_T(self.T_max_K, self.alpha_net, self.eps_front, self.eps_rear)) if self.on else math.nan
+
+
+# a config without the spacecraft.array group (the saved config of an older run): no limit
+NO_ARRAY_LIMIT = ArrayLimit(None, ALPHA_NET_DEFAULT, EPS_DEFAULT, EPS_DEFAULT, "hard")
+
+
+def array_of(cfg) -> ArrayLimit:
+    """The arrays' temperature limit of a config (``spacecraft.array.*``; absent = no limit)."""
+    ar = getattr(cfg.spacecraft, "array", None)
+    if ar is None:
+        return NO_ARRAY_LIMIT
+    return ArrayLimit(None if ar.T_max_C is None else float(ar.T_max_C), float(ar.alpha_net), float(ar.eps_front),
+                      float(ar.eps_rear), str(ar.limit))
+
+
+def r_SOM_follows_limit(cfg) -> bool:
+    """True when the target perihelion is r(T_max): limit=hard with ``mission.r_SOM_from_T`` (the default)."""
+    return array_of(cfg).hard and bool(getattr(cfg.mission, "r_SOM_from_T", True))
+
+
+def r_SOM_of(cfg) -> float:
+    """The effective target perihelion r_SOM (AU): r(T_max) under a hard array limit with
+    ``mission.r_SOM_from_T``, else ``mission.r_SOM``."""
+    return array_of(cfg).r_T_AU if r_SOM_follows_limit(cfg) else float(cfg.mission.r_SOM)
+
+
+def band_of(cfg, *, thermal: bool = True) -> tuple[float, float]:
+    """The stage-1 r_min window (AU) of a config (``mission.r_min_*``) around the effective r_SOM;
+    under a hard array limit its lower edge is at least r(T_max) (``thermal=False``: without that)."""
     mi = cfg.mission
-    return r_min_band(float(mi.r_SOM), tol_AU=mi.r_min_tol_AU, lo_AU=mi.r_min_lo_AU, hi_AU=mi.r_min_hi_AU)
+    lo, hi = r_min_band(r_SOM_of(cfg), tol_AU=mi.r_min_tol_AU, lo_AU=mi.r_min_lo_AU, hi_AU=mi.r_min_hi_AU)
+    ar = array_of(cfg)
+    if thermal and ar.hard:
+        lo = max(lo, ar.r_T_AU)
+    return lo, hi
 
 
 def make_params(cfg, *, rtol: float | None = None, atol: float | None = None) -> ModelParams:
@@ -38,6 +103,7 @@ def make_params(cfg, *, rtol: float | None = None, atol: float | None = None) ->
     sc, la, mi, cu, ini, so = cfg.spacecraft, cfg.launcher, cfg.mission, cfg.cutoffs, cfg.initial, cfg.solver
     ic = [ini.c3, ini.launch_angle, ini.mu_pp]
     band = band_of(cfg)
+    ar = array_of(cfg)
 
     def f(x):
         return jnp.asarray(x, dtype=jnp.float64)
@@ -46,7 +112,9 @@ def make_params(cfg, *, rtol: float | None = None, atol: float | None = None) ->
         m0_max=f(la.m0_max), gamma=f(la.gamma), alpha_EPS=f(sc.alpha_EPS), mu_s=f(sc.mu_s),
         kappa=f(sc.kappa), isp=f(sc.isp), eta=f(sc.eta),
         p_cap=f(np.inf if sc.p_cap is None else sc.p_cap),
-        r_SOM=f(mi.r_SOM), t_thrust=f(mi.t_thrust), t_target_yr=f(mi.t_target_yr),
+        T_max_K=f(ar.T_max_K), alpha_net=f(ar.alpha_net), eps_front=f(ar.eps_front), eps_rear=f(ar.eps_rear),
+        limit_hard=f(1.0 if ar.hard else 0.0), limit_tilt=f(1.0 if ar.tilt else 0.0),
+        r_SOM=f(r_SOM_of(cfg)), t_thrust=f(mi.t_thrust), t_target_yr=f(mi.t_target_yr),
         r_target_AU=f(mi.r_target_AU), flyby=f(1.0 if mi.flyby else 0.0),
         r_jupiter_AU=f(mi.r_jupiter_AU), r_sundive_AU=f(mi.r_sundive_AU), flyby_rp_RJ=f(mi.flyby_rp_RJ),
         r_min_lo_AU=f(band[0]), r_min_hi_AU=f(band[1]),

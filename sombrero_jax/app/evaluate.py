@@ -11,6 +11,7 @@ from ..model.constants import TU, V_EARTH, YEAR
 from ..model.dynamics import make_craft
 from ..model.metrics import Metrics
 from ..model.params import ModelParams
+from ..model.thermal import array_T_K, celsius
 from ..solve.batch import check_genomes, evaluate_batch
 from ..solve.dense import dense_states
 from .adapters import make_params, static_of
@@ -43,17 +44,22 @@ def dense_trajectory(cfg, genome, *, n_points: int | None = None, rtol=None, ato
     th = jax.tree_util.tree_map(lambda a: np.asarray(a)[ok], th)
     craft, _ = make_craft(params, jnp.asarray(g))
     m0 = float(craft.m0)
+    r_AU = np.hypot(ys[:, 0], ys[:, 1])
     return {
         "t_yr": ts * TU / YEAR,
         "x_AU": ys[:, 0],
         "y_AU": ys[:, 1],
-        "r_AU": np.hypot(ys[:, 0], ys[:, 1]),
+        "r_AU": r_AU,
         "v_kms": np.hypot(ys[:, 2], ys[:, 3]) * V_EARTH / 1e3,
         "mass_kg": ys[:, 4] * m0,
         "throttle": th.throttle,
         "theta_rad": th.theta,
         "thrust_N": th.thrust_N,
         "power_kW": th.power_W / 1e3,
+        # P0 (1 AU / r)^kappa: the power without spacecraft.p_cap and without tilted arrays
+        "power_full_sun_kW": float(craft.P0) * r_AU ** (-float(params.kappa)) / 1e3,
+        # the arrays' temperature (model/thermal.py; held at T_max where they tilt)
+        "T_array_C": np.asarray(celsius(array_T_K(r_AU, params))),
         "in_r_AU": th.inputs[:, 0],
         "in_angle_rev": th.inputs[:, 1],
         "in_phi_rad": th.inputs[:, 2],

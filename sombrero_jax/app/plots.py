@@ -69,10 +69,11 @@ def plot_trajectory(traj: dict, summary: dict, path: str | Path, *, title: str =
 
 
 def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str = "") -> None:
-    """Cumulative delta-v and energy gain on top; controller inputs and outputs below."""
+    """Cumulative delta-v and energy gain on top; controller inputs and outputs; at the bottom the
+    arrays' temperature (degC, with T_max) and the available power against the full-Sun P(r) (kW)."""
     t = traj["t_yr"]
-    fig = Figure(figsize=(13, 9.5))
-    ax = fig.subplots(3, 2, sharex=True)
+    fig = Figure(figsize=(13, 12.5))
+    ax = fig.subplots(4, 2, sharex=True)
     a = ax[0, 0]
     a.plot(t, traj["dv_ms"] / 1e3, color="tab:blue")
     a.set_ylabel("cumulative EP delta-v [km/s]")
@@ -94,16 +95,51 @@ def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str =
     ax3 = ax[2, 1].twinx()
     ax3.plot(t, traj["thrust_N"], color="tab:gray", lw=0.8, label="thrust [N]")
     ax3.set_ylabel("thrust [N]", color="tab:gray")
+    _array_panels(ax[3, 0], ax[3, 1], traj, summary)
     tp = summary.get("t_perihelion_yr")
     for a in ax.flat:
         a.grid(alpha=0.3)
         if tp is not None:
             a.axvline(tp, color="k", lw=0.6, ls=":")
-    for a in ax[2]:
+    for a in ax[3]:
         a.set_xlabel("time since launch [yr]")
     fig.suptitle(title + ("\n(dotted line: perihelion)" if tp is not None else ""))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+
+
+def _array_panels(ax_T, ax_P, traj: dict, summary: dict) -> None:
+    """The arrays' temperature (degC) with the limit T_max, and the available power (after the
+    p_cap / tilt caps) against the full-Sun P0 (1 AU / r)^kappa (kW); insets zoom on the perihelion."""
+    t = traj["t_yr"]
+    T_max, limit = summary.get("T_max_C"), summary.get("array_limit")
+    tp = summary.get("t_perihelion_yr")
+    near = (np.abs(t - tp) <= 0.06) if tp is not None else np.zeros_like(t, dtype=bool)
+    panels = ((ax_T, (("T_array_C", "tab:red", "-", "array temperature"),)),
+              (ax_P, (("power_kW", "tab:orange", "-", "available power (after caps)"),
+                      ("power_full_sun_kW", "tab:brown", "--", "full-Sun P0 (1 AU / r)^kappa"))))
+    for ax, series in panels:
+        axes = [ax]
+        if near.sum() > 2:
+            axes.append(ax.inset_axes([0.6, 0.3, 0.38, 0.62]))
+        for i, a in enumerate(axes):
+            sel = slice(None) if i == 0 else near
+            for key, colour, ls, label in series:
+                a.plot(t[sel], traj[key][sel], color=colour, ls=ls, lw=1.2 if i == 0 else 1.0,
+                       label=label if i == 0 else None)
+            if ax is ax_T and T_max is not None:
+                r_T = summary.get("r_T_max_AU")
+                r_txt = f", r(T_max) = {r_T:.4f} AU" if r_T is not None else ""
+                a.axhline(T_max, color="k", lw=1.0, ls=":",
+                          label=f"T_max = {T_max:g} degC ({limit}{r_txt})" if i == 0 else None)
+            if i:
+                a.tick_params(labelsize=7)
+                a.grid(alpha=0.3)
+                a.set_title("near the perihelion", fontsize=7)
+    ax_T.set_ylabel("array temperature [degC]")
+    ax_T.legend(fontsize=8, loc="upper left")
+    ax_P.set_ylabel("array power [kW]")
+    ax_P.legend(fontsize=8, loc="upper left")
 
 
 def _level_crossing(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, level: float,

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import plots as P
+from .adapters import array_of, r_SOM_of
 from .evaluate import dense_trajectory, evaluate_population
 from .files import jsonable, write_csv, write_json
 from .schema import Config
@@ -21,7 +22,8 @@ SUMMARY_KEYS = (
     "fitness", "fitness_stages", "energy_gain_ep_J_per_kg", "energy_gain_jga_J_per_kg",
     "energy_gain_analytic_J_per_kg", "oberth_leverage", "reached_5p2AU", "sun_dive", "hyperbolic",
     "som_candidate", "c3_km2_s2", "launch_angle_rad", "mu_pp", "t_perihelion_yr", "t_end_thrust_yr",
-    "n_accepted", "n_rejected",
+    "n_accepted", "n_rejected", "r_closest_AU", "r_T_max_AU", "T_array_rmin_C", "T_array_max_C",
+    "below_thermal_limit",
 )
 
 # (key, label, unit, scale, format) for the printed table
@@ -40,6 +42,9 @@ TABLE = (
     ("speed_after_flyby_ms", "speed after flyby", "km/s", 1e-3, "{:.3f}"),
     ("dv_jga_ms", "JGA delta-v", "m/s", 1.0, "{:.0f}"),
     ("v_inf_AU_per_yr", "v_inf_sun", "AU/yr", 1.0, "{:.3f}"),
+    ("r_T_max_AU", "r(T_max) array limit", "AU", 1.0, "{:.4f}"),
+    ("T_array_rmin_C", "T_array at r_min", "degC", 1.0, "{:.1f}"),
+    ("T_array_max_C", "T_array max", "degC", 1.0, "{:.1f}"),
     ("fitness", "fitness J", "", 1.0, "{:.4f}"),
 )
 
@@ -51,11 +56,37 @@ def summarize(cfg, genome, *, rtol=None, atol=None) -> dict:
     out["case"] = cfg.case
     out["alpha_EPS_W_per_kg"] = float(cfg.spacecraft.alpha_EPS)
     out["mu_s"] = float(cfg.spacecraft.mu_s)
-    out["r_SOM_AU"] = float(cfg.mission.r_SOM)
+    out["r_SOM_AU"] = r_SOM_of(cfg)  # the effective target: r(T_max) under a hard array limit
     out["t_target_yr"] = float(cfg.mission.t_target_yr)
+    ar = array_of(cfg)
+    out["T_max_C"] = ar.T_max_C
+    out["array_limit"] = ar.limit if ar.on else None
     out["rtol"] = float(cfg.solver.rtol if rtol is None else rtol)
     out["feasible"] = bool(res.fitness[0] >= FEASIBLE_J)
+    out["infeasible_reason"] = None if out["feasible"] else infeasible_reason(
+        {k: getattr(res, k)[0] for k in res._fields}, ar.T_max_C)
     return jsonable(out)
+
+
+def infeasible_reason(m: dict, T_max_C: float | None = None) -> str:
+    """Why a genome's metrics (one genome's Metrics fields) are not feasible (J < 4), in words."""
+    if bool(m["below_thermal_limit"]):
+        return (f"perihelion {float(m['r_closest_AU']):.4f} AU below the array temperature limit "
+                f"r(T_max = {T_max_C:g} degC) = {float(m['r_T_max_AU']):.4f} AU (spacecraft.array.limit=hard)")
+    if bool(m["sun_dive"]):
+        return "sun dive (inside mission.r_sundive_AU)"
+    if not bool(m["solver_ok"]):
+        return "the solver did not finish (solver.max_steps)"
+    if not bool(m["som_candidate"]):
+        return "not a solar Oberth candidate (one aphelion >= 2 AU before one solar pass, ending beyond 1 AU)"
+    stages = np.asarray(m["fitness_stages"], dtype=float)
+    for k, why in ((1, f"r_min = {float(m['r_min_AU']):.4f} AU outside the stage-1 window"),
+                   (2, "does not reach mission.r_jupiter_AU"), (3, "not hyperbolic after the thrust phase")):
+        if stages[k] == 0.0:
+            return why
+    if stages[3] < 1.0:
+        return f"late: t_200AU = {float(m['t_200AU_yr']):.3f} yr > mission.t_target_yr"
+    return f"fitness J = {float(m['fitness']):.4f} < {FEASIBLE_J:g}"
 
 
 def write_report(cfg, genome, run_dir, *, label: str = "", plots: bool = True) -> dict:
@@ -101,6 +132,12 @@ def format_summary(summary: dict, case: str | None, *, reference: bool = True) -
         f"reached 5.2 AU: {summary.get('reached_5p2AU')}   feasible (J >= 4): {summary.get('feasible')}   "
         f"Oberth leverage: {_fmt(summary.get('oberth_leverage'), '{:.2f}')}"
     )
+    if summary.get("T_max_C") is not None:
+        lines.append(f"array limit: T_max = {summary['T_max_C']:g} degC ({summary.get('array_limit')}), "
+                     f"r(T_max) = {_fmt(summary.get('r_T_max_AU'), '{:.4f}')} AU, "
+                     f"target r_SOM = {_fmt(summary.get('r_SOM_AU'), '{:.4f}')} AU")
+    if summary.get("infeasible_reason"):
+        lines.append(f"not feasible: {summary['infeasible_reason']}")
     return "\n".join(lines)
 
 
@@ -115,6 +152,7 @@ def published_settings(cfg) -> bool:
     return (
         sc.alpha_EPS == d.spacecraft.alpha_EPS and sc.mu_s == d.spacecraft.mu_s
         and sc.kappa == d.spacecraft.kappa and sc.isp == d.spacecraft.isp and sc.eta == d.spacecraft.eta
-        and sc.p_cap is None and la.m0_max == d.launcher.m0_max and mi.r_SOM == d.mission.r_SOM
+        and sc.p_cap is None and not array_of(cfg).on and la.m0_max == d.launcher.m0_max
+        and mi.r_SOM == d.mission.r_SOM
         and mi.t_target_yr == d.mission.t_target_yr
     )

@@ -8,8 +8,9 @@ Each field declares its allowed values once, next to the field, with one of the 
 :func:`bounded` (an interval), :func:`integer`, :func:`choice` (an enumeration) or
 :func:`unbounded` (explicitly any value); :func:`validate` walks the dataclasses and checks
 the composed config against those declarations.  An interval bound is a number or a
-reference to other fields: a dotted path (``"mission.r_sundive_AU"``) or a difference of two
-terms (``"1.0 - spacecraft.mu_s"``); a field is checked after the fields it refers to.
+reference to other fields: a dotted path (``"mission.r_sundive_AU"``), a difference of two
+terms (``"1.0 - spacecraft.mu_s"``) or a :class:`Derived` value computed from the config (e.g. the
+effective r_SOM); a field is checked after the fields it refers to.
 The few checks that are not a range of one field are small rules registered with
 :func:`rule` right after their dataclass.
 """
@@ -29,11 +30,12 @@ from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
 from ..model.genome import LAUNCH_GENE_BOUNDS
+from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, T_of_r, celsius
 from ..search.ranking import RANKINGS
 from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
 from ..solve.static import DEFAULT_LANES
-from .adapters import band_of
+from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 inf = math.inf
@@ -52,10 +54,27 @@ def _fail(path: str, value: Any, allowed: str) -> None:
 CHECK = "check"  # metadata key of a field's declaration (Range | Integer | Choice | Unbounded)
 _MISSING = object()
 
-Bound = typing.Union[float, str]  # a number, a dotted field path, or "a - b" of those
+@dataclass(frozen=True)
+class Derived:
+    """A bound computed from the config, ``fn(cfg) -> number``, checked after the fields ``refs``."""
+
+    fn: Callable
+    refs: tuple
+
+    def __call__(self, cfg) -> float | None:
+        try:
+            v = self.fn(cfg)
+        except (AttributeError, KeyError):  # a section absent from the config: nothing to compare with
+            return None
+        return None if v is None else float(v)
+
+
+Bound = typing.Union[float, str, Derived]  # a number, a dotted field path, "a - b" of those, or Derived
 
 
 def _terms(bound: Bound) -> tuple:
+    if isinstance(bound, Derived):
+        return (bound,)
     if not isinstance(bound, str):
         return (float(bound),)
     out = []
@@ -72,7 +91,7 @@ def _resolve(bound: Bound, cfg) -> float | None:
     """The value of a bound in a config; None where a referenced field is null or absent."""
     vals = []
     for t in _terms(bound):
-        v = t if isinstance(t, float) else _lookup(cfg, t)
+        v = t if isinstance(t, float) else (t(cfg) if isinstance(t, Derived) else _lookup(cfg, t))
         if v is None or v is _MISSING:
             return None
         vals.append(float(v))
@@ -96,15 +115,21 @@ class _Spec:
 
 @dataclass(frozen=True)
 class Range(_Spec):
-    """An interval: ``(lo, hi)``, ``[lo, hi)``, ... (bounds may refer to other fields)."""
+    """An interval: ``(lo, hi)``, ``[lo, hi)``, ... (bounds may refer to other fields); ``note``
+    (text, or ``cfg -> text``) follows the range in the message."""
 
     lo: Bound
     hi: Bound
     lo_incl: bool = False
     hi_incl: bool = False
+    note: Any = ""
 
     def refs(self) -> tuple[str, ...]:
-        return tuple(t for b in (self.lo, self.hi) for t in _terms(b) if isinstance(t, str))
+        out = []
+        for b in (self.lo, self.hi):
+            for t in _terms(b):
+                out += [t] if isinstance(t, str) else list(t.refs) if isinstance(t, Derived) else []
+        return tuple(dict.fromkeys(out))
 
     def check(self, path: str, value: Any, cfg) -> None:
         lo, hi = _resolve(self.lo, cfg), _resolve(self.hi, cfg)
@@ -113,7 +138,9 @@ class Range(_Spec):
         ok = _is_number(value) and (value >= lo if self.lo_incl else value > lo) and (
             value <= hi if self.hi_incl else value < hi)
         if not ok:
-            _fail(path, value, f"{'[' if self.lo_incl else '('}{lo}, {hi}{']' if self.hi_incl else ')'}")
+            note = self.note(cfg) if callable(self.note) else self.note
+            interval = f"{'[' if self.lo_incl else '('}{lo}, {hi}{']' if self.hi_incl else ')'}"
+            _fail(path, value, f"{interval} {note}" if note else interval)
 
 
 @dataclass(frozen=True)
@@ -169,14 +196,16 @@ def _declared(default, spec, *, each: bool = False, value: Callable | None = Non
 
 
 def bounded(default, lo: Bound, hi: Bound, *, lo_incl: bool = False, hi_incl: bool = False, each: bool = False,
-            value: Callable | None = None, after: tuple = (), gene: tuple | None = None):
+            value: Callable | None = None, after: tuple = (), gene: tuple | None = None, note: Any = ""):
     """A number in an interval (null passes where the field is Optional).
 
     each: the field is a list and every element must lie in the interval; value: ``cfg -> number``,
     the effective value to check instead of the field's own (checked after the fields named in
-    ``after``); gene: ``(index, label)`` of the genome gene that this field fixes (validate_launch_genes).
+    ``after``); gene: ``(index, label)`` of the genome gene that this field fixes (validate_launch_genes);
+    note: text (or ``cfg -> text``) after the allowed range in the error message.
     """
-    return _declared(default, Range(lo, hi, lo_incl, hi_incl), each=each, value=value, after=after, gene=gene)
+    return _declared(default, Range(lo, hi, lo_incl, hi_incl, note), each=each, value=value, after=after,
+                     gene=gene)
 
 
 def integer(default: int, min: int, *, max: int | None = None, even: bool = False, note: str = ""):
@@ -207,6 +236,69 @@ def rule(cls: type):
 # --- the schema -----------------------------------------------------------------------------------
 
 
+_ARRAY_OPTICS = ("spacecraft.array.alpha_net", "spacecraft.array.eps_front", "spacecraft.array.eps_rear")
+
+
+def _T_C_at(cfg, r_AU: float) -> float:
+    """degC of the arrays at r_AU (AU), by their optics (model/thermal.py)."""
+    ar = array_of(cfg)
+    return celsius(T_of_r(float(r_AU), ar.alpha_net, ar.eps_front, ar.eps_rear))
+
+
+def _hard(cfg) -> bool:
+    return str(_lookup(cfg, "spacecraft.array.limit")) == "hard"
+
+
+def _from_T(cfg) -> bool:
+    return bool(_lookup(cfg, "mission.r_SOM_from_T") in (True, _MISSING))
+
+
+def _T_max_lo_C(cfg) -> float:
+    """Lowest T_max (degC, exclusive): above 0 K; under limit=hard r(T_max) inside r_jupiter_AU
+    (it is the target perihelion) or, with mission.r_SOM_from_T=false, inside mission.r_SOM."""
+    if not _hard(cfg):
+        return ABS_ZERO_C
+    return _T_C_at(cfg, cfg.mission.r_jupiter_AU if _from_T(cfg) else cfg.mission.r_SOM)
+
+
+def _T_max_hi_C(cfg) -> float:
+    """Highest T_max (degC, exclusive): under limit=hard with r_SOM = r(T_max), r(T_max) outside the sun dive."""
+    return _T_C_at(cfg, cfg.mission.r_sundive_AU) if _hard(cfg) and _from_T(cfg) else inf
+
+
+def _T_max_note(cfg) -> str:
+    if not _hard(cfg):
+        return f"(degC, above absolute zero {ABS_ZERO_C} degC)"
+    if _from_T(cfg):
+        return ("(degC; limit=hard sets r_SOM = r(T_max), which must lie between mission.r_sundive_AU and "
+                "mission.r_jupiter_AU)")
+    return f"(degC; limit=hard with mission.r_SOM_from_T=false: r(T_max) inside mission.r_SOM={cfg.mission.r_SOM})"
+
+
+_T_MAX_REFS = ("spacecraft.array.limit",) + _ARRAY_OPTICS + ("mission.r_SOM", "mission.r_jupiter_AU",
+                                                              "mission.r_sundive_AU")
+
+
+@dataclass
+class ArrayConfig:
+    """The solar arrays' temperature limit (radiative equilibrium, sombrero_jax/model/thermal.py):
+    alpha_net I0 / r^2 = (eps_front + eps_rear) sigma T^4 sets r(T_max), inside which the arrays
+    would exceed T_max. The defaults are the paper's symmetric case alpha_net = eps_front = eps_rear:
+    only the ratio alpha_net / (eps_front + eps_rear) enters, so any common value gives r(400 degC) =
+    0.242 AU; 0.9 is a typical infrared emissivity of a cover-glass front and a black rear coating, and
+    keeps a one-sided variant (eps_rear=0) at the same alpha_net / eps_front = 1 (0.342 AU)."""
+
+    # degC, the arrays' temperature limit; null = no limit (the published model)
+    T_max_C: Optional[float] = bounded(None, Derived(_T_max_lo_C, _T_MAX_REFS), Derived(_T_max_hi_C, _T_MAX_REFS),
+                                       note=_T_max_note)
+    alpha_net: float = bounded(ALPHA_NET_DEFAULT, 0.0, 1.0, hi_incl=True)  # absorbed share of I0, less the electricity
+    eps_front: float = bounded(EPS_DEFAULT, 0.0, 1.0, hi_incl=True)  # emissivity of the sunlit side
+    eps_rear: float = bounded(EPS_DEFAULT, 0.0, 1.0, lo_incl=True, hi_incl=True)  # rear side; 0 = does not emit
+    # inside r(T_max): hard = infeasible (fitness 0; the target r_SOM becomes r(T_max)) | tilt = the arrays
+    # are tilted off the Sun, held at T_max, and the power stays at P(r(T_max))
+    limit: str = choice("hard", LIMITS)
+
+
 @dataclass
 class SpacecraftConfig:
     alpha_EPS: float = bounded(200.0, 0.0, inf)  # W/kg, specific power of arrays + PPU at 1 AU
@@ -215,6 +307,7 @@ class SpacecraftConfig:
     isp: float = bounded(6000.0, 0.0, inf)  # s
     eta: float = bounded(0.75, 0.0, 1.0, hi_incl=True)  # thruster efficiency
     p_cap: Optional[float] = bounded(None, 0.0, inf)  # W, cap on processed power; null = no cap
+    array: ArrayConfig = field(default_factory=ArrayConfig)  # the arrays' temperature limit
 
 
 @dataclass
@@ -224,17 +317,25 @@ class LauncherConfig:
 
 
 def _band_lo(cfg) -> float:
-    return band_of(cfg)[0]
+    return band_of(cfg, thermal=False)[0]
 
 
 def _band_hi(cfg) -> float:
-    return band_of(cfg)[1]
+    return band_of(cfg, thermal=False)[1]
+
+
+# the effective target perihelion (AU): mission.r_SOM, or r(T_max) under a hard array limit
+_R_SOM_REFS = ("mission.r_SOM", "spacecraft.array.T_max_C", "spacecraft.array.limit") + _ARRAY_OPTICS
+R_SOM = Derived(r_SOM_of, _R_SOM_REFS)
 
 
 @dataclass
 class MissionConfig:
-    # AU, targeted perihelion of the solar Oberth manoeuvre
+    # AU, targeted perihelion of the solar Oberth manoeuvre (under spacecraft.array.limit=hard: r(T_max))
     r_SOM: float = bounded(0.30, "mission.r_sundive_AU", "mission.r_jupiter_AU")
+    # with spacecraft.array.T_max_C set and limit=hard, target r_SOM = r(T_max) (mission.r_SOM must then stay at
+    # its default); false: target mission.r_SOM, which must lie outside r(T_max)
+    r_SOM_from_T: bool = True
     t_thrust: float = bounded(141_912_000.0, 0.0, inf)  # s, length of the thrust phase (4.5 yr)
     t_target_yr: float = bounded(25.0, 0.0, inf)  # yr, time allowed to reach r_target_AU
     r_target_AU: float = bounded(200.0, "mission.r_jupiter_AU", inf)  # AU
@@ -244,13 +345,15 @@ class MissionConfig:
     flyby_rp_RJ: float = bounded(1.34, 1.0, inf, lo_incl=True)  # flyby periapsis in Jupiter radii
     # fitness stage 1 passes when r_min_lo < r_min < r_min_hi (AU); null = the published
     # 0.25 / 0.70, widened to r_SOM - 0.05 / r_SOM + 0.2 when r_SOM lies near or outside them
-    # (checked as the effective window, adapters.band_of, so also when null)
-    r_min_lo_AU: Optional[float] = bounded(None, 0.0, "mission.r_SOM", value=_band_lo,
-                                           after=("mission.r_min_tol_AU",))
-    r_min_hi_AU: Optional[float] = bounded(None, "mission.r_SOM", "mission.r_jupiter_AU", value=_band_hi,
+    # (checked as the effective window around the effective r_SOM, adapters.band_of, so also when null;
+    # under a hard array limit the lower edge is raised to r(T_max) after this check)
+    r_min_lo_AU: Optional[float] = bounded(None, 0.0, R_SOM, value=_band_lo, after=("mission.r_min_tol_AU",))
+    r_min_hi_AU: Optional[float] = bounded(None, R_SOM, "mission.r_jupiter_AU", value=_band_hi,
                                            after=("mission.r_min_tol_AU",))
     # if set, the window is r_SOM -/+ r_min_tol_AU (holds the perihelion in r_SOM sweeps)
-    r_min_tol_AU: Optional[float] = bounded(None, 0.0, "mission.r_SOM - mission.r_sundive_AU")
+    r_min_tol_AU: Optional[float] = bounded(
+        None, 0.0, Derived(lambda cfg: r_SOM_of(cfg) - float(cfg.mission.r_sundive_AU),
+                           _R_SOM_REFS + ("mission.r_sundive_AU",)))
 
 
 @dataclass
@@ -431,7 +534,7 @@ class SweepConfig:
     # distance between sweep points = sqrt(sum((difference / scale)^2))
     scale_alpha_EPS: float = bounded(50.0, 0.0, inf)  # W/kg
     scale_mu_s: float = bounded(0.05, 0.0, inf)
-    scale_r_SOM: float = bounded(0.05, 0.0, inf)  # AU
+    scale_r_SOM: float = bounded(0.05, 0.0, inf)  # AU; also of r_limit = max(r(T_max), r_SOM) (app/sweep.py)
     scale_t_target_yr: float = bounded(5.0, 0.0, inf)  # yr
 
 
@@ -481,6 +584,18 @@ def _refine_band_not_empty(cfg, prefix: str) -> None:
     if lo >= hi:
         raise ConfigError(f"{prefix}refine.r_min_lo_AU / r_min_hi_AU: the band ({lo}, {hi}) inside the mission's "
                           f"({m_lo}, {m_hi}) is empty")
+
+
+@rule(Config)
+def _r_SOM_left_at_its_default_when_it_follows_the_limit(cfg, prefix: str) -> None:
+    """Under a hard array limit r_SOM is r(T_max) (mission.r_SOM_from_T): a mission.r_SOM set too would be ignored."""
+    if _lookup(cfg, "mission") is _MISSING or _lookup(cfg, "spacecraft") is _MISSING:
+        return
+    r_som, default = _lookup(cfg, "mission.r_SOM"), MissionConfig.r_SOM
+    if r_SOM_follows_limit(cfg) and r_som != default:
+        _fail(f"{prefix}mission.r_SOM", r_som,
+              f"only its default {default} while spacecraft.array.limit=hard sets r_SOM = r(T_max) = "
+              f"{array_of(cfg).r_T_AU:.4f} AU (mission.r_SOM_from_T=false targets mission.r_SOM instead)")
 
 
 def register_configs() -> None:

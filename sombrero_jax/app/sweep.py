@@ -4,8 +4,10 @@ Each job of e.g. ``python -m sombrero_jax.run -m +case=direct mode=optimize
 spacecraft.alpha_EPS=200,150,100 sweep.warm_start=sweep`` re-optimises at its
 own parameters. Its first population is seeded from the nearest available
 optimum: a ``best_genome.json`` of a finished job whose sweep point
-(alpha_EPS, mu_s, r_SOM, t_target_yr) is closest, or the case's published
-genome, which counts as an optimum at the default point.
+(alpha_EPS, mu_s, r_SOM, t_target_yr, r_limit) is closest, or the case's published
+genome, which counts as an optimum at the default point. r_SOM is the effective target
+(r(T_max) under a hard array limit) and r_limit = max(r(T_max), r_SOM) the radius inside
+which the arrays' temperature limit acts (r_SOM without one).
 
 Distance: sqrt(sum(((p_i - q_i) / scale_i)^2)) with the ``sweep.scale_*`` fields.
 
@@ -24,21 +26,30 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from ..model.reference import CONVERGED, PUBLISHED_DESIGN
-from .adapters import layout_of
+from .adapters import array_of, layout_of, r_SOM_of
 from .schema import CASES, ConfigError, published_genome_path, resolve_genome_path
 
 GENOME_FILE = "best_genome.json"
-# sweep coordinate -> (config path, sweep.* scale field); units W/kg, -, AU, yr
+def r_limit_AU(cfg) -> float:
+    """max(r(T_max), r_SOM) (AU): inside it the arrays' temperature limit acts on the trajectory
+    (r_SOM without a limit, and where r(T_max) lies inside the target perihelion)."""
+    r_T, r_som = array_of(cfg).r_T_AU, r_SOM_of(cfg)
+    return r_som if math.isnan(r_T) else max(r_T, r_som)
+
+
+# sweep coordinate -> (its value in a config, sweep.* scale field); units W/kg, -, AU, yr, AU
 COORDS = {
-    "alpha_EPS": ("spacecraft.alpha_EPS", "scale_alpha_EPS"),
-    "mu_s": ("spacecraft.mu_s", "scale_mu_s"),
-    "r_SOM": ("mission.r_SOM", "scale_r_SOM"),
-    "t_target_yr": ("mission.t_target_yr", "scale_t_target_yr"),
+    "alpha_EPS": (lambda cfg: OmegaConf.select(cfg, "spacecraft.alpha_EPS"), "scale_alpha_EPS"),
+    "mu_s": (lambda cfg: OmegaConf.select(cfg, "spacecraft.mu_s"), "scale_mu_s"),
+    "r_SOM": (r_SOM_of, "scale_r_SOM"),
+    "t_target_yr": (lambda cfg: OmegaConf.select(cfg, "mission.t_target_yr"), "scale_t_target_yr"),
+    "r_limit": (r_limit_AU, "scale_r_SOM"),
 }
-# where the published genomes were optimised, as sweep coordinates
+# where the published genomes were optimised, as sweep coordinates (no array temperature limit)
 PUBLISHED_POINT = {
     "alpha_EPS": PUBLISHED_DESIGN.alpha_EPS_W_per_kg, "mu_s": PUBLISHED_DESIGN.mu_s,
     "r_SOM": PUBLISHED_DESIGN.r_SOM_AU, "t_target_yr": PUBLISHED_DESIGN.t_target_yr,
+    "r_limit": PUBLISHED_DESIGN.r_SOM_AU,
 }
 
 
@@ -54,8 +65,12 @@ class Candidate:
 
 
 def point_of(cfg: DictConfig) -> dict[str, float]:
-    """The sweep coordinates of a config: alpha_EPS (W/kg), mu_s, r_SOM (AU), t_target_yr (yr)."""
-    return {name: float(OmegaConf.select(cfg, path)) for name, (path, _) in COORDS.items()}
+    """The sweep coordinates of a config: alpha_EPS (W/kg), mu_s, r_SOM (AU, effective), t_target_yr (yr),
+    r_limit (AU)."""
+    try:
+        return {name: float(value(cfg)) for name, (value, _) in COORDS.items()}
+    except (AttributeError, KeyError) as exc:  # a config without those sections
+        raise ValueError(f"no sweep point in this config ({exc})") from None
 
 
 def distance(p: dict[str, float], q: dict[str, float], scales: dict[str, float]) -> float:

@@ -16,6 +16,7 @@ from .genome import Layout
 from . import fastmath
 from .constants import AU, G0, MU_SCALED, TU, TWO_PI, V_EARTH
 from .launch import initial_state, launch_mass
+from .thermal import r_limit_AU
 
 N_STATE = 9
 
@@ -28,7 +29,7 @@ class Craft(NamedTuple):
     P0: jnp.ndarray  # W, power at 1 AU
     acc0: jnp.ndarray  # scaled acceleration at full throttle, 1 AU, m = m0
     mdot0: jnp.ndarray  # scaled mass flow at full throttle, 1 AU
-    cap_rel: jnp.ndarray  # power cap / P0
+    cap_rel: jnp.ndarray  # power cap / P0 (spacecraft.p_cap, and r(T_max)^-kappa with tilted arrays)
     p_min_rel: jnp.ndarray  # thrust off below this P / P0
     m_floor: jnp.ndarray  # scaled mass below which thrust is off
     kappa: jnp.ndarray
@@ -63,13 +64,17 @@ def make_craft(params, genome) -> tuple[Craft, jnp.ndarray]:
     # NaN thrust, which made the solver reject every step up to max_steps)
     powered = P0 > 0.0
     capped = jnp.isfinite(params.p_cap)
+    # tilted arrays hold the power at P(r(T_max)) inside r(T_max): a cap relative to P0 (inf otherwise;
+    # without a limit r(T_max) is NaN and never selected, so cap_rel is then bitwise the p_cap one)
+    tilt_rel = jnp.where(params.limit_tilt > 0.5, r_limit_AU(params) ** (-params.kappa), jnp.inf)
     craft = Craft(
         m0=m0, mu_eps=mu_eps, P0=P0,
         acc0=F0 / m0 * TU / V_EARTH,
         mdot0=F0 / (G0 * params.isp) * TU / m0,
         # "no cap" is p_cap = inf; dividing inf by P0 would make d(cap_rel)/d(mu_pp) NaN
-        cap_rel=jnp.where(powered & capped, jnp.where(capped, params.p_cap, 1.0) / jnp.where(powered, P0, 1.0),
-                          jnp.inf),
+        cap_rel=jnp.minimum(
+            jnp.where(powered & capped, jnp.where(capped, params.p_cap, 1.0) / jnp.where(powered, P0, 1.0), jnp.inf),
+            tilt_rel),
         p_min_rel=params.cut_p_frac * params.r_SOM ** (-params.kappa),
         m_floor=jnp.where(
             powered, params.mu_s + mu_eps + jnp.maximum(params.cut_m_kg / m0, params.cut_m_frac), jnp.inf

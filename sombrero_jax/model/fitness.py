@@ -24,7 +24,8 @@ def som_candidate(m, params, craft):
 def staged_fitness(m, params, craft):
     """Return (J, stages (5,), som_candidate) for one individual's metrics.
 
-    Failed individuals (solver failure, sun dive, NaN anywhere) score exactly 0.
+    Failed individuals (solver failure, sun dive, a perihelion inside the hard array temperature
+    limit r(T_max), NaN anywhere) score exactly 0.
     """
     cand = som_candidate(m, params, craft)
     r_min, r_som = m.r_min_AU, params.r_SOM
@@ -56,7 +57,7 @@ def staged_fitness(m, params, craft):
         jnp.where(g4, j4, 0.0),
         jnp.where(g4, j5, 0.0),
     ])
-    ok = m.solver_ok & ~m.sun_dive & jnp.all(jnp.isfinite(stages))
+    ok = m.solver_ok & ~m.sun_dive & ~m.below_thermal_limit & jnp.all(jnp.isfinite(stages))
     stages = jnp.where(ok, stages, 0.0)
     J = jnp.sum(stages)
     return J, stages, cand & ok

@@ -17,6 +17,7 @@ from .dynamics import Craft, LaneNet, launch_genes, net_of_controller, rhs, thru
 from .fitness import REL_TOL_5P2, staged_fitness
 from .flyby import jupiter_flyby
 from .params import ModelParams
+from .thermal import array_T_K, celsius, r_limit_AU
 
 
 class Outcome(NamedTuple):
@@ -125,6 +126,12 @@ class Metrics(NamedTuple):
     c3_km2_s2: jnp.ndarray
     launch_angle_rad: jnp.ndarray
     mu_pp: jnp.ndarray  # payload + propellant fraction of m0
+    # the arrays' temperature limit (model/thermal.py; the temperature is held at T_max where they tilt)
+    r_closest_AU: jnp.ndarray  # closest approach to the Sun in the thrust phase (grid and perihelion)
+    r_T_max_AU: jnp.ndarray  # r(T_max), where the arrays reach T_max (NaN: no limit)
+    T_array_rmin_C: jnp.ndarray  # degC, array temperature at the perihelion r_min
+    T_array_max_C: jnp.ndarray  # degC, highest array temperature of the thrust phase (at r_closest)
+    below_thermal_limit: jnp.ndarray  # limit=hard and r_closest < r(T_max): infeasible (fitness 0)
     # section 6: fitness
     fitness: jnp.ndarray  # staged J (0 = failed)
     fitness_stages: jnp.ndarray  # (5,) the stage terms j1..j5
@@ -228,6 +235,12 @@ def compute_metrics(params: ModelParams, genome, craft: Craft, ctrl, ts, ys, out
     e_spiral = 0.5 * v_spiral**2 + GM_SUN / (2.0 * AU)
     c3, angle, mu_pp = launch_genes(params, genome)
 
+    # the arrays' temperature: hottest at the closest approach (the save grid or the refined perihelion)
+    r_grid_min = jnp.min(jnp.where(valid, r, jnp.inf))
+    r_closest = jnp.where(jnp.isfinite(peri.r_min), jnp.minimum(r_grid_min, peri.r_min), r_grid_min)
+    r_T = r_limit_AU(params)
+    below = (params.limit_hard > 0.5) & (r_closest < r_T)
+
     m = Metrics(
         payload_kg=m_f - structure - eps_mass,
         propellant_kg=m0 - m_f,
@@ -268,6 +281,11 @@ def compute_metrics(params: ModelParams, genome, craft: Craft, ctrl, ts, ys, out
         c3_km2_s2=c3,
         launch_angle_rad=angle,
         mu_pp=mu_pp,
+        r_closest_AU=r_closest,
+        r_T_max_AU=r_T,
+        T_array_rmin_C=celsius(array_T_K(peri.r_min, params)),
+        T_array_max_C=celsius(array_T_K(r_closest, params)),
+        below_thermal_limit=below,
         fitness=nan,
         fitness_stages=jnp.full(5, nan),
         som_candidate=False,

@@ -18,6 +18,13 @@ class ModelParams(NamedTuple):
     isp: jnp.ndarray  # s
     eta: jnp.ndarray
     p_cap: jnp.ndarray  # W (inf = no cap)
+    # the arrays' temperature limit (model/thermal.py)
+    T_max_K: jnp.ndarray  # K, NaN = no limit
+    alpha_net: jnp.ndarray  # net solar absorptance (absorbed minus converted to power)
+    eps_front: jnp.ndarray  # emissivity of the sunlit side
+    eps_rear: jnp.ndarray  # emissivity of the rear side (0 = it does not emit)
+    limit_hard: jnp.ndarray  # 1.0: a perihelion inside r(T_max) is infeasible
+    limit_tilt: jnp.ndarray  # 1.0: tilted arrays inside r(T_max), power held at P(r(T_max))
     r_SOM: jnp.ndarray  # AU
     t_thrust: jnp.ndarray  # s
     t_target_yr: jnp.ndarray  # yr

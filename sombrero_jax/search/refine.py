@@ -41,7 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ..model.controller import Controller
+from ..model.controller import Controller, output_law
 from ..model.dynamics import rhs
 from ..model.fitness import FEASIBLE_J
 from ..model.genome import LAUNCH_GENE_BOUNDS, N_INITIAL, Layout
@@ -67,7 +67,7 @@ ESC_SCALE = 0.01  # of (speed / local escape speed)^2
 class Smoothing:
     """How the refinement's right-hand side departs from the exact one (static: a jit key)."""
 
-    throttle_width: float = 0.0  # soft min(u_raw / 0.8, 1) of this width; 0 = exact
+    throttle_width: float = 0.0  # soft min(demand, 1) of this width (model.controller.output_law); 0 = exact
     cutoff_width: float = 0.0  # relative width of the logistic cut-offs; 0 = exact switches
     drop_r_cut: bool = True  # r_max >= r_jupiter: the event ends the thrust phase first
 
@@ -111,9 +111,8 @@ class SmoothController(eqx.Module):
     def __call__(self, inputs: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(steering angle theta (rad), throttle in [0, 1]) at the controller inputs."""
         o = self.base.raw(inputs)
-        theta = -jnp.pi * jnp.exp(-o[0] ** 2)
-        u_raw = 1.0 - jnp.exp(-5.0 * o[1] ** 2)
-        return theta, self.gate * soft_min_one(u_raw / 0.8, self.width)
+        e, demand = output_law(o[0], o[1])
+        return -jnp.pi * e, self.gate * soft_min_one(demand, self.width)
 
 
 def smooth_vector_field(sm: Smoothing) -> Callable:
