@@ -58,8 +58,8 @@ def unpack(genome, hidden: int = 20):
     g = np.asarray(genome, dtype=np.float64)
     layers, k = [], 3
     for n_in, n_out in ((4, hidden), (hidden, 2)):
-        b = g[k:k + n_out]
-        w = g[k + n_out:k + n_out + n_out * n_in].reshape(n_out, n_in)
+        b = g[k : k + n_out]
+        w = g[k + n_out : k + n_out + n_out * n_in].reshape(n_out, n_in)
         layers.append((w, b))
         k += n_out + n_out * n_in
     return g[0], g[1], g[2], layers
@@ -85,7 +85,7 @@ def evaluate(genome, mission: Mission = Mission(), rtol: float = 1e-7, atol: flo
         phi = math.atan2(vx * y - vy * x, vx * x + vy * y)
         h = np.tanh(w1 @ np.array([r, ang / (2.0 * math.pi), phi, v]) + b1)
         o = w2 @ h + b2
-        theta = -math.pi * math.exp(-o[0] ** 2)
+        theta = -math.pi * math.exp(-(o[0] ** 2))
         u = min((1.0 - math.exp(-5.0 * o[1] ** 2)) / 0.8, 1.0)
         p = r ** (-mission.kappa)
         on = r <= mission.cut_r and m >= m_floor and p >= p_min and p0 > 0.0
@@ -110,8 +110,15 @@ def evaluate(genome, mission: Mission = Mission(), rtol: float = 1e-7, atol: flo
     sundive.terminal, sundive.direction = True, -1.0
     v_inf = math.sqrt(max(c3, 0.0)) * 1000.0 / V_E
     s0 = [1.0, 0.0, -math.sin(angle) * v_inf, math.cos(angle) * v_inf + 1.0, 1.0, 0.0, 0.0]
-    sol = solve_ivp(rhs, (0.0, mission.t_thrust / TU), s0, method="RK45", rtol=rtol, atol=atol,
-                    events=(outward, sundive))
+    sol = solve_ivp(
+        rhs,
+        (0.0, mission.t_thrust / TU),
+        s0,
+        method="RK45",
+        rtol=rtol,
+        atol=atol,
+        events=(outward, sundive),
+    )
     t_f, s_f = sol.t[-1], sol.y[:, -1]
     reached = sol.t_events[0].size > 0
     dived = sol.t_events[1].size > 0
@@ -121,8 +128,15 @@ def evaluate(genome, mission: Mission = Mission(), rtol: float = 1e-7, atol: flo
         vel = _flyby(pos, vel, mission.flyby_rp_rj * R_J)
     payload = s_f[4] * m0 - mission.mu_s * m0 - mu_eps * m0
     t200 = (t_f * TU + _time_to_radius(pos, vel, mission.r_target * AU)) / YEAR
-    return dict(payload_kg=payload, t_200AU_yr=t200, reached_5p2AU=reached, sun_dive=dived,
-                r_final_AU=r_f / AU, n_rhs=int(sol.nfev), status=int(sol.status))
+    return dict(
+        payload_kg=payload,
+        t_200AU_yr=t200,
+        reached_5p2AU=reached,
+        sun_dive=dived,
+        r_final_AU=r_f / AU,
+        n_rhs=int(sol.nfev),
+        status=int(sol.status),
+    )
 
 
 def _flyby(pos, vel, rp):
@@ -152,7 +166,9 @@ def _time_to_radius(pos, vel, r_target):
     return (kepler(f1) - kepler(f0)) * math.sqrt(a**3 / GM_SUN)
 
 
-def time_per_trajectory(genomes, mission: Mission = Mission(), rtol: float = 1e-7, atol: float = 1e-7):
+def time_per_trajectory(
+    genomes, mission: Mission = Mission(), rtol: float = 1e-7, atol: float = 1e-7
+):
     """(seconds per trajectory, results) of evaluating genomes one after another."""
     t0 = time.perf_counter()
     out = [evaluate(g, mission, rtol, atol) for g in genomes]

@@ -2,7 +2,7 @@
 
     python benchmarks/throughput.py                      # sizes 16 ... 16384, fast path
     python benchmarks/throughput.py --sizes 1024,4096 --json throughput.json
-    python benchmarks/throughput.py --published-settings --sizes 256   # MODEL.md's vmap(diffeqsolve)
+    python benchmarks/throughput.py --published-settings --sizes 256  # MODEL.md's vmap(diffeqsolve)
     python benchmarks/throughput.py --devices 1          # one CPU device (one core)
 
 Each size runs in a fresh worker process (its own compile, its own peak memory):
@@ -70,21 +70,30 @@ def _worker(args) -> dict:
 
     configure_cpu_devices()  # SOMBRERO_CPU_DEVICES (set from --devices), else one device per core
     n = args.worker
-    cfg = load_config(args.case, [f"solver.fast={'false' if args.published_settings else 'true'}"]
-                      + ([f"solver.lanes={args.lanes}"] if args.lanes else []))
+    cfg = load_config(
+        args.case,
+        [f"solver.fast={'false' if args.published_settings else 'true'}"]
+        + ([f"solver.lanes={args.lanes}"] if args.lanes else []),
+    )
     static = static_of(cfg)
     rtol = cfg.evolution.screen_rtol if args.rtol is None else args.rtol
-    params = make_params(cfg, rtol=rtol, atol=cfg.evolution.screen_atol if args.rtol is None else args.rtol)
+    params = make_params(
+        cfg, rtol=rtol, atol=cfg.evolution.screen_atol if args.rtol is None else args.rtol
+    )
     genomes = jax.numpy.asarray(benchmark_population(n, args.seed, args.case))
     t0 = time.perf_counter()  # compile time includes tracing
-    if args.fast_rhs:  # lever check: the published vmap(diffeqsolve) driver on the fast right-hand side
+    if (
+        args.fast_rhs
+    ):  # lever check: the published vmap(diffeqsolve) driver on the fast right-hand side
         from functools import partial
 
-        from sombrero_jax.solve.diffrax_path import evaluate_one
         from sombrero_jax.model.dynamics import rhs_fast
+        from sombrero_jax.solve.diffrax_path import evaluate_one
 
         one = partial(evaluate_one, static, vector_field=rhs_fast)
-        kernel = jax.jit(lambda p, g: (jax.vmap(one, in_axes=(None, 0))(p, g), jax.numpy.zeros(1, "int32")))
+        kernel = jax.jit(
+            lambda p, g: (jax.vmap(one, in_axes=(None, 0))(p, g), jax.numpy.zeros(1, "int32"))
+        )
         lowered = kernel.lower(params, genomes)
     else:
         lowered = evaluate_batch_stats.lower(static, params, genomes)
@@ -93,8 +102,10 @@ def _worker(args) -> dict:
     mem = compiled.memory_analysis()
     xla_bytes = None
     if mem is not None:
-        xla_bytes = sum(int(getattr(mem, f, 0) or 0) for f in
-                        ("argument_size_in_bytes", "output_size_in_bytes", "temp_size_in_bytes"))
+        xla_bytes = sum(
+            int(getattr(mem, f, 0) or 0)
+            for f in ("argument_size_in_bytes", "output_size_in_bytes", "temp_size_in_bytes")
+        )
     m, lane_steps = compiled(params, genomes)  # warm-up
     jax.block_until_ready(m)
     walls, cpus = [], []
@@ -105,14 +116,18 @@ def _worker(args) -> dict:
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
     n_steps = np.asarray(m.n_steps, dtype=np.float64)
-    if args.published_settings or args.fast_rhs:  # a vmapped loop runs as long as its slowest member
+    if (
+        args.published_settings or args.fast_rhs
+    ):  # a vmapped loop runs as long as its slowest member
         useful = float(n_steps.mean() / max(n_steps.max(), 1.0))
     else:
         useful = float(n_steps.sum() / max(float(np.sum(lane_steps)), 1.0))
     rates = sorted(n / w for w in walls)
     return dict(
         population_size=n,
-        path="vmap + fast RHS" if args.fast_rhs else ("published" if args.published_settings else "fast"),
+        path="vmap + fast RHS"
+        if args.fast_rhs
+        else ("published" if args.published_settings else "fast"),
         devices=len(host_devices(static, n)) if static.fast and not args.fast_rhs else 1,
         rtol=rtol,
         trajectories_per_s=statistics.median(rates),
@@ -131,8 +146,18 @@ def _worker(args) -> dict:
 
 
 def _run_worker(args, n: int) -> dict:
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(n), "--repeats", str(args.repeats),
-           "--seed", str(args.seed), "--case", args.case]
+    cmd = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--worker",
+        str(n),
+        "--repeats",
+        str(args.repeats),
+        "--seed",
+        str(args.seed),
+        "--case",
+        args.case,
+    ]
     if args.published_settings:
         cmd.append("--published-settings")
     if args.rtol is not None:
@@ -169,34 +194,63 @@ def scipy_rate(args, n_genomes: int) -> tuple[float, int]:
 
 
 def _fmt(rows, scipy: float | None) -> str:
-    head = (f"{'N':>6} {'traj/s (min / median / max)':>30} {'x scipy':>8} {'accepted':>8} {'rejected':>8} "
-            f"{'useful':>6} {'compile s':>9} {'peak GiB':>8} {'CPU/wall':>8}")
+    head = (
+        f"{'N':>6} {'traj/s (min / median / max)':>30} {'x scipy':>8} "
+        f"{'accepted':>8} {'rejected':>8} "
+        f"{'useful':>6} {'compile s':>9} {'peak GiB':>8} {'CPU/wall':>8}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
         ratio = f"{r['trajectories_per_s'] / scipy:8.0f}" if scipy else f"{'':>8}"
         lines.append(
-            f"{r['population_size']:>6} {r['trajectories_per_s_min']:>9.0f} / {r['trajectories_per_s']:>7.0f} / "
-            f"{r['trajectories_per_s_max']:>7.0f} {ratio} {r['mean_accepted']:>8.1f} {r['mean_rejected']:>8.1f} "
+            f"{r['population_size']:>6} {r['trajectories_per_s_min']:>9.0f} / "
+            f"{r['trajectories_per_s']:>7.0f} / {r['trajectories_per_s_max']:>7.0f} {ratio} "
+            f"{r['mean_accepted']:>8.1f} {r['mean_rejected']:>8.1f} "
             f"{r['useful_fraction']:>6.2f} {r['compile_s']:>9.1f} {r['peak_rss_gib']:>8.2f} "
-            f"{r['cpu_s'] / r['wall_s']:>8.2f}")
+            f"{r['cpu_s'] / r['wall_s']:>8.2f}"
+        )
     return "\n".join(lines)
 
 
 def main(argv=None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--sizes", default=",".join(map(str, DEFAULT_SIZES)), help="comma-separated population sizes")
+    p.add_argument(
+        "--sizes",
+        default=",".join(map(str, DEFAULT_SIZES)),
+        help="comma-separated population sizes",
+    )
     p.add_argument("--json", default=None, help="also write the rows as JSON to this path")
-    p.add_argument("--repeats", type=int, default=3, help="timed calls per size (after one warm-up)")
-    p.add_argument("--published-settings", action="store_true",
-                   help="time MODEL.md's path (vmap of diffrax.diffeqsolve) instead of the fast one")
-    p.add_argument("--devices", type=int, default=0, help="CPU devices (SOMBRERO_CPU_DEVICES); 0 = one per core")
+    p.add_argument(
+        "--repeats", type=int, default=3, help="timed calls per size (after one warm-up)"
+    )
+    p.add_argument(
+        "--published-settings",
+        action="store_true",
+        help="time MODEL.md's path (vmap of diffrax.diffeqsolve) instead of the fast one",
+    )
+    p.add_argument(
+        "--devices",
+        type=int,
+        default=0,
+        help="CPU devices (SOMBRERO_CPU_DEVICES); 0 = one per core",
+    )
     p.add_argument("--lanes", type=int, default=0, help="solver.lanes (0 = config default)")
-    p.add_argument("--fast-rhs", action="store_true",
-                   help="lever check: the published vmap(diffeqsolve) driver on the fast right-hand side")
-    p.add_argument("--rtol", type=float, default=None, help="rtol = atol (default: evolution.screen_rtol)")
+    p.add_argument(
+        "--fast-rhs",
+        action="store_true",
+        help="lever check: the published vmap(diffeqsolve) driver on the fast right-hand side",
+    )
+    p.add_argument(
+        "--rtol", type=float, default=None, help="rtol = atol (default: evolution.screen_rtol)"
+    )
     p.add_argument("--case", default="direct", choices=("direct", "jga"))
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--scipy-genomes", type=int, default=32, help="genomes timed with the scipy baseline (0 = skip)")
+    p.add_argument(
+        "--scipy-genomes",
+        type=int,
+        default=32,
+        help="genomes timed with the scipy baseline (0 = skip)",
+    )
     p.add_argument("--worker", type=int, default=0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.worker:
@@ -214,19 +268,28 @@ def main(argv=None) -> list[dict]:
     for n in sizes:
         rows.append(_run_worker(args, n))
         r = rows[-1]
-        print(f"N={n}: {r['trajectories_per_s']:.0f} trajectories/s ({r['path']}, {r['devices']} devices, "
-              f"compile {r['compile_s']:.1f} s)", flush=True)
+        print(
+            f"N={n}: {r['trajectories_per_s']:.0f} trajectories/s "
+            f"({r['path']}, {r['devices']} devices, "
+            f"compile {r['compile_s']:.1f} s)",
+            flush=True,
+        )
     scipy = None
     if args.scipy_genomes > 0:
         scipy, k = scipy_rate(args, args.scipy_genomes)
-        print(f"scipy baseline (numpy RHS + solve_ivp RK45, one genome at a time, same rtol): "
-              f"{scipy:.1f} trajectories/s on {k} genomes of the same population")
+        print(
+            f"scipy baseline (numpy RHS + solve_ivp RK45, one genome at a time, same rtol): "
+            f"{scipy:.1f} trajectories/s on {k} genomes of the same population"
+        )
         for r in rows:
             r["scipy_trajectories_per_s"] = scipy
             r["ratio_vs_scipy"] = r["trajectories_per_s"] / scipy
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"\n{rows[0]['path']} path, {rows[0]['devices']} CPU devices, rtol = atol = {rows[0]['rtol']:g}, "
-          f"load average at the end {load:.1f}")
+    print(
+        f"\n{rows[0]['path']} path, {rows[0]['devices']} CPU devices, "
+        f"rtol = atol = {rows[0]['rtol']:g}, "
+        f"load average at the end {load:.1f}"
+    )
     print(_fmt(rows, scipy))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))

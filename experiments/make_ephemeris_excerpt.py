@@ -57,8 +57,9 @@ def excerpt(kernel: SPK, center: int, target: int) -> tuple[float, float, np.nda
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--bsp", type=Path, default=DEFAULT_BSP,
-                    help="DE421 SPK file (default: skyfield-data's)")
+    ap.add_argument(
+        "--bsp", type=Path, default=DEFAULT_BSP, help="DE421 SPK file (default: skyfield-data's)"
+    )
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = ap.parse_args()
 
@@ -73,22 +74,28 @@ def main() -> None:
             arrays[f"{name}_coef"] = coef
             end_jd = init_jd + interval_days * coef.shape[0]
             spans.append((init_jd, end_jd))
-            print(f"{name:8s} {center}->{target}: JD {init_jd:.1f} .. {end_jd:.1f}, "
-                  f"{interval_days:g} d x {coef.shape[0]} intervals, {coef.shape[2]} coefficients")
+            print(
+                f"{name:8s} {center}->{target}: JD {init_jd:.1f} .. {end_jd:.1f}, "
+                f"{interval_days:g} d x {coef.shape[0]} intervals, {coef.shape[2]} coefficients"
+            )
     finally:
         kernel.close()
 
     arrays["source"] = np.array(
-        f"JPL DE421 ({args.bsp.name}), SPK type 2 Chebyshev coefficients copied unchanged")
+        f"JPL DE421 ({args.bsp.name}), SPK type 2 Chebyshev coefficients copied unchanged"
+    )
     arrays["segments"] = np.array("; ".join(f"{n}: {c}->{t}" for n, (c, t) in SEGMENTS.items()))
     arrays["date_range"] = np.array(
         f"requested {START_ISO} .. {END_ISO} TDB; whole intervals kept; common coverage JD "
-        f"{max(s for s, _ in spans):.1f} .. {min(e for _, e in spans):.1f} TDB")
+        f"{max(s for s, _ in spans):.1f} .. {min(e for _, e in spans):.1f} TDB"
+    )
     arrays["frame"] = np.array(
-        "ICRF/J2000 equatorial, barycentric (centre: solar-system barycentre)")
+        "ICRF/J2000 equatorial, barycentric (centre: solar-system barycentre)"
+    )
     arrays["units"] = np.array(
         "coefficients in km over the interval mapped to [-1, 1]; epochs JD TDB; "
-        "interval lengths in days")
+        "interval lengths in days"
+    )
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     np.savez(args.out, **arrays)

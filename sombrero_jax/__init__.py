@@ -11,9 +11,9 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 from .app.evaluate import dense_trajectory, evaluate_population  # noqa: E402
+from .app.files import load_genome  # noqa: E402
 from .app.host import configure_cpu_devices  # noqa: E402
 from .app.schema import ConfigError, load_config  # noqa: E402
-from .app.files import load_genome  # noqa: E402
 from .model.genome import GenomeError, Layout  # noqa: E402
 from .model.metrics import Metrics  # noqa: E402
 

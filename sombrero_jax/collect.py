@@ -1,4 +1,5 @@
-"""``python -m sombrero_jax.collect MULTIRUN_DIR``: aggregate a hydra multirun (see :mod:`sombrero_jax.app.collect`)."""
+"""``python -m sombrero_jax.collect MULTIRUN_DIR``: aggregate a hydra multirun (see
+:mod:`sombrero_jax.app.collect`)."""
 
 import sys
 

@@ -1,4 +1,5 @@
-"""``python -m sombrero_jax.run``: the command-line entry point (see :mod:`sombrero_jax.app.cli`)."""
+"""``python -m sombrero_jax.run``: the command-line entry point (see
+:mod:`sombrero_jax.app.cli`)."""
 
 from sombrero_jax.app.cli import main
 

@@ -13,8 +13,13 @@ from sombrero_jax.model.reference import CONVERGED
 
 
 def _run(args, cwd):
-    return subprocess.run([sys.executable, "-m", "sombrero_jax.run", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "sombrero_jax.run", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -28,11 +33,30 @@ def jga_run(tmp_path_factory):
 def test_simulate_writes_summary_with_all_keys(jga_run):
     run_dir, stdout = jga_run
     s = json.loads((run_dir / "summary.json").read_text())
-    keys = ["payload_kg", "propellant_kg", "eps_mass_kg", "structure_mass_kg", "launch_mass_kg", "P0_kW",
-            "P_at_rmin_kW", "max_thrust_N", "r_min_AU", "dv_ep_ms", "dv_tsiolkovsky_ms", "dv_jga_ms",
-            "speed_after_flyby_ms", "t_200AU_yr", "v_inf_AU_per_yr", "fitness", "fitness_stages",
-            "energy_gain_ep_J_per_kg", "energy_gain_jga_J_per_kg", "energy_gain_analytic_J_per_kg",
-            "oberth_leverage", "reached_5p2AU"]
+    keys = [
+        "payload_kg",
+        "propellant_kg",
+        "eps_mass_kg",
+        "structure_mass_kg",
+        "launch_mass_kg",
+        "P0_kW",
+        "P_at_rmin_kW",
+        "max_thrust_N",
+        "r_min_AU",
+        "dv_ep_ms",
+        "dv_tsiolkovsky_ms",
+        "dv_jga_ms",
+        "speed_after_flyby_ms",
+        "t_200AU_yr",
+        "v_inf_AU_per_yr",
+        "fitness",
+        "fitness_stages",
+        "energy_gain_ep_J_per_kg",
+        "energy_gain_jga_J_per_kg",
+        "energy_gain_analytic_J_per_kg",
+        "oberth_leverage",
+        "reached_5p2AU",
+    ]
     assert not [k for k in keys if k not in s]
     assert len(s["fitness_stages"]) == 5 and s["reached_5p2AU"] is True
     assert s["payload_kg"] == pytest.approx(CONVERGED["jga"]["payload_kg"], rel=3e-3)
@@ -42,8 +66,23 @@ def test_simulate_writes_summary_with_all_keys(jga_run):
 def test_simulate_writes_trajectory_csv_and_plots(jga_run):
     run_dir, _ = jga_run
     t = read_csv(run_dir / "trajectory.csv")
-    for col in ("t_yr", "x_AU", "y_AU", "r_AU", "v_kms", "mass_kg", "throttle", "theta_rad", "thrust_N",
-                "in_r_AU", "in_angle_rev", "in_phi_rad", "in_v_over_vE", "dv_ms", "energy_gain_ep_J_per_kg"):
+    for col in (
+        "t_yr",
+        "x_AU",
+        "y_AU",
+        "r_AU",
+        "v_kms",
+        "mass_kg",
+        "throttle",
+        "theta_rad",
+        "thrust_N",
+        "in_r_AU",
+        "in_angle_rev",
+        "in_phi_rad",
+        "in_v_over_vE",
+        "dv_ms",
+        "energy_gain_ep_J_per_kg",
+    ):
         assert col in t
     # fine enough to resolve the perihelion pass: r within 0.5 % of r_min on the grid
     assert t["r_AU"].min() == pytest.approx(0.3078, rel=5e-3)
@@ -53,11 +92,14 @@ def test_simulate_writes_trajectory_csv_and_plots(jga_run):
         assert (run_dir / name).stat().st_size > 20_000
 
 
-@pytest.mark.parametrize("arg, needle", [
-    ("spacecraft.alpha_EPS=-3", "spacecraft.alpha_EPS=-3.0 is invalid: allowed (0.0, inf)"),
-    ("mission.r_SOM=0.1", "mission.r_SOM=0.1 is invalid"),
-    ("genome=/nonexistent.json", "no such file"),
-])
+@pytest.mark.parametrize(
+    "arg, needle",
+    [
+        ("spacecraft.alpha_EPS=-3", "spacecraft.alpha_EPS=-3.0 is invalid: allowed (0.0, inf)"),
+        ("mission.r_SOM=0.1", "mission.r_SOM=0.1 is invalid"),
+        ("genome=/nonexistent.json", "no such file"),
+    ],
+)
 def test_bad_input_fails_fast_with_a_clear_message(tmp_path, arg, needle):
     p = _run(["+case=direct", "mode=simulate", arg, f"hydra.run.dir={tmp_path}/r"], tmp_path)
     assert p.returncode == 2

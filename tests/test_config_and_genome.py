@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from sombrero_jax import ConfigError, GenomeError, Layout, load_config, load_genome
+from sombrero_jax.app.files import save_genome
 from sombrero_jax.app.schema import published_genome_path, resolve_genome_path
 from sombrero_jax.model.controller import Controller, flatten_controller
-from sombrero_jax.app.files import save_genome
 
 
 @pytest.mark.parametrize(
@@ -47,8 +47,17 @@ def test_unknown_case():
 
 
 def test_valid_overrides_compose():
-    cfg = load_config("jga", ["spacecraft.alpha_EPS=150", "mission.r_SOM=0.4", "spacecraft.p_cap=81540",
-                              "launcher.m0_max=12000", "mission.t_target_yr=30", "initial.c3=5"])
+    cfg = load_config(
+        "jga",
+        [
+            "spacecraft.alpha_EPS=150",
+            "mission.r_SOM=0.4",
+            "spacecraft.p_cap=81540",
+            "launcher.m0_max=12000",
+            "mission.t_target_yr=30",
+            "initial.c3=5",
+        ],
+    )
     assert cfg.mission.flyby is True and cfg.spacecraft.alpha_EPS == 150.0
     assert cfg.spacecraft.p_cap == 81540 and cfg.initial.c3 == 5.0
 
@@ -60,7 +69,7 @@ def test_missing_genome_path(cfg_direct):
 
 def test_genome_length_mismatch(tmp_path):
     layout = Layout(hidden_width=10)
-    with pytest.raises(GenomeError, match="145 genes.*needs 75"):
+    with pytest.raises(GenomeError, match=r"145 genes.*needs 75"):
         load_genome(published_genome_path("direct"), layout)
 
 
@@ -68,7 +77,9 @@ def test_layout_length_and_nodes():
     lay = Layout()
     assert lay.length == 145
     assert lay.n_nodes == 22
-    assert Layout(hidden_width=8, n_hidden_layers=2).length == 3 + (8 + 32) + 2 * (8 + 64) + (2 + 16)
+    assert Layout(hidden_width=8, n_hidden_layers=2).length == 3 + (8 + 32) + 2 * (8 + 64) + (
+        2 + 16
+    )
     idx = lay.node_index
     # neuron j of the first layer: bias at 3 + j, weights at 3 + 20 + 4 j ... + 3
     assert list(idx[2][:5]) == [5, 23 + 8, 23 + 9, 23 + 10, 23 + 11]
@@ -109,7 +120,10 @@ def test_genome_launch_genes_are_checked_against_mu_s(cfg_direct, published_geno
     g = published_genomes["direct"].copy()
     validate_launch_genes(cfg_direct, g)
     g[2] = 0.75  # mu_s + mu_pp >= 1
-    with pytest.raises(ConfigError, match=r"gene 2 \(mu_pp; spacecraft.mu_s=0.3\)=0.75 is invalid: allowed \(0.0, 0.7"):
+    with pytest.raises(
+        ConfigError,
+        match=r"gene 2 \(mu_pp; spacecraft.mu_s=0.3\)=0.75 is invalid: allowed \(0.0, 0.7",
+    ):
         validate_launch_genes(cfg_direct, g)
     fixed = load_config("direct", ["initial.mu_pp=0.5"])
     validate_launch_genes(fixed, g)  # the config fixes mu_pp: the gene is not used
@@ -121,16 +135,20 @@ def test_r_min_band_follows_r_som():
     assert r_min_band(load_config("direct")) == (0.25, 0.70)
     assert r_min_band(load_config("direct", ["mission.r_SOM=0.25"])) == pytest.approx((0.2, 0.70))
     assert r_min_band(load_config("direct", ["mission.r_SOM=0.7"])) == pytest.approx((0.25, 0.9))
-    assert r_min_band(load_config("direct", ["mission.r_min_lo_AU=0.1", "mission.r_min_hi_AU=0.9"])) == (0.1, 0.9)
-    with pytest.raises(ConfigError, match="mission.r_min_lo_AU"):
+    assert r_min_band(
+        load_config("direct", ["mission.r_min_lo_AU=0.1", "mission.r_min_hi_AU=0.9"])
+    ) == (0.1, 0.9)
+    with pytest.raises(ConfigError, match=r"mission\.r_min_lo_AU"):
         load_config("direct", ["mission.r_min_lo_AU=0.35"])
 
 
 def test_r_min_tol_holds_the_window_around_r_som():
     from sombrero_jax.app.adapters import band_of as r_min_band
 
-    assert r_min_band(load_config("direct", ["mission.r_SOM=0.5", "mission.r_min_tol_AU=0.02"])) == pytest.approx((0.48, 0.52))
-    with pytest.raises(ConfigError, match="mission.r_min_tol_AU"):
+    assert r_min_band(
+        load_config("direct", ["mission.r_SOM=0.5", "mission.r_min_tol_AU=0.02"])
+    ) == pytest.approx((0.48, 0.52))
+    with pytest.raises(ConfigError, match=r"mission\.r_min_tol_AU"):
         load_config("direct", ["mission.r_min_tol_AU=0.2"])
 
 
@@ -138,7 +156,8 @@ def test_r_min_tol_holds_the_window_around_r_som():
 
 
 def _numeric_fields():
-    """(path, dataclasses.Field) of every int / float / list[float] field of the schema (bool excluded)."""
+    """(path, dataclasses.Field) of every int / float / list[float] field of the schema
+    (bool excluded)."""
     import dataclasses
     import typing
 
@@ -162,27 +181,37 @@ def test_every_numeric_field_declares_its_range_or_is_explicitly_unbounded():
     from sombrero_jax.app.schema import CHECK, Choice, Unbounded
 
     fields = _numeric_fields()
-    assert {"seed", "solver.lanes", "initial.mu_pp", "sensitivity.thresholds_kg"} <= set(dict(fields))
+    assert {"seed", "solver.lanes", "initial.mu_pp", "sensitivity.thresholds_kg"} <= set(
+        dict(fields)
+    )
     undeclared = [p for p, f in fields if CHECK not in f.metadata]
-    assert not undeclared, f"numeric fields without a declared range (bounded / integer / unbounded): {undeclared}"
+    assert not undeclared, (
+        f"numeric fields without a declared range (bounded / integer / unbounded): {undeclared}"
+    )
     assert not [p for p, f in fields if isinstance(f.metadata[CHECK], Choice)]
     assert [p for p, f in fields if isinstance(f.metadata[CHECK], Unbounded)] == ["seed"]
 
 
 def _edges(d):
-    """(values just outside, values just inside) the constant bounds of a declaration; None if it refers to fields."""
+    """(values just outside, values just inside) the constant bounds of a declaration;
+    None if it refers to fields."""
     from sombrero_jax.app.schema import Integer, Range
 
     s = d.spec
     if isinstance(s, Integer):
-        outside = [s.min - 1] + ([s.max + 1] if s.max is not None else []) + ([s.min + 1] if s.even else [])
+        outside = (
+            [s.min - 1]
+            + ([s.max + 1] if s.max is not None else [])
+            + ([s.min + 1] if s.even else [])
+        )
         return outside, [s.min] + ([s.max] if s.max is not None else [])
     if not isinstance(s, Range) or s.refs():
         return None
     lo, hi = float(s.lo), float(s.hi)
     eps_lo, eps_hi = 1e-9 * max(1.0, abs(lo)), 1e-9 * max(1.0, abs(hi))
     outside = [lo - eps_lo if s.lo_incl else lo]
-    # just inside only at the lower edge: near hi, the ranges of fields that refer to this one may bind
+    # just inside only at the lower edge: near hi,
+    # the ranges of fields that refer to this one may bind
     inside = [lo if s.lo_incl else lo + eps_lo]
     if math.isfinite(hi):
         outside.append(hi + eps_hi if s.hi_incl else hi)
@@ -195,7 +224,9 @@ def _with(cfg, path, value):
     from omegaconf import OmegaConf
 
     out = copy.deepcopy(cfg)
-    OmegaConf.update(out, path, [value] if path == "sensitivity.thresholds_kg" else value, merge=False)
+    OmegaConf.update(
+        out, path, [value] if path == "sensitivity.thresholds_kg" else value, merge=False
+    )
     return out
 
 
@@ -212,34 +243,43 @@ def test_declared_constant_ranges_are_enforced_at_their_edges(cfg_direct):
         for v in outside:
             with pytest.raises(ConfigError) as exc:
                 validate(_with(cfg_direct, path, v))
-            assert str(exc.value).startswith(f"{shown}=") and " is invalid: allowed " in str(exc.value), path
+            assert str(exc.value).startswith(f"{shown}=") and " is invalid: allowed " in str(
+                exc.value
+            ), path
         for v in inside:
             try:
                 validate(_with(cfg_direct, path, v))
-            except ConfigError as exc:  # a cross-field rule may reject the combination, the field's range not
+            except (
+                ConfigError
+            ) as exc:  # a cross-field rule may reject the combination, the field's range not
                 assert not str(exc).startswith(f"{shown}="), path
         checked += 1
     assert checked > 60
 
 
-@pytest.mark.parametrize("path, outside, inside", [
-    ("mission.r_SOM", 0.15, 0.15 + 1e-9),  # > mission.r_sundive_AU
-    ("mission.r_target_AU", 5.2, 5.2 + 1e-9),  # > mission.r_jupiter_AU
-    ("initial.mu_pp", 0.7, 0.7 - 1e-9),  # < 1 - spacecraft.mu_s
-    ("mission.r_min_tol_AU", 0.3 - 0.15, 0.3 - 0.15 - 1e-9),  # < r_SOM - r_sundive_AU
-    ("mission.r_min_lo_AU", 0.3, 0.3 - 1e-9),  # the effective band: < r_SOM
-    ("mission.r_min_hi_AU", 0.3, 0.3 + 1e-9),  # > r_SOM
-    ("sensitivity.alpha_max", 50.0, 50.0 + 1e-9),  # > sensitivity.alpha_min
-    ("sensitivity.mu_s_max", 0.15, 0.15 + 1e-9),  # > sensitivity.mu_s_min
-    ("evolution.ranking", "best", "published"),
-    ("refine.optimizer", "sgd", "adam"),
-    ("sensitivity.reference", "table", "paper"),
-    ("mode", "plot", "simulate"),
-])
+@pytest.mark.parametrize(
+    "path, outside, inside",
+    [
+        ("mission.r_SOM", 0.15, 0.15 + 1e-9),  # > mission.r_sundive_AU
+        ("mission.r_target_AU", 5.2, 5.2 + 1e-9),  # > mission.r_jupiter_AU
+        ("initial.mu_pp", 0.7, 0.7 - 1e-9),  # < 1 - spacecraft.mu_s
+        ("mission.r_min_tol_AU", 0.3 - 0.15, 0.3 - 0.15 - 1e-9),  # < r_SOM - r_sundive_AU
+        ("mission.r_min_lo_AU", 0.3, 0.3 - 1e-9),  # the effective band: < r_SOM
+        ("mission.r_min_hi_AU", 0.3, 0.3 + 1e-9),  # > r_SOM
+        ("sensitivity.alpha_max", 50.0, 50.0 + 1e-9),  # > sensitivity.alpha_min
+        ("sensitivity.mu_s_max", 0.15, 0.15 + 1e-9),  # > sensitivity.mu_s_min
+        ("evolution.ranking", "best", "published"),
+        ("refine.optimizer", "sgd", "adam"),
+        ("sensitivity.reference", "table", "paper"),
+        ("mode", "plot", "simulate"),
+    ],
+)
 def test_declared_field_references_and_choices_are_enforced(cfg_direct, path, outside, inside):
     from sombrero_jax.app.schema import validate
 
-    with pytest.raises(ConfigError, match=rf"^{path.replace('.', '[.]')}={outside!r} is invalid: allowed "):
+    with pytest.raises(
+        ConfigError, match=rf"^{path.replace('.', '[.]')}={outside!r} is invalid: allowed "
+    ):
         validate(_with(cfg_direct, path, outside))
     validate(_with(cfg_direct, path, inside))
 
@@ -249,7 +289,9 @@ def test_launch_genes_use_the_initial_fields_ranges(cfg_direct, published_genome
 
     g = published_genomes["direct"].copy()
     g[0] = 400.0
-    with pytest.raises(ConfigError, match=r"gene 0 \(C3, km\^2/s\^2\)=400.0 is invalid: allowed \[0.0, 400.0\)"):
+    with pytest.raises(
+        ConfigError, match=r"gene 0 \(C3, km\^2/s\^2\)=400.0 is invalid: allowed \[0.0, 400.0\)"
+    ):
         validate_launch_genes(cfg_direct, g)
     g[0], g[1] = 0.0, -math.pi
     validate_launch_genes(cfg_direct, g)

@@ -29,7 +29,9 @@ def test_hot_start_reproduces_converged_values(published_results, case):
     assert r["energy_gain_ep_J_per_kg"] == pytest.approx(ref["energy_gain_ep_J_per_kg"], rel=1e-3)
     assert bool(r["reached_5p2AU"]) and bool(r["som_candidate"])
     # fully feasible: J = 4 + payload / 1000
-    assert r["fitness"] == pytest.approx(3.0 + r["fitness_stages"][0] + r["payload_kg"] / 1000.0, rel=1e-12)
+    assert r["fitness"] == pytest.approx(
+        3.0 + r["fitness_stages"][0] + r["payload_kg"] / 1000.0, rel=1e-12
+    )
 
 
 def test_jga_flyby_values(published_results):
@@ -73,8 +75,12 @@ def test_mass_budget_closes(published_results, case):
 
 def test_payload_converged_in_tolerance(cfg_direct, published_genomes, published_results):
     """Halving the tolerance exponent again changes the payload by far less than 0.1 %."""
-    tight = evaluate_population(cfg_direct, published_genomes["direct"][None], rtol=1e-11, atol=1e-11)._asdict()
-    assert tight["payload_kg"][0] == pytest.approx(published_results["direct"]["payload_kg"], rel=2e-5)
+    tight = evaluate_population(
+        cfg_direct, published_genomes["direct"][None], rtol=1e-11, atol=1e-11
+    )._asdict()
+    assert tight["payload_kg"][0] == pytest.approx(
+        published_results["direct"]["payload_kg"], rel=2e-5
+    )
     assert tight["n_accepted"][0] > published_results["direct"]["n_accepted"]
 
 
@@ -96,7 +102,11 @@ def mixed_batch(cfg_direct, published_genomes):
     g[200] = published_genomes["jga"]
     g[5] = np.nan
     diver = np.zeros(L)
-    diver[:3] = [400.0, math.pi, 0.55]  # launched retrograde at 20 km/s: perihelion far inside 0.15 AU
+    diver[:3] = [
+        400.0,
+        math.pi,
+        0.55,
+    ]  # launched retrograde at 20 km/s: perihelion far inside 0.15 AU
     g[9] = diver
     return g
 
@@ -109,7 +119,9 @@ def mixed_results(cfg_direct, mixed_batch):
 def test_batched_equals_unbatched(cfg_direct, mixed_batch, mixed_results):
     alone = evaluate_population(cfg_direct, mixed_batch[[17, 200]], rtol=1e-8, atol=1e-8)._asdict()
     for key in ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness", "dv_ep_ms", "max_thrust_N"):
-        np.testing.assert_allclose(mixed_results[key][[17, 200]], alone[key], rtol=1e-9, err_msg=key)
+        np.testing.assert_allclose(
+            mixed_results[key][[17, 200]], alone[key], rtol=1e-9, err_msg=key
+        )
     assert mixed_results["fitness"][17] == pytest.approx(5.5506, abs=0.01)
 
 
@@ -132,7 +144,10 @@ def test_nonexistent_quantities_are_nan_or_inf(published_results, mixed_results)
     assert np.all(np.isnan(mixed_results["v_inf_AU_per_yr"][bound]))
     never = ~mixed_results["reached_5p2AU"]
     assert never.any()
-    assert json.loads(json.dumps(jsonable({"t": float("inf"), "v": float("nan")}))) == {"t": None, "v": None}
+    assert json.loads(json.dumps(jsonable({"t": float("inf"), "v": float("nan")}))) == {
+        "t": None,
+        "v": None,
+    }
 
 
 def test_fixed_initial_conditions_override_genome(published_genomes):
@@ -156,6 +171,7 @@ def test_craft_gradient_is_finite_without_a_power_cap(cfg_direct, published_geno
 
     params = make_params(cfg_direct)
     g = jnp.asarray(published_genomes["direct"])
+
     def power_at_half_au(x):
         craft = make_craft(params, x)[0]
         return craft.P0 * jnp.minimum(0.5 ** (-craft.kappa), craft.cap_rel)
@@ -165,9 +181,12 @@ def test_craft_gradient_is_finite_without_a_power_cap(cfg_direct, published_geno
 
 
 @pytest.mark.parametrize("case, payload", [("direct", 2183.61), ("jga", 3521.93)])
-def test_cold_start_genomes_beat_the_published_ones_under_the_published_setting(case, payload, cfg_direct, cfg_jga):
-    """conf/genomes/cold_*.json (the README's cold-start GA optima): C3 = 0 and angle = 0 in the genome,
-    feasible at the converged tolerance with the payload the README reports, above the published genome's."""
+def test_cold_start_genomes_beat_the_published_ones_under_the_published_setting(
+    case, payload, cfg_direct, cfg_jga
+):
+    """conf/genomes/cold_*.json (the README's cold-start GA optima): C3 = 0 and angle = 0 in the
+    genome, feasible at the converged tolerance with the payload the README reports, above the
+    published genome's."""
     from sombrero_jax.app.schema import resolve_genome_path
 
     cfg = {"direct": cfg_direct, "jga": cfg_jga}[case]

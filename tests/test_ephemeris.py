@@ -58,9 +58,11 @@ def _ecliptic(v):
 
 def test_against_de421_read_by_jplephem(eph):
     spk_module = pytest.importorskip(
-        "jplephem.spk", reason="jplephem not installed: no DE421 to compare with")
+        "jplephem.spk", reason="jplephem not installed: no DE421 to compare with"
+    )
     skyfield_data = pytest.importorskip(
-        "skyfield_data", reason="skyfield-data not installed: no de421.bsp to compare with")
+        "skyfield_data", reason="skyfield-data not installed: no de421.bsp to compare with"
+    )
     bsp = os.path.join(os.path.dirname(skyfield_data.__file__), "data", "de421.bsp")
     if not os.path.isfile(bsp):
         pytest.skip(f"skyfield-data ships no de421.bsp at {bsp}")
@@ -222,8 +224,12 @@ def test_iso_dates_round_trip_to_the_second():
         iso = jd_tdb_to_iso(jd)
         assert abs(iso_to_jd_tdb(iso) - jd) * 86400.0 <= 0.5 + 1e-4
         assert jd_tdb_to_iso(iso_to_jd_tdb(iso)) == iso
-    for text in ("2031-07-04T23:59:59", "2052-12-31T00:00:01", "2024-02-29T06:07:08",
-                 "1999-12-31T23:59:59"):
+    for text in (
+        "2031-07-04T23:59:59",
+        "2052-12-31T00:00:01",
+        "2024-02-29T06:07:08",
+        "1999-12-31T23:59:59",
+    ):
         assert jd_tdb_to_iso(iso_to_jd_tdb(text)) == text
     assert jd_tdb_to_iso(iso_to_jd_tdb("2030-06-30T23:59:59.6")) == "2030-07-01T00:00:00"
     with pytest.raises(ValueError):

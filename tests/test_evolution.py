@@ -1,4 +1,5 @@
-"""The GA operators and strategy of sombrero_jax.search.ga (pure functions; synthetic fitness, no ODE)."""
+"""The GA operators and strategy of sombrero_jax.search.ga
+(pure functions; synthetic fitness, no ODE)."""
 
 from __future__ import annotations
 
@@ -7,26 +8,35 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from sombrero_jax.search import ga as ev
+from sombrero_jax.app.adapters import schedule_of, spec_of
 from sombrero_jax.app.schema import load_config
 from sombrero_jax.model.genome import N_INITIAL, Layout
-from sombrero_jax.app.adapters import spec_of, schedule_of
+from sombrero_jax.search import ga as ev
 
 LAYOUT = Layout()
 SPEC = ev.GenomeSpec(LAYOUT)
-TARGET = jnp.asarray(np.random.default_rng(7).uniform(-0.3, 0.3, LAYOUT.length)).at[:3].set(jnp.asarray([20.0, -0.1, 0.55]))
+TARGET = (
+    jnp.asarray(np.random.default_rng(7).uniform(-0.3, 0.3, LAYOUT.length))
+    .at[:3]
+    .set(jnp.asarray([20.0, -0.1, 0.55]))
+)
 
 
 def synthetic_fitness(genomes):
     """A smooth bump (no ODE); 0 far from TARGET so that re-initialisation is exercised too."""
-    d2 = jnp.sum(((genomes - TARGET) / jnp.asarray(SPEC.init_bounds[1] - SPEC.init_bounds[0])) ** 2, axis=-1)
+    d2 = jnp.sum(
+        ((genomes - TARGET) / jnp.asarray(SPEC.init_bounds[1] - SPEC.init_bounds[0])) ** 2, axis=-1
+    )
     return jnp.where(d2 < 60.0, 60.0 - d2, 0.0)
 
 
 def _schedule(p_m=0.1, sigma_m=0.1, switch=5):
     f = jnp.float64
-    return ev.Schedule(ev.Hyper(f(p_m), f(sigma_m), jnp.asarray(True)),
-                       ev.Hyper(f(0.05), f(0.05), jnp.asarray(True)), jnp.int32(switch))
+    return ev.Schedule(
+        ev.Hyper(f(p_m), f(sigma_m), jnp.asarray(True)),
+        ev.Hyper(f(0.05), f(0.05), jnp.asarray(True)),
+        jnp.int32(switch),
+    )
 
 
 def _evaluated(seed, n=32, spec=SPEC):
@@ -76,7 +86,9 @@ def test_constrain_enforces_bounds_of_free_initial_conditions():
     c = np.asarray(ev.constrain(spec, jnp.asarray(g)))
     assert np.all(c[:, 0] >= 0.0) and c[0, 0] == 0.0 and c[2, 0] == 12.0
     assert np.all((c[:, 1] >= -np.pi) & (c[:, 1] < np.pi))
-    np.testing.assert_allclose(np.cos(c[:, 1]), np.cos(g[:, 1]), atol=1e-12)  # wrapping keeps the angle
+    np.testing.assert_allclose(
+        np.cos(c[:, 1]), np.cos(g[:, 1]), atol=1e-12
+    )  # wrapping keeps the angle
     assert np.all((c[:, 2] > 0.0) & (c[:, 2] < 0.7)) and c[3, 2] == 0.55
     fixed = ev.GenomeSpec(LAYOUT, fixed=(True, False, True), fixed_value=(3.0, 0.0, 0.5))
     c = np.asarray(ev.constrain(fixed, jnp.asarray(g)))
@@ -94,25 +106,36 @@ N_KIDS = 2000
 
 def test_node_crossovers_move_whole_neurons():
     w = np.linspace(1.0, 2.0, LAYOUT.length)
-    l = np.linspace(-2.0, -1.0, LAYOUT.length)
-    w[:3], l[:3] = [20.0, -0.1, 0.55], [30.0, -0.05, 0.52]
+    loser = np.linspace(-2.0, -1.0, LAYOUT.length)
+    w[:3], loser[:3] = [20.0, -0.1, 0.55], [30.0, -0.05, 0.52]
     keys = jax.random.split(jax.random.PRNGKey(3), N_KIDS)
     kinds = np.asarray(_kinds(keys, SPEC)[0])
-    kids = np.asarray(_children(keys, SPEC, jnp.asarray(np.tile(w, (N_KIDS, 1))), jnp.asarray(np.tile(l, (N_KIDS, 1)))))
+    kids = np.asarray(
+        _children(
+            keys,
+            SPEC,
+            jnp.asarray(np.tile(w, (N_KIDS, 1))),
+            jnp.asarray(np.tile(loser, (N_KIDS, 1))),
+        )
+    )
     assert kids.shape == (N_KIDS, LAYOUT.length)
     # the four crossovers are drawn with equal probability
     np.testing.assert_allclose(np.bincount(kinds, minlength=4) / N_KIDS, 0.25, atol=0.04)
-    share = (kids - l) / (w - l)  # 1 = the winner's gene, 0 = the loser's
+    share = (kids - loser) / (w - loser)  # 1 = the winner's gene, 0 = the loser's
     rows = _node_rows()
     node_share = np.stack([share[:, r[0]] for r in rows], axis=1)  # (kids, nodes)
     for k, r in enumerate(rows):  # one share per node: a node moves as a whole
-        np.testing.assert_allclose(share[:, r], node_share[:, k : k + 1] * np.ones(len(r)), atol=1e-9)
+        np.testing.assert_allclose(
+            share[:, r], node_share[:, k : k + 1] * np.ones(len(r)), atol=1e-9
+        )
     arith = kinds == ev.ARITHMETIC
     assert np.all((node_share[arith] >= 0.0) & (node_share[arith] <= 1.0))
     discrete = kids[~arith]
-    assert np.all((discrete == w) | (discrete == l))  # whole genes copied bit for bit
+    assert np.all((discrete == w) | (discrete == loser))  # whole genes copied bit for bit
     from_w = node_share == 1.0
-    for fw in from_w[kinds == ev.ONE_POINT]:  # a prefix of nodes from the winner, the rest from the loser
+    for fw in from_w[
+        kinds == ev.ONE_POINT
+    ]:  # a prefix of nodes from the winner, the rest from the loser
         cut = int(fw.sum())
         assert 1 <= cut < SPEC.n_groups and fw[:cut].all()
     for fw in from_w[kinds == ev.NODE_RANGE]:  # one contiguous, non-empty range from the loser
@@ -154,7 +177,9 @@ def test_mutation_moves_zero_launch_genes_but_not_fixed_ones():
     g = np.zeros((4000, LAYOUT.length))
     g[:, 2] = 0.55
     new = np.asarray(ev.mutate(jax.random.PRNGKey(12), SPEC, jnp.asarray(g), 1.0, 0.1))
-    assert np.mean(new[:, 0] > 0.0) == pytest.approx(0.5, abs=0.05)  # C3 = 0 moves up (or stays at its bound)
+    assert np.mean(new[:, 0] > 0.0) == pytest.approx(
+        0.5, abs=0.05
+    )  # C3 = 0 moves up (or stays at its bound)
     assert np.all(new[:, 0] >= 0.0)
     assert new[:, 1].std() == pytest.approx(0.01 * ev.IC_FLOOR[1], rel=0.1)
     assert np.all(new[:, N_INITIAL:] == 0.0)  # network genes are purely multiplicative
@@ -180,8 +205,8 @@ def test_ask_keeps_the_best_and_copies_every_winner():
     for row, f in zip(winners, np.asarray(nxt.fitness[: n // 2])):
         j = np.flatnonzero((pop == row).all(axis=1))
         assert j.size >= 1 and fit[j[0]] == f
-    assert np.all(np.isnan(np.asarray(nxt.fitness[n // 2:])))
-    np.testing.assert_array_equal(np.asarray(nxt.population[n // 2:]), np.asarray(offspring))
+    assert np.all(np.isnan(np.asarray(nxt.fitness[n // 2 :])))
+    np.testing.assert_array_equal(np.asarray(nxt.population[n // 2 :]), np.asarray(offspring))
 
 
 def test_pairs_of_failures_get_fresh_random_individuals():
@@ -278,34 +303,50 @@ def test_schedule_switches_from_exploration_to_exploitation():
 
 
 def test_continuation_band_narrows_in_steps_to_the_fixed_value():
-    cfg = load_config("direct", ["evolution.generations=100", "evolution.continuation_fraction=0.4",
-                                 "evolution.continuation_steps=4", "initial.c3=0", "initial.launch_angle=0"])
+    cfg = load_config(
+        "direct",
+        [
+            "evolution.generations=100",
+            "evolution.continuation_fraction=0.4",
+            "evolution.continuation_steps=4",
+            "initial.c3=0",
+            "initial.launch_angle=0",
+        ],
+    )
     sch = schedule_of(cfg.evolution)
     w = np.array([float(ev.release_at(sch, g)) for g in range(101)])
     assert w[0] == 1.0 and w[9] == 1.0 and w[10] == 0.75 and w[30] == 0.25 and w[39] == 0.25
     assert np.all(w[40:] == 0.0) and np.all(np.diff(w) <= 0.0)
     assert float(ev.hyper_at(sch, 25).release) == 0.5
     # off (the published GA, or a warm start): always 0
-    for off in (schedule_of(load_config("direct", ["evolution.continuation_fraction=0"]).evolution),
-                schedule_of(cfg.evolution, continuation=False)):
+    for off in (
+        schedule_of(load_config("direct", ["evolution.continuation_fraction=0"]).evolution),
+        schedule_of(cfg.evolution, continuation=False),
+    ):
         assert float(ev.release_at(off, 0)) == 0.0 and float(ev.hyper_at(off, 1).release) == 0.0
 
 
 def test_constrain_keeps_released_genes_in_the_band_and_free_genes_untouched():
     spec = ev.GenomeSpec(LAYOUT, fixed=(True, True, False), fixed_value=(0.0, 0.0, 0.0))
-    g = np.asarray(ev.random_genomes(jax.random.PRNGKey(3), SPEC, 400))  # C3 in (10, 40), angle in (-10 deg, 0)
+    g = np.asarray(
+        ev.random_genomes(jax.random.PRNGKey(3), SPEC, 400)
+    )  # C3 in (10, 40), angle in (-10 deg, 0)
     for w in (1.0, 0.5, 0.1):
         c = np.asarray(ev.constrain(spec, jnp.asarray(g), w))
-        assert np.all((c[:, 0] >= 0.0) & (c[:, 0] <= 40.0 * w**2 + 1e-12))  # C3 narrows with w^2 (v_inf with w)
+        assert np.all(
+            (c[:, 0] >= 0.0) & (c[:, 0] <= 40.0 * w**2 + 1e-12)
+        )  # C3 narrows with w^2 (v_inf with w)
         assert np.all(np.abs(c[:, 1]) <= np.radians(10.0) * w + 1e-12)
         np.testing.assert_array_equal(c[:, 2:], g[:, 2:])
-        inside = (g[:, 0] <= 40.0 * w**2)
+        inside = g[:, 0] <= 40.0 * w**2
         np.testing.assert_array_equal(c[inside, 0], g[inside, 0])
     c = np.asarray(ev.constrain(spec, jnp.asarray(g), 0.0))
     assert np.all(c[:, :2] == 0.0)
     # mutation and fresh individuals respect the band too
     m = np.asarray(ev.mutate(jax.random.PRNGKey(4), spec, jnp.asarray(g), 1.0, 0.5, 0.5))
-    assert np.all((m[:, 0] >= 0.0) & (m[:, 0] <= 10.0)) and np.all(np.abs(m[:, 1]) <= np.radians(5.0) + 1e-12)
+    assert np.all((m[:, 0] >= 0.0) & (m[:, 0] <= 10.0)) and np.all(
+        np.abs(m[:, 1]) <= np.radians(5.0) + 1e-12
+    )
     r = np.asarray(ev.random_genomes(jax.random.PRNGKey(5), spec, 200, 0.5))
     assert np.all(r[:, 0] <= 10.0) and r[:, 0].std() > 0.0
 
@@ -325,8 +366,13 @@ def test_rebase_forgets_fitness_and_best_of_the_wider_band():
 def test_scan_run_with_continuation_equals_the_host_loop_and_ends_fixed():
     spec = ev.GenomeSpec(LAYOUT, fixed=(True, True, False), fixed_value=(0.0, 0.0, 0.0))
     f = jnp.float64
-    sch = ev.Schedule(ev.Hyper(f(0.1), f(0.1), jnp.asarray(True)), ev.Hyper(f(0.05), f(0.05), jnp.asarray(True)),
-                      jnp.int32(6), release_until=jnp.int32(6), release_steps=jnp.int32(3))
+    sch = ev.Schedule(
+        ev.Hyper(f(0.1), f(0.1), jnp.asarray(True)),
+        ev.Hyper(f(0.05), f(0.05), jnp.asarray(True)),
+        jnp.int32(6),
+        release_until=jnp.int32(6),
+        release_steps=jnp.int32(3),
+    )
     s0 = ev.init(jax.random.PRNGKey(9), spec, 32, release=ev.release_at(sch, 0))
     s0 = ev.tell(s0, s0.population, synthetic_fitness(s0.population))
     assert np.asarray(s0.population)[:, 0].max() > 10.0  # released: C3 up to 40 km^2/s^2
@@ -340,4 +386,6 @@ def test_scan_run_with_continuation_equals_the_host_loop_and_ends_fixed():
         genomes, h = ev.ask(h, spec, ev.hyper_at(sch, g))
         h = ev.tell(h, genomes, synthetic_fitness(genomes))
     _assert_same_state(h, s)
-    assert np.all(np.asarray(s.population)[:, :2] == 0.0) and np.all(np.diff(np.asarray(best)[6:]) >= 0.0)
+    assert np.all(np.asarray(s.population)[:, :2] == 0.0) and np.all(
+        np.diff(np.asarray(best)[6:]) >= 0.0
+    )

@@ -16,6 +16,7 @@ from omegaconf import OmegaConf
 
 import sombrero_jax
 from sombrero_jax import load_config
+from sombrero_jax.app.schema import dotted_items
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "experiments" / "README.md"
@@ -96,22 +97,12 @@ def _yaml(name: str) -> dict:
     return OmegaConf.to_container(OmegaConf.load(EXPERIMENTS / f"{name}.yaml"), resolve=False)
 
 
-def _dotted(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_dotted(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def _own_settings(name: str) -> dict:
     """The values a config file sets itself (not its defaults list, not the hydra node)."""
     d = _yaml(name)
     d.pop("defaults", None)
     d.pop("hydra", None)
-    return _dotted(d)
+    return dotted_items(d)
 
 
 def _includes_shared(name: str) -> bool:

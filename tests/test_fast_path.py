@@ -20,16 +20,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from sombrero_jax.search import ga as ev
 from sombrero_jax import load_config
+from sombrero_jax.app.adapters import make_params, spec_of, static_of
 from sombrero_jax.app.schema import ConfigError
-from sombrero_jax.model.controller import Controller
-from sombrero_jax.solve.batch import evaluate_batch
-from sombrero_jax.app.adapters import make_params
 from sombrero_jax.model import fastmath
+from sombrero_jax.model.controller import Controller
 from sombrero_jax.model.dynamics import make_craft, rhs, rhs_fast
 from sombrero_jax.model.reference import CONVERGED
-from sombrero_jax.app.adapters import spec_of, static_of
+from sombrero_jax.search import ga as ev
+from sombrero_jax.solve.batch import evaluate_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 SCREEN = 1e-7  # evolution.screen_rtol default
@@ -37,7 +36,9 @@ N_MUTANTS = 16
 
 
 def _scipy_baseline():
-    spec = importlib.util.spec_from_file_location("scipy_baseline", ROOT / "benchmarks" / "scipy_baseline.py")
+    spec = importlib.util.spec_from_file_location(
+        "scipy_baseline", ROOT / "benchmarks" / "scipy_baseline.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     sys.modules.setdefault(spec.name, mod)  # dataclasses look their module up there
     spec.loader.exec_module(sys.modules[spec.name])
@@ -46,7 +47,8 @@ def _scipy_baseline():
 
 @pytest.fixture(scope="module")
 def batch(cfg_direct, published_genomes):
-    """The published genomes, seeded exploration mutants of both, an unpowered, a NaN genome, a sun diver."""
+    """The published genomes, seeded exploration mutants of both, an unpowered, a NaN genome,
+    a sun diver."""
     spec = spec_of(cfg_direct)
     key = jax.random.PRNGKey(2024)
     base = np.stack([published_genomes["direct"], published_genomes["jga"]] * (N_MUTANTS // 2))
@@ -70,7 +72,10 @@ def both_paths(cfg_direct, cfg_jga, batch):
     for case, cfg in (("direct", cfg_direct), ("jga", cfg_jga)):
         p = make_params(cfg, rtol=SCREEN, atol=SCREEN)
         g = jnp.asarray(batch)
-        out[case] = tuple({k: np.asarray(v) for k, v in evaluate_batch(s, p, g)._asdict().items()} for s in (static, slow))
+        out[case] = tuple(
+            {k: np.asarray(v) for k, v in evaluate_batch(s, p, g)._asdict().items()}
+            for s in (static, slow)
+        )
     return out
 
 
@@ -117,7 +122,9 @@ def test_small_pool_refills_and_compacts(cfg_direct, batch, both_paths):
     """8 lanes for 11 genomes per device: lanes are refilled and the tail is compacted to 2."""
     static = dataclasses.replace(static_of(cfg_direct), lanes=8)
     p = make_params(cfg_direct, rtol=SCREEN, atol=SCREEN)
-    res = {k: np.asarray(v) for k, v in evaluate_batch(static, p, jnp.asarray(batch))._asdict().items()}
+    res = {
+        k: np.asarray(v) for k, v in evaluate_batch(static, p, jnp.asarray(batch))._asdict().items()
+    }
     ref = both_paths["direct"][0]
     for key in ("payload_kg", "fitness", "t_200AU_yr", "r_min_AU", "n_steps"):
         np.testing.assert_allclose(res[key], ref[key], rtol=1e-12, err_msg=key)
@@ -129,8 +136,16 @@ def test_fast_rhs_equals_reference(cfg_direct, published_genomes, rng):
     craft, _ = make_craft(p, g)
     ctrl = Controller.from_genome(static_of(cfg_direct).layout, g)
     n = 64
-    y = np.column_stack([rng.uniform(-5, 5, (n, 2)), rng.uniform(-2, 2, (n, 2)), rng.uniform(0.6, 1.0, n),
-                         rng.uniform(0, 1, n), rng.uniform(0, 20, n), rng.uniform(0, 1, (n, 2))])
+    y = np.column_stack(
+        [
+            rng.uniform(-5, 5, (n, 2)),
+            rng.uniform(-2, 2, (n, 2)),
+            rng.uniform(0.6, 1.0, n),
+            rng.uniform(0, 1, n),
+            rng.uniform(0, 20, n),
+            rng.uniform(0, 1, (n, 2)),
+        ]
+    )
     a = jax.vmap(lambda s: rhs(0.0, s, (craft, ctrl)))(jnp.asarray(y))
     b = jax.vmap(lambda s: rhs_fast(0.0, s, (craft, ctrl)))(jnp.asarray(y))
     np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-11, atol=1e-13)
@@ -139,8 +154,12 @@ def test_fast_rhs_equals_reference(cfg_direct, published_genomes, rng):
 def test_fastmath_matches_numpy(rng):
     y, x = rng.normal(size=4096) * rng.choice([1e-6, 1.0, 1e6], 4096), rng.normal(size=4096)
     y[:4], x[:4] = [0.0, 0.0, 1.0, -1.0], [0.0, -1.0, 0.0, 0.0]
-    np.testing.assert_allclose(np.asarray(fastmath.atan2(jnp.asarray(y), jnp.asarray(x))), np.arctan2(y, x),
-                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        np.asarray(fastmath.atan2(jnp.asarray(y), jnp.asarray(x))),
+        np.arctan2(y, x),
+        rtol=0,
+        atol=1e-15,
+    )
     a = rng.uniform(-math.pi, math.pi, 4096)
     s, c = fastmath.sincos(jnp.asarray(a))
     np.testing.assert_allclose(np.asarray(s), np.sin(a), rtol=0, atol=1e-15)
@@ -157,16 +176,27 @@ def test_scipy_baseline_reproduces_published_payload(published_genomes, case):
 
 
 def test_solver_config_is_validated():
-    with pytest.raises(ConfigError, match="solver.lanes"):
+    with pytest.raises(ConfigError, match=r"solver\.lanes"):
         load_config("direct", ["solver.lanes=0"])
-    with pytest.raises(ConfigError, match="solver.devices"):
+    with pytest.raises(ConfigError, match=r"solver\.devices"):
         load_config("direct", ["solver.devices=-1"])
     assert not static_of(load_config("direct", ["solver.fast=false"])).fast
 
 
 def test_bad_device_count_is_named(tmp_path):
     """The CLI sets the device count (importing the package does not) and names a bad one."""
-    res = subprocess.run([sys.executable, "-m", "sombrero_jax.run", "+case=direct", "mode=simulate",
-                          f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,
-                         env={"SOMBRERO_CPU_DEVICES": "two", "PATH": ""}, cwd=ROOT)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sombrero_jax.run",
+            "+case=direct",
+            "mode=simulate",
+            f"hydra.run.dir={tmp_path}",
+        ],
+        capture_output=True,
+        text=True,
+        env={"SOMBRERO_CPU_DEVICES": "two", "PATH": ""},
+        cwd=ROOT,
+    )
     assert res.returncode != 0 and "SOMBRERO_CPU_DEVICES" in res.stderr

@@ -34,7 +34,9 @@ def _run(cmd, *, cwd, env=None, timeout=300):
 
 
 def _check(proc, what):
-    assert proc.returncode == 0, f"{what} failed (rc {proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+    assert proc.returncode == 0, (
+        f"{what} failed (rc {proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+    )
     return proc
 
 
@@ -53,11 +55,26 @@ def build_wheel(src_root: Path, out: Path) -> Path:
     import setuptools
 
     major = int(setuptools.__version__.split(".")[0])
-    assert major >= 77, f"setuptools {setuptools.__version__} < 77 (pyproject's build-system): pip install -e '.[test]'"
+    assert major >= 77, (
+        f"setuptools {setuptools.__version__} < 77 (pyproject's build-system): "
+        "pip install -e '.[test]'"
+    )
     _check(
         _run(
-            [sys.executable, "-m", "pip", "wheel", src_root, "--no-deps", "--no-build-isolation",
-             "--no-index", "--disable-pip-version-check", "-q", "-w", out],
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "wheel",
+                src_root,
+                "--no-deps",
+                "--no-build-isolation",
+                "--no-index",
+                "--disable-pip-version-check",
+                "-q",
+                "-w",
+                out,
+            ],
             cwd=out,
         ),
         "pip wheel",
@@ -71,8 +88,11 @@ def copy_sources(dst: Path) -> Path:
     dst.mkdir(parents=True)
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(REPO / name, dst / name)
-    shutil.copytree(REPO / "sombrero_jax", dst / "sombrero_jax",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    shutil.copytree(
+        REPO / "sombrero_jax",
+        dst / "sombrero_jax",
+        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"),
+    )
     return dst
 
 
@@ -81,8 +101,22 @@ def fresh_env(root: Path, wheel: Path) -> tuple[Path, dict]:
     venv.EnvBuilder(with_pip=False, clear=True).create(root)
     py = root / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
     _check(
-        _run([sys.executable, "-m", "pip", "--python", py, "install", "--no-deps", "--no-index",
-              "--disable-pip-version-check", "-q", wheel], cwd=root),
+        _run(
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "--python",
+                py,
+                "install",
+                "--no-deps",
+                "--no-index",
+                "--disable-pip-version-check",
+                "-q",
+                wheel,
+            ],
+            cwd=root,
+        ),
         "pip install of the wheel",
     )
     site = _run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], cwd=root)
@@ -91,7 +125,9 @@ def fresh_env(root: Path, wheel: Path) -> tuple[Path, dict]:
     Path(_check(site, "venv sysconfig").stdout.strip(), "_test_env_deps.pth").write_text(
         sysconfig.get_paths()["purelib"] + "\n"
     )
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")
+    }
     env["PYTHONNOUSERSITE"] = "1"
     return py, env
 
@@ -124,16 +160,30 @@ def test_wheel_ships_the_configs(wheel):
 
 def test_installed_package_simulates_from_an_empty_dir(installed):
     py, env, empty, root = installed
-    where = _check(_run([py, "-c", "import sombrero_jax; print(sombrero_jax.__file__)"], cwd=empty, env=env),
-                   "import sombrero_jax")
+    where = _check(
+        _run([py, "-c", "import sombrero_jax; print(sombrero_jax.__file__)"], cwd=empty, env=env),
+        "import sombrero_jax",
+    )
     pkg = Path(where.stdout.strip()).resolve()
-    assert pkg.is_relative_to(root.resolve()), f"sombrero_jax imported from {pkg}, not the fresh venv"
+    assert pkg.is_relative_to(root.resolve()), (
+        f"sombrero_jax imported from {pkg}, not the fresh venv"
+    )
     assert not pkg.is_relative_to(REPO), f"sombrero_jax imported from the repo ({pkg})"
 
     run_dir = empty.parent / "run"
     proc = _check(
-        _run([py, "-m", "sombrero_jax.run", "+case=direct", "mode=simulate", f"hydra.run.dir={run_dir}"],
-             cwd=empty, env=env),
+        _run(
+            [
+                py,
+                "-m",
+                "sombrero_jax.run",
+                "+case=direct",
+                "mode=simulate",
+                f"hydra.run.dir={run_dir}",
+            ],
+            cwd=empty,
+            env=env,
+        ),
         "python -m sombrero_jax.run +case=direct mode=simulate",
     )
     out = proc.stdout
@@ -153,20 +203,34 @@ def test_help_explains_the_cli(installed):
     from sombrero_jax.app.schema import CASES, MODES
 
     py, env, empty, _ = installed
-    proc = _check(_run([py, "-m", "sombrero_jax.run", "--help"], cwd=empty, env=env, timeout=120),
-                  "python -m sombrero_jax.run --help")
+    proc = _check(
+        _run([py, "-m", "sombrero_jax.run", "--help"], cwd=empty, env=env, timeout=120),
+        "python -m sombrero_jax.run --help",
+    )
     text = proc.stdout
     assert text.startswith("sombrero_jax: a JAX-vectorised batch optimiser"), text[:300]
     lines = text.splitlines()
     # one line per mode and per case, in their sections
-    modes = lines[lines.index("== Modes (mode=...) =="):lines.index("== Cases (+case=..., required) ==")]
-    cases = lines[lines.index("== Cases (+case=..., required) =="):lines.index("== Main commands ==")]
+    modes = lines[
+        lines.index("== Modes (mode=...) ==") : lines.index("== Cases (+case=..., required) ==")
+    ]
+    cases = lines[
+        lines.index("== Cases (+case=..., required) ==") : lines.index("== Main commands ==")
+    ]
     for mode in MODES:
-        assert any(line.split()[:1] == [mode] for line in modes), f"mode {mode!r} not listed:\n{text}"
+        assert any(line.split()[:1] == [mode] for line in modes), (
+            f"mode {mode!r} not listed:\n{text}"
+        )
     for case in CASES:
-        assert any(line.split()[:1] == [case] for line in cases), f"case {case!r} not listed:\n{text}"
-    for cmd in ("python -m sombrero_jax.run +case=direct", "python -m sombrero_jax.run -m +case=direct",
-                "python -m sombrero_jax.collect MULTIRUN_DIR", "+experiment=sweep_alpha_mu_s"):
+        assert any(line.split()[:1] == [case] for line in cases), (
+            f"case {case!r} not listed:\n{text}"
+        )
+    for cmd in (
+        "python -m sombrero_jax.run +case=direct",
+        "python -m sombrero_jax.run -m +case=direct",
+        "python -m sombrero_jax.collect MULTIRUN_DIR",
+        "+experiment=sweep_alpha_mu_s",
+    ):
         assert cmd in text, f"{cmd!r} not in --help"
     # hydra's generated parts: the config groups and the composed config
     assert "case: direct, jga" in text and "spacecraft:" in text and "alpha_EPS: 200.0" in text

@@ -15,7 +15,16 @@ import pytest
 PACKAGE = Path(__file__).resolve().parent.parent / "sombrero_jax"
 LAYERS = ("model", "solve", "search", "app")  # lowest first
 APP_ONLY = ("hydra", "omegaconf", "matplotlib")  # third-party packages only app/ may import
-FILE_MODULES = ("pathlib", "os", "json", "csv", "shutil", "tempfile", "io", "pickle")  # touching files
+FILE_MODULES = (
+    "pathlib",
+    "os",
+    "json",
+    "csv",
+    "shutil",
+    "tempfile",
+    "io",
+    "pickle",
+)  # touching files
 
 
 def _modules() -> list[tuple[str, Path]]:
@@ -30,7 +39,8 @@ def _modules() -> list[tuple[str, Path]]:
 
 
 def _layer(module: str) -> int:
-    """Index in LAYERS; entry points at the top (sombrero_jax/__init__, run, collect) rank above app."""
+    """Index in LAYERS; entry points at the top
+    (sombrero_jax/__init__, run, collect) rank above app."""
     parts = module.split(".")
     return LAYERS.index(parts[1]) if len(parts) > 1 and parts[1] in LAYERS else len(LAYERS)
 
@@ -81,7 +91,10 @@ def test_imports_point_down_or_sideways_only(module, path):
         # `from ..search import ga` imports the module sombrero_jax.search.ga
         theirs = max(_layer(t) for t in resolved if t.split(".")[:2] == target.split(".")[:2])
         if theirs > mine:
-            bad.append(f"line {node.lineno}: {module} ({_layer_name(mine)}) imports {target} ({_layer_name(theirs)})")
+            bad.append(
+                f"line {node.lineno}: {module} ({_layer_name(mine)}) "
+                f"imports {target} ({_layer_name(theirs)})"
+            )
     assert not bad, "\n".join(bad)
 
 
@@ -94,12 +107,19 @@ def test_no_private_names_cross_modules(module, path):
     bad = []
     for target, names, node in _imports(module, path):
         if target.startswith("sombrero_jax") and target != module:
-            bad += [f"line {node.lineno}: {module} imports {target}.{n}" for n in names if n.startswith("_")]
+            bad += [
+                f"line {node.lineno}: {module} imports {target}.{n}"
+                for n in names
+                if n.startswith("_")
+            ]
     assert not bad, "\n".join(bad)
 
 
-@pytest.mark.parametrize("module,path", [(m, p) for m, p in MODULES if _layer(m) < LAYERS.index("app")],
-                         ids=[m for m, _ in MODULES if _layer(m) < LAYERS.index("app")])
+@pytest.mark.parametrize(
+    "module,path",
+    [(m, p) for m, p in MODULES if _layer(m) < LAYERS.index("app")],
+    ids=[m for m, _ in MODULES if _layer(m) < LAYERS.index("app")],
+)
 def test_only_app_uses_hydra_matplotlib_or_files(module, path):
     bad = []
     for target, _, node in _imports(module, path):
@@ -107,7 +127,11 @@ def test_only_app_uses_hydra_matplotlib_or_files(module, path):
         if root in APP_ONLY or root in FILE_MODULES:
             bad.append(f"line {node.lineno}: {module} imports {target}")
     for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "open":
+        if (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id == "open"
+        ):
             bad.append(f"line {node.lineno}: {module} calls open()")
     assert not bad, "\n".join(bad)
 
@@ -116,7 +140,11 @@ def test_only_app_uses_hydra_matplotlib_or_files(module, path):
 def test_imports_sit_at_module_level(module, path):
     tree = ast.parse(path.read_text())
     top = _top_level_nodes(tree)
-    bad = [f"line {node.lineno}: {target}" for target, _, node in _imports(module, path, tree) if id(node) not in top]
+    bad = [
+        f"line {node.lineno}: {target}"
+        for target, _, node in _imports(module, path, tree)
+        if id(node) not in top
+    ]
     assert not bad, "\n".join(bad)
 
 
@@ -125,6 +153,15 @@ def test_the_rule_catches_an_upward_import(tmp_path):
     fake = tmp_path / "sombrero_jax" / "model" / "bad.py"
     fake.parent.mkdir(parents=True)
     fake.write_text("from ..app.schema import validate\nfrom .dynamics import _materialise\n")
-    ups = [t for t, _, _ in _imports("sombrero_jax.model.bad", fake) if _layer(t) > _layer("sombrero_jax.model.bad")]
-    private = [n for _, names, _ in _imports("sombrero_jax.model.bad", fake) for n in names if n.startswith("_")]
+    ups = [
+        t
+        for t, _, _ in _imports("sombrero_jax.model.bad", fake)
+        if _layer(t) > _layer("sombrero_jax.model.bad")
+    ]
+    private = [
+        n
+        for _, names, _ in _imports("sombrero_jax.model.bad", fake)
+        for n in names
+        if n.startswith("_")
+    ]
     assert ups == ["sombrero_jax.app.schema"] and private == ["_materialise"]

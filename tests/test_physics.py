@@ -22,7 +22,9 @@ def _two_body_time_to(pos, vel, r_target):
 
     ev = lambda t, s: np.hypot(s[0], s[1]) - r_target  # noqa: E731
     ev.terminal, ev.direction = True, 1
-    sol = solve_ivp(f, (0, 60 * YEAR), np.r_[pos, vel], events=ev, rtol=1e-11, atol=1e-3, method="DOP853")
+    sol = solve_ivp(
+        f, (0, 60 * YEAR), np.r_[pos, vel], events=ev, rtol=1e-11, atol=1e-3, method="DOP853"
+    )
     return sol.t_events[0][0]
 
 

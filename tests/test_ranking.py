@@ -1,4 +1,5 @@
-"""The GA's ranking value (fitness.ranking_fitness): shaped where the published J is flat, J elsewhere."""
+"""The GA's ranking value (fitness.ranking_fitness): shaped where the published J is flat,
+J elsewhere."""
 
 from __future__ import annotations
 
@@ -14,8 +15,12 @@ T = 25.0
 
 
 def _res(J, stages, t200, hyperbolic):
-    return SimpleNamespace(fitness=np.asarray(J, float), fitness_stages=np.asarray(stages, float),
-                           t_200AU_yr=np.asarray(t200, float), hyperbolic=np.asarray(hyperbolic, bool))
+    return SimpleNamespace(
+        fitness=np.asarray(J, float),
+        fitness_stages=np.asarray(stages, float),
+        t_200AU_yr=np.asarray(t200, float),
+        hyperbolic=np.asarray(hyperbolic, bool),
+    )
 
 
 def _j4(t):
@@ -23,9 +28,15 @@ def _j4(t):
 
 
 def test_published_ranking_is_J():
-    res = _res([0.0, 2.9, 5.5], [[0] * 5, [1, 1, 0.9, 0, 0], [0.999, 1, 1, 1, 1.5]], [np.inf, np.inf, 24.3],
-               [False, False, True])
-    np.testing.assert_array_equal(ranking_fitness(res, t_target_yr=T, kind="published"), res.fitness)
+    res = _res(
+        [0.0, 2.9, 5.5],
+        [[0] * 5, [1, 1, 0.9, 0, 0], [0.999, 1, 1, 1, 1.5]],
+        [np.inf, np.inf, 24.3],
+        [False, False, True],
+    )
+    np.testing.assert_array_equal(
+        ranking_fitness(res, t_target_yr=T, kind="published"), res.fitness
+    )
 
 
 def test_shaped_ranking_replaces_the_flat_stage_4_and_keeps_the_order_of_on_time_trajectories():
@@ -36,7 +47,9 @@ def test_shaped_ranking_replaces_the_flat_stage_4_and_keeps_the_order_of_on_time
     stages = np.stack([j1, np.ones(6), np.ones(6), j4, pay], axis=1)
     J = stages.sum(axis=1)
     hyper = np.isfinite(t)
-    rank = np.asarray(ranking_fitness(_res(J, stages, t, hyper), t_target_yr=T, time_bonus_kg_per_yr=2.0))
+    rank = np.asarray(
+        ranking_fitness(_res(J, stages, t, hyper), t_target_yr=T, time_bonus_kg_per_yr=2.0)
+    )
     # late hyperbolic: t_target / t (the published j4 at 196 yr is ~0.002 and nearly flat)
     np.testing.assert_allclose(rank[:3], J[:3] - j4[:3] + T / t[:3], rtol=1e-12)
     assert rank[0] < rank[1] < rank[2]
@@ -55,7 +68,7 @@ def test_failed_individuals_rank_zero():
 
 def test_ranking_config_is_validated():
     assert load_config("direct", []).evolution.ranking == "shaped"
-    with pytest.raises(ConfigError, match="evolution.ranking"):
+    with pytest.raises(ConfigError, match=r"evolution\.ranking"):
         load_config("direct", ["evolution.ranking=best"])
-    with pytest.raises(ConfigError, match="evolution.time_bonus_kg_per_yr"):
+    with pytest.raises(ConfigError, match=r"evolution\.time_bonus_kg_per_yr"):
         load_config("direct", ["evolution.time_bonus_kg_per_yr=-1"])

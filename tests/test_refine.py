@@ -1,4 +1,5 @@
-"""Gradient refinement (issue 5): smoothed right-hand side, penalties, jax gradients vs finite differences."""
+"""Gradient refinement (issue 5): smoothed right-hand side, penalties,
+jax gradients vs finite differences."""
 
 from __future__ import annotations
 
@@ -9,14 +10,20 @@ import numpy as np
 import pytest
 
 from sombrero_jax import ConfigError, evaluate_population, load_config
-from sombrero_jax.model.controller import Controller
-from sombrero_jax.model.metrics import Metrics
-from sombrero_jax.solve.diffrax_path import evaluate_one
 from sombrero_jax.app.adapters import layout_of, make_params, refine_problem_of, static_of
+from sombrero_jax.model.controller import Controller
 from sombrero_jax.model.dynamics import make_craft, rhs
+from sombrero_jax.model.metrics import Metrics
 from sombrero_jax.search.refine import (
-    SmoothController, Smoothing, Spec, penalised_objective, refine_genomes, smooth_vector_field, soft_min_one,
+    SmoothController,
+    Smoothing,
+    Spec,
+    penalised_objective,
+    refine_genomes,
+    smooth_vector_field,
+    soft_min_one,
 )
+from sombrero_jax.solve.diffrax_path import evaluate_one
 
 GRAD_RTOL = 1e-10  # FD noise of the payload ~ tol / h: small enough here for a 2 % check
 FD_STEP = 5e-4
@@ -34,11 +41,19 @@ def _random_states(rng, n):
     a = rng.uniform(0, 2 * np.pi, n)
     v = rng.uniform(0.3, 1.8, n)
     b = rng.uniform(0, 2 * np.pi, n)
-    return np.column_stack([
-        r * np.cos(a), r * np.sin(a), v * np.cos(b), v * np.sin(b),
-        rng.uniform(0.6, 1.0, n), rng.uniform(0, 1, n), rng.uniform(0, 15, n), rng.uniform(0, 1, n),
-        rng.uniform(0, 10, n),
-    ])
+    return np.column_stack(
+        [
+            r * np.cos(a),
+            r * np.sin(a),
+            v * np.cos(b),
+            v * np.sin(b),
+            rng.uniform(0.6, 1.0, n),
+            rng.uniform(0, 1, n),
+            rng.uniform(0, 15, n),
+            rng.uniform(0, 1, n),
+            rng.uniform(0, 10, n),
+        ]
+    )
 
 
 def test_soft_min_is_close_and_smooth():
@@ -60,12 +75,15 @@ def test_unsmoothed_field_is_the_exact_rhs(cfg_direct, published_genomes, rng):
     ys = jnp.asarray(_random_states(rng, 64))
     exact = jax.vmap(lambda y: rhs(0.0, y, (craft, ctrl)))(ys)
     for sm in (Smoothing(0.0, 0.0, drop_r_cut=False), Smoothing(0.0, 0.0, drop_r_cut=True)):
-        got = jax.vmap(lambda y: smooth_vector_field(sm)(0.0, y, (craft, ctrl)))(ys)
+        # B023: the lambda runs in this iteration, with this iteration's sm
+        got = jax.vmap(lambda y: smooth_vector_field(sm)(0.0, y, (craft, ctrl)))(ys)  # noqa: B023
         np.testing.assert_allclose(np.asarray(got), np.asarray(exact), rtol=1e-14, atol=1e-14)
     sc = SmoothController(ctrl, jnp.asarray(1.0), 0.0)
     for y in ys[:8]:
         x = jnp.asarray([jnp.hypot(y[0], y[1]), y[6] / (2 * np.pi), 0.3, jnp.hypot(y[2], y[3])])
-        np.testing.assert_allclose(np.asarray(jnp.stack(sc(x))), np.asarray(jnp.stack(ctrl(x))), rtol=1e-15)
+        np.testing.assert_allclose(
+            np.asarray(jnp.stack(sc(x))), np.asarray(jnp.stack(ctrl(x))), rtol=1e-15
+        )
 
 
 def test_smoothed_field_switches_thrust_at_the_mass_floor(cfg_direct, published_genomes, rng):
@@ -91,8 +109,11 @@ def test_penalties_vanish_when_feasible_and_grow_outside(cfg_direct, published_r
     assert float(score) == pytest.approx(float(m.payload_kg) / 1000.0)
     late = m._replace(t_200AU_yr=jnp.asarray(25.1))
     low = m._replace(r_min_AU=jnp.asarray(0.24))
-    bound = m._replace(t_200AU_yr=jnp.asarray(jnp.inf), speed_end_thrust_ms=m.v_esc_final_ms * 0.9,
-                 hyperbolic=jnp.asarray(False))
+    bound = m._replace(
+        t_200AU_yr=jnp.asarray(jnp.inf),
+        speed_end_thrust_ms=m.v_esc_final_ms * 0.9,
+        hyperbolic=jnp.asarray(False),
+    )
     for bad in (late, low, bound):
         s, parts = penalised_objective(bad, p, spec)
         assert np.isfinite(float(s)) and float(parts["penalty"]) > 0.1
@@ -111,8 +132,16 @@ def test_free_genes_follow_the_config(cfg_direct):
     assert 0 not in free_genes(launch) and 1 in free_genes(launch)
 
 
-@pytest.mark.parametrize("override", ["refine.optimizer=sgd", "refine.steps=0", "refine.objective=j",
-                                      "refine.throttle_width=-1", "refine.rtol=1"])
+@pytest.mark.parametrize(
+    "override",
+    [
+        "refine.optimizer=sgd",
+        "refine.steps=0",
+        "refine.objective=j",
+        "refine.throttle_width=-1",
+        "refine.rtol=1",
+    ],
+)
 def test_bad_refine_settings_are_rejected(override):
     with pytest.raises(ConfigError, match=override.split("=")[0]):
         load_config("direct", [override])
@@ -134,7 +163,9 @@ def exact_jacobian(cfg_direct, published_genomes):
     return np.asarray(jax.jit(jax.jacrev(f))(g))
 
 
-def test_gradients_match_central_differences_of_the_exact_model(cfg_direct, published_genomes, exact_jacobian, rng):
+def test_gradients_match_central_differences_of_the_exact_model(
+    cfg_direct, published_genomes, exact_jacobian, rng
+):
     g0 = np.asarray(published_genomes["direct"])
     dirs = [np.eye(g0.size)[i] for i in CHECK_GENES]
     rnd = np.zeros(g0.size)
@@ -155,9 +186,18 @@ def test_gradients_match_central_differences_of_the_exact_model(cfg_direct, publ
 
 
 def test_refinement_never_returns_a_worse_genome(cfg_direct, published_genomes, published_results):
-    cfg = load_config("direct", ["refine.steps=3", "refine.n_starts=2", "refine.optimizer=adam",
-                                 "refine.learning_rate=1e-4", "refine.rtol=1e-7", "refine.atol=1e-7",
-                                 "refine.progress_every=0"])
+    cfg = load_config(
+        "direct",
+        [
+            "refine.steps=3",
+            "refine.n_starts=2",
+            "refine.optimizer=adam",
+            "refine.learning_rate=1e-4",
+            "refine.rtol=1e-7",
+            "refine.atol=1e-7",
+            "refine.progress_every=0",
+        ],
+    )
     g = published_genomes["direct"][None, :]
     problem, p_refine, p_final = refine_problem_of(cfg)
     refined, hist = refine_genomes(problem, g, p_refine, p_final)

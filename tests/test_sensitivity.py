@@ -13,17 +13,25 @@ from sombrero_jax.app.files import read_csv
 from sombrero_jax.app.modes.sensitivity import main
 from sombrero_jax.app.schema import ConfigError, published_genome_path
 from sombrero_jax.search.sensitivity import (
-    PUBLISHED_THRESHOLDS, Reference, alpha_threshold, closed_form_payload, paper_reference,
-    reference_from_summary, thresholds,
+    PUBLISHED_THRESHOLDS,
+    Reference,
+    alpha_threshold,
+    closed_form_payload,
+    paper_reference,
+    reference_from_summary,
+    thresholds,
 )
 from sombrero_jax.solve.batch import evaluate_batch
 
-HAND = Reference(m0_kg=10_000.0, propellant_kg=4_000.0, eps_mass_kg=2_000.0, alpha_EPS=100.0, mu_s=0.30)
+HAND = Reference(
+    m0_kg=10_000.0, propellant_kg=4_000.0, eps_mass_kg=2_000.0, alpha_EPS=100.0, mu_s=0.30
+)
 
 
 def test_closed_form_matches_hand_calculation():
     # P0 = 100 W/kg * 2000 kg = 200 kW; mu_p = 0.4
-    assert HAND.P0_W == pytest.approx(2.0e5)
+    # SIM300 takes HAND.P0_W for a constant (HAND is a module-level name); it is the tested value
+    assert HAND.P0_W == pytest.approx(2.0e5)  # noqa: SIM300
     # at the reference point: m0 - structure - EPS - propellant = 10000 - 3000 - 2000 - 4000
     assert HAND.payload_kg == pytest.approx(1000.0)
     # alpha = 200 W/kg halves the EPS (1000 kg), mu_s = 0.25 frees 500 kg of structure
@@ -42,7 +50,9 @@ def test_threshold_is_the_inverse_of_the_closed_form():
     # no alpha_EPS carries 3000 kg of payload when only 3000 kg are left for EPS + payload
     assert alpha_threshold(HAND, 3000.0, 0.30) == float("inf")
     assert list(thresholds(HAND, [100, 1000], 0.3)) == [
-        "alpha_threshold_100kg_W_per_kg", "alpha_threshold_1000kg_W_per_kg"]
+        "alpha_threshold_100kg_W_per_kg",
+        "alpha_threshold_1000kg_W_per_kg",
+    ]
 
 
 @pytest.mark.parametrize("case", ["direct", "jga"])
@@ -54,8 +64,9 @@ def test_published_table_reproduces_published_thresholds(case):
 
 @pytest.mark.parametrize("case", ["direct", "jga"])
 def test_converged_trajectory_thresholds(case, published_results):
-    """This model's converged trajectories: direct reproduces the published values; the JGA trajectory
-    uses 27 kg less propellant than the paper's coarse one, which lowers its thresholds."""
+    """This model's converged trajectories: direct reproduces the published values; the JGA
+    trajectory uses 27 kg less propellant than the paper's coarse one, which lowers its
+    thresholds."""
     r = published_results[case]
     ref = reference_from_summary(r, alpha_EPS=200.0, mu_s=0.30)
     assert ref.payload_kg == pytest.approx(float(r["payload_kg"]), abs=1e-6)
@@ -67,24 +78,39 @@ def test_converged_trajectory_thresholds(case, published_results):
     else:
         for m in t:
             assert 0.97 * pub[m] < t[m] < pub[m]
-        assert t[100.0] == pytest.approx(71.39, abs=0.02) and t[1000.0] == pytest.approx(88.38, abs=0.02)
+        assert t[100.0] == pytest.approx(71.39, abs=0.02) and t[1000.0] == pytest.approx(
+            88.38, abs=0.02
+        )
 
 
-def test_closed_form_is_exact_for_a_rescaled_craft(cfg_direct, published_genomes, published_results):
+def test_closed_form_is_exact_for_a_rescaled_craft(
+    cfg_direct, published_genomes, published_results
+):
     """A craft with another alpha_EPS and mu_s but the same P0 and m0 flies the same trajectory:
     its simulated payload is the closed form's. Also: changing these numbers does not recompile."""
     ref = reference_from_summary(published_results["direct"], alpha_EPS=200.0, mu_s=0.30)
     alpha, mu_s = 150.0, 0.27
     mu_eps = ref.P0_W / (alpha * ref.m0_kg)  # same P0
-    cfg = load_config("direct", [f"spacecraft.alpha_EPS={alpha}", f"spacecraft.mu_s={mu_s}",
-                                 f"initial.mu_pp={1.0 - mu_s - mu_eps!r}", "initial.c3=0", "initial.launch_angle=0",
-                                 # the floors would otherwise cut the thrust of a lighter payload
-                                 "cutoffs.m_min_frac=0", "cutoffs.m_min_kg=0"])
+    cfg = load_config(
+        "direct",
+        [
+            f"spacecraft.alpha_EPS={alpha}",
+            f"spacecraft.mu_s={mu_s}",
+            f"initial.mu_pp={1.0 - mu_s - mu_eps!r}",
+            "initial.c3=0",
+            "initial.launch_angle=0",
+            # the floors would otherwise cut the thrust of a lighter payload
+            "cutoffs.m_min_frac=0",
+            "cutoffs.m_min_kg=0",
+        ],
+    )
     n_compiled = evaluate_batch._cache_size()
     res = evaluate_population(cfg, published_genomes["direct"][None, :])
     assert evaluate_batch._cache_size() == n_compiled
     assert float(res.propellant_kg[0]) == pytest.approx(ref.propellant_kg, rel=1e-6)
-    assert float(res.payload_kg[0]) == pytest.approx(float(closed_form_payload(ref, alpha, mu_s)), abs=0.05)
+    assert float(res.payload_kg[0]) == pytest.approx(
+        float(closed_form_payload(ref, alpha, mu_s)), abs=0.05
+    )
 
 
 @pytest.fixture(scope="module")
@@ -112,27 +138,40 @@ def test_sensitivity_mode_writes_map_csv_and_json(sensitivity_run):
     g = read_csv(d / "sensitivity_grid.csv")
     assert g["payload_kg"].size == 26 * 7
     assert g["alpha_EPS_W_per_kg"].min() == 50.0 and g["alpha_EPS_W_per_kg"].max() == 300.0
-    ref = Reference(*(js["reference"][k] for k in ("m0_kg", "propellant_kg", "eps_mass_kg",
-                                                   "alpha_EPS_W_per_kg", "mu_s")))
-    np.testing.assert_allclose(g["payload_kg"], closed_form_payload(ref, g["alpha_EPS_W_per_kg"], g["mu_s"]),
-                               rtol=1e-9, atol=1e-6)
+    ref = Reference(
+        *(
+            js["reference"][k]
+            for k in ("m0_kg", "propellant_kg", "eps_mass_kg", "alpha_EPS_W_per_kg", "mu_s")
+        )
+    )
+    np.testing.assert_allclose(
+        g["payload_kg"],
+        closed_form_payload(ref, g["alpha_EPS_W_per_kg"], g["mu_s"]),
+        rtol=1e-9,
+        atol=1e-6,
+    )
     assert out["alpha_threshold_100kg_W_per_kg"] == a100
 
 
 def test_paper_reference_needs_the_published_genome(tmp_path):
     other = tmp_path / "best_genome.json"
     other.write_text(published_genome_path("direct").read_text())
-    cfg = load_config("direct", ["mode=sensitivity", "sensitivity.reference=paper", f"genome={other}"])
-    with pytest.raises(ConfigError, match="sensitivity.reference='paper'"):
+    cfg = load_config(
+        "direct", ["mode=sensitivity", "sensitivity.reference=paper", f"genome={other}"]
+    )
+    with pytest.raises(ConfigError, match=r"sensitivity\.reference='paper'"):
         main(cfg, tmp_path / "run")
 
 
-@pytest.mark.parametrize("override, needle", [
-    ("sensitivity.reference=table", "sensitivity.reference='table' is invalid"),
-    ("sensitivity.alpha_max=20", "sensitivity.alpha_max=20.0 is invalid"),
-    ("sensitivity.n_mu_s=1", "sensitivity.n_mu_s=1 is invalid"),
-    ("sensitivity.thresholds_kg=[100,-5]", "sensitivity.thresholds_kg[1]=-5.0 is invalid"),
-])
+@pytest.mark.parametrize(
+    "override, needle",
+    [
+        ("sensitivity.reference=table", "sensitivity.reference='table' is invalid"),
+        ("sensitivity.alpha_max=20", "sensitivity.alpha_max=20.0 is invalid"),
+        ("sensitivity.n_mu_s=1", "sensitivity.n_mu_s=1 is invalid"),
+        ("sensitivity.thresholds_kg=[100,-5]", "sensitivity.thresholds_kg[1]=-5.0 is invalid"),
+    ],
+)
 def test_bad_sensitivity_config_is_named(override, needle):
     with pytest.raises(ConfigError, match=needle.replace("[", r"\[").replace("]", r"\]")):
         load_config("direct", ["mode=sensitivity", override])

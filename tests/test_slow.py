@@ -17,15 +17,25 @@ pytestmark = pytest.mark.slow
 def test_optimize_with_refinement_stage_never_loses_payload(tmp_path):
     """A warm-started optimisation that ends with refine.top_k=1: the refined genome is feasible
     and carries at least the GA's best payload under the exact model."""
-    cfg = load_config("direct", [
-        f"init.genome={published_genome_path('direct')}", "evolution.population_size=32",
-        "evolution.generations=4", "initial.c3=0", "initial.launch_angle=0",
-        "refine.top_k=1", "refine.steps=5", "refine.n_starts=2",
-    ])
+    cfg = load_config(
+        "direct",
+        [
+            f"init.genome={published_genome_path('direct')}",
+            "evolution.population_size=32",
+            "evolution.generations=4",
+            "initial.c3=0",
+            "initial.launch_angle=0",
+            "refine.top_k=1",
+            "refine.steps=5",
+            "refine.n_starts=2",
+        ],
+    )
     out = optimize.main(cfg, tmp_path)
     ga = json.loads((tmp_path / "summary.json").read_text())
     refined = json.loads((tmp_path / "refined_summary.json").read_text())
-    assert (tmp_path / "refined_genome.json").is_file() and (tmp_path / "refine_history.png").is_file()
+    assert (tmp_path / "refined_genome.json").is_file() and (
+        tmp_path / "refine_history.png"
+    ).is_file()
     assert refined["feasible"] and refined["payload_kg"] >= ga["payload_kg"] - 1e-6
     g, _ = load_genome(tmp_path / "refined_genome.json")
     again = evaluate_population(cfg, g[None])
@@ -42,9 +52,12 @@ def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
 
 
 def test_cold_start_under_the_published_setting_beats_the_published_jga_genome(tmp_path):
-    """The README's JGA cold start under the published setting (C3 = 0, angle = 0, seed 1, default budget,
-    continuation + shaped ranking on) ends feasible above the published genome's 3,110 kg (~4 minutes)."""
-    cfg = load_config("jga", ["initial.c3=0", "initial.launch_angle=0", "seed=1", "evolution.progress=false"])
+    """The README's JGA cold start under the published setting (C3 = 0, angle = 0, seed 1, default
+    budget, continuation + shaped ranking on) ends feasible above the published genome's 3,110 kg
+    (~4 minutes)."""
+    cfg = load_config(
+        "jga", ["initial.c3=0", "initial.launch_angle=0", "seed=1", "evolution.progress=false"]
+    )
     out = optimize.main(cfg, tmp_path)
     genome, _ = load_genome(tmp_path / "best_genome.json")
     assert genome[0] == 0.0 and genome[1] == 0.0

@@ -21,8 +21,15 @@ from sombrero_jax.model.thermal import T_of_r, kelvin, r_limit_AU, r_of_T
 
 SYMMETRIC = (0.9, 0.9, 0.9)  # alpha_net, eps_front, eps_rear (the defaults)
 ONE_SIDED = (0.9, 0.9, 0.0)
-NEW_FIELDS = ("r_T_max_AU", "T_array_rmin_C", "T_array_max_C", "below_thermal_limit", "r_closest_AU")
-# the published direct genome's perihelion is 0.3036 AU: T(r_min) = 327.6 degC with two emitting sides
+NEW_FIELDS = (
+    "r_T_max_AU",
+    "T_array_rmin_C",
+    "T_array_max_C",
+    "below_thermal_limit",
+    "r_closest_AU",
+)
+# the published direct genome's perihelion is 0.3036 AU:
+# T(r_min) = 327.6 degC with two emitting sides
 COOL_C, HOT_C = 300.0, 400.0  # r(T) = 0.3335 AU (outside the perihelion) and 0.2418 AU (inside)
 
 
@@ -58,24 +65,36 @@ def test_r_scales_as_T_to_the_minus_2_and_inverts_T_of_r():
 # --- configuration ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("overrides, field", [
-    (["spacecraft.array.T_max_C=-273.15"], "spacecraft.array.T_max_C"),  # 0 K
-    (["spacecraft.array.T_max_C=-300", "spacecraft.array.limit=tilt"], "spacecraft.array.T_max_C"),
-    (["spacecraft.array.T_max_C=-273.15", "spacecraft.array.limit=tilt"], "spacecraft.array.T_max_C"),
-    (["spacecraft.array.eps_front=0"], "spacecraft.array.eps_front"),
-    (["spacecraft.array.eps_front=1.01"], "spacecraft.array.eps_front"),
-    (["spacecraft.array.eps_rear=-0.01"], "spacecraft.array.eps_rear"),
-    (["spacecraft.array.eps_rear=1.01"], "spacecraft.array.eps_rear"),
-    (["spacecraft.array.alpha_net=0"], "spacecraft.array.alpha_net"),
-    (["spacecraft.array.alpha_net=1.01"], "spacecraft.array.alpha_net"),
-    (["spacecraft.array.limit=melt"], "spacecraft.array.limit"),
-    # hard: r(T_max) is the target perihelion, so inside the sun-dive radius is no target
-    (["spacecraft.array.T_max_C=900"], "spacecraft.array.T_max_C"),
-    # hard with mission.r_SOM_from_T=false: the target mission.r_SOM must lie outside r(T_max)
-    (["spacecraft.array.T_max_C=300", "mission.r_SOM_from_T=false"], "spacecraft.array.T_max_C"),
-    # hard sets r_SOM = r(T_max): an r_SOM given as well would be ignored
-    (["spacecraft.array.T_max_C=400", "mission.r_SOM=0.35"], "mission.r_SOM"),
-])
+@pytest.mark.parametrize(
+    "overrides, field",
+    [
+        (["spacecraft.array.T_max_C=-273.15"], "spacecraft.array.T_max_C"),  # 0 K
+        (
+            ["spacecraft.array.T_max_C=-300", "spacecraft.array.limit=tilt"],
+            "spacecraft.array.T_max_C",
+        ),
+        (
+            ["spacecraft.array.T_max_C=-273.15", "spacecraft.array.limit=tilt"],
+            "spacecraft.array.T_max_C",
+        ),
+        (["spacecraft.array.eps_front=0"], "spacecraft.array.eps_front"),
+        (["spacecraft.array.eps_front=1.01"], "spacecraft.array.eps_front"),
+        (["spacecraft.array.eps_rear=-0.01"], "spacecraft.array.eps_rear"),
+        (["spacecraft.array.eps_rear=1.01"], "spacecraft.array.eps_rear"),
+        (["spacecraft.array.alpha_net=0"], "spacecraft.array.alpha_net"),
+        (["spacecraft.array.alpha_net=1.01"], "spacecraft.array.alpha_net"),
+        (["spacecraft.array.limit=melt"], "spacecraft.array.limit"),
+        # hard: r(T_max) is the target perihelion, so inside the sun-dive radius is no target
+        (["spacecraft.array.T_max_C=900"], "spacecraft.array.T_max_C"),
+        # hard with mission.r_SOM_from_T=false: the target mission.r_SOM must lie outside r(T_max)
+        (
+            ["spacecraft.array.T_max_C=300", "mission.r_SOM_from_T=false"],
+            "spacecraft.array.T_max_C",
+        ),
+        # hard sets r_SOM = r(T_max): an r_SOM given as well would be ignored
+        (["spacecraft.array.T_max_C=400", "mission.r_SOM=0.35"], "mission.r_SOM"),
+    ],
+)
 def test_bad_array_inputs_name_the_field(overrides, field):
     with pytest.raises(ConfigError) as exc:
         _direct(*overrides)
@@ -84,7 +103,11 @@ def test_bad_array_inputs_name_the_field(overrides, field):
 
 def test_edges_of_the_array_inputs_are_accepted():
     _direct("spacecraft.array.T_max_C=-273.0", "spacecraft.array.limit=tilt")
-    _direct("spacecraft.array.eps_rear=0", "spacecraft.array.eps_front=1", "spacecraft.array.alpha_net=1")
+    _direct(
+        "spacecraft.array.eps_rear=0",
+        "spacecraft.array.eps_front=1",
+        "spacecraft.array.alpha_net=1",
+    )
     _direct("spacecraft.array.T_max_C=300", "mission.r_SOM_from_T=false", "mission.r_SOM=0.35")
     _direct("spacecraft.array.T_max_C=400", "spacecraft.array.limit=tilt", "mission.r_SOM=0.35")
 
@@ -94,7 +117,9 @@ def test_hard_limit_sets_r_SOM_and_the_band_tilt_does_not():
     r_T = array_of(hard).r_T_AU
     assert r_SOM_of(hard) == r_T and band_of(hard)[0] == r_T
     assert float(make_params(hard).r_SOM) == r_T and float(make_params(hard).r_min_lo_AU) == r_T
-    kept = _direct("spacecraft.array.T_max_C=300", "mission.r_SOM_from_T=false", "mission.r_SOM=0.4")
+    kept = _direct(
+        "spacecraft.array.T_max_C=300", "mission.r_SOM_from_T=false", "mission.r_SOM=0.4"
+    )
     assert r_SOM_of(kept) == 0.4 and band_of(kept)[0] == pytest.approx(array_of(kept).r_T_AU)
     tilt = _direct("spacecraft.array.T_max_C=400", "spacecraft.array.limit=tilt")
     assert r_SOM_of(tilt) == 0.3 and band_of(tilt) == band_of(_direct())
@@ -103,7 +128,9 @@ def test_hard_limit_sets_r_SOM_and_the_band_tilt_does_not():
 # --- the model on the published direct genome ---------------------------------------------------
 
 
-def test_without_a_limit_every_number_is_unchanged(cfg_direct, published_genomes, published_results):
+def test_without_a_limit_every_number_is_unchanged(
+    cfg_direct, published_genomes, published_results
+):
     g = published_genomes["direct"]
     ref = published_results["direct"]
     assert np.isnan(ref["r_T_max_AU"]) and not ref["below_thermal_limit"]
@@ -125,17 +152,27 @@ def test_without_a_limit_every_number_is_unchanged(cfg_direct, published_genomes
 
 
 def test_tilt_equals_the_power_cap_of_the_same_value(published_genomes, published_results):
-    """Tilted arrays at T_max = 300 degC (r(T) = 0.3335 AU, outside the perihelion) fly as spacecraft.p_cap =
-    P0 r(T)^-kappa: the cap the tilt derives from T_max for this genome's P0."""
+    """Tilted arrays at T_max = 300 degC (r(T) = 0.3335 AU, outside the perihelion) fly as
+    spacecraft.p_cap = P0 r(T)^-kappa: the cap the tilt derives from T_max for this genome's P0."""
     g, ref = published_genomes["direct"], published_results["direct"]
     tilt_cfg = _direct(f"spacecraft.array.T_max_C={COOL_C}", "spacecraft.array.limit=tilt")
     r_T = array_of(tilt_cfg).r_T_AU
-    p_cap_W = float(ref["P0_kW"]) * 1e3 * r_T ** -1.5
+    p_cap_W = float(ref["P0_kW"]) * 1e3 * r_T**-1.5
     tilt = _metrics(tilt_cfg, g)
     cap = _metrics(_direct(f"spacecraft.p_cap={p_cap_W!r}"), g)
-    for k in ("payload_kg", "t_200AU_yr", "r_min_AU", "P_at_rmin_kW", "max_thrust_N", "dv_ep_ms", "fitness",
-              "n_accepted"):
-        assert tilt[k] == pytest.approx(cap[k], rel=1e-7), k  # the solver at rtol 1e-9: ulps of cap_rel
+    for k in (
+        "payload_kg",
+        "t_200AU_yr",
+        "r_min_AU",
+        "P_at_rmin_kW",
+        "max_thrust_N",
+        "dv_ep_ms",
+        "fitness",
+        "n_accepted",
+    ):
+        assert tilt[k] == pytest.approx(cap[k], rel=1e-7), (
+            k
+        )  # the solver at rtol 1e-9: ulps of cap_rel
     assert tilt["P_at_rmin_kW"] == pytest.approx(p_cap_W / 1e3, rel=1e-9)
     assert tilt["P_at_rmin_kW"] < 0.9 * ref["P_at_rmin_kW"]  # (0.3036 / 0.3335)^1.5 = 0.87
     assert tilt["payload_kg"] != ref["payload_kg"]  # the cap acts
@@ -150,7 +187,14 @@ def test_fast_and_diffrax_paths_agree_with_a_limit(published_genomes):
         fast = _metrics_batch(_direct(*base), g)
         slow = _metrics_batch(_direct(*base, "solver.fast=false"), g)
         np.testing.assert_array_equal(fast["below_thermal_limit"], slow["below_thermal_limit"])
-        for k in ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness", "T_array_max_C", "P_at_rmin_kW"):
+        for k in (
+            "payload_kg",
+            "t_200AU_yr",
+            "r_min_AU",
+            "fitness",
+            "T_array_max_C",
+            "P_at_rmin_kW",
+        ):
             np.testing.assert_allclose(fast[k], slow[k], rtol=1e-6, err_msg=f"{limit}: {k}")
     assert np.all(fast["below_thermal_limit"]) and np.all(fast["fitness"] == 0.0)
 
@@ -181,8 +225,10 @@ def test_hard_limit_outside_the_perihelion_is_infeasible_with_the_reason(publish
     s = summarize(cfg, published_genomes["direct"])
     assert s["below_thermal_limit"] is True and s["fitness"] == 0.0 and s["feasible"] is False
     assert s["r_SOM_AU"] == pytest.approx(0.3335, abs=1e-4) and s["T_max_C"] == COOL_C
-    assert s["infeasible_reason"] == ("perihelion 0.3036 AU below the array temperature limit r(T_max = 300 degC) "
-                                      "= 0.3335 AU (spacecraft.array.limit=hard)")
+    assert s["infeasible_reason"] == (
+        "perihelion 0.3036 AU below the array temperature limit r(T_max = 300 degC) "
+        "= 0.3335 AU (spacecraft.array.limit=hard)"
+    )
     assert s["T_array_max_C"] == pytest.approx(327.6, abs=0.1)
     text = format_summary(s, "direct", reference=False)
     assert "r(T_max) array limit" in text and "not feasible: perihelion 0.3036 AU below" in text
@@ -201,21 +247,35 @@ def _job(root, num, case, overrides: dict, summary: dict):
 
 
 def _summary(payload, feasible=True):
-    return {"case": "direct", "payload_kg": payload, "t_200AU_yr": 24.5, "r_min_AU": 0.3, "r_T_max_AU": 0.25,
-            "T_array_max_C": 390.0, "fitness": 4.0 + payload / 1000.0 if feasible else 0.0, "feasible": feasible}
+    return {
+        "case": "direct",
+        "payload_kg": payload,
+        "t_200AU_yr": 24.5,
+        "r_min_AU": 0.3,
+        "r_T_max_AU": 0.25,
+        "T_array_max_C": 390.0,
+        "fitness": 4.0 + payload / 1000.0 if feasible else 0.0,
+        "feasible": feasible,
+    }
 
 
 def test_collector_thermal_curves_table_and_marginals(tmp_path, capsys):
-    """Hard: 2 kg per degC (+100 kg per 50 degC), infeasible at 300 degC; tilt: 1,100 kg flat (0 per 50 degC):
-    tilt beats hard at 300-400 degC (by up to 1,100 kg at 300 degC, where hard counts 0 kg)."""
+    """Hard: 2 kg per degC (+100 kg per 50 degC), infeasible at 300 degC; tilt: 1,100 kg flat (0 per
+    50 degC): tilt beats hard at 300-400 degC (by up to 1,100 kg at 300 degC, where hard counts 0
+    kg)."""
     root = tmp_path / "thermal"
     n = 0
     for limit in ("hard", "tilt"):
         for T in (300.0, 350.0, 400.0, 450.0, 500.0):
             pay = 1000.0 + 2.0 * (T - 400.0) if limit == "hard" else 1100.0
-            ov = {"spacecraft.array.T_max_C": T, "spacecraft.array.limit": limit,
-                  "spacecraft.array.eps_rear": 0.0}
-            _job(root, n, "direct", ov, _summary(pay, feasible=not (limit == "hard" and T == 300.0)))
+            ov = {
+                "spacecraft.array.T_max_C": T,
+                "spacecraft.array.limit": limit,
+                "spacecraft.array.eps_rear": 0.0,
+            }
+            _job(
+                root, n, "direct", ov, _summary(pay, feasible=not (limit == "hard" and T == 300.0))
+            )
             n += 1
     assert collect_main([str(root)]) == 0
     out = capsys.readouterr().out
@@ -230,5 +290,7 @@ def test_collector_thermal_curves_table_and_marginals(tmp_path, capsys):
     assert "tilt beats hard at T_max = 300-400 degC (by up to 1100.0 kg at 300 degC)" in out
     rows, files = collect(root, plots=False)
     assert {f.name for f in files} == {"sweep.csv", "thermal.csv"}
-    assert all(r["closed_form_payload_kg"] is None for r in rows)  # the closed form ignores the limit
+    assert all(
+        r["closed_form_payload_kg"] is None for r in rows
+    )  # the closed form ignores the limit
     assert not math.isnan(rows[0]["spacecraft.array.T_max_C"])

@@ -7,7 +7,7 @@ layout, :class:`ModelParams`, a :class:`GenomeSpec`, ...), never the config itse
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
@@ -25,10 +25,16 @@ from ..search.refine import (
 )
 from ..solve.static import Static
 
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
 
-def layout_of(cfg) -> Layout:
+
+def layout_of(cfg: DictConfig) -> Layout:
     """The controller layout of a config (``controller.*``)."""
-    return Layout(hidden_width=int(cfg.controller.hidden_width), n_hidden_layers=int(cfg.controller.n_hidden_layers))
+    return Layout(
+        hidden_width=int(cfg.controller.hidden_width),
+        n_hidden_layers=int(cfg.controller.n_hidden_layers),
+    )
 
 
 class ArrayLimit(NamedTuple):
@@ -60,47 +66,69 @@ class ArrayLimit(NamedTuple):
     @property
     def r_T_AU(self) -> float:
         """r(T_max) (AU), where the arrays reach T_max; NaN without a limit."""
-        return float(r_of_T(self.T_max_K, self.alpha_net, self.eps_front, self.eps_rear)) if self.on else math.nan
+        return (
+            float(r_of_T(self.T_max_K, self.alpha_net, self.eps_front, self.eps_rear))
+            if self.on
+            else math.nan
+        )
 
 
 # a config without the spacecraft.array group (the saved config of an older run): no limit
 NO_ARRAY_LIMIT = ArrayLimit(None, ALPHA_NET_DEFAULT, EPS_DEFAULT, EPS_DEFAULT, "hard")
 
 
-def array_of(cfg) -> ArrayLimit:
+def array_of(cfg: DictConfig) -> ArrayLimit:
     """The arrays' temperature limit of a config (``spacecraft.array.*``; absent = no limit)."""
     ar = getattr(cfg.spacecraft, "array", None)
     if ar is None:
         return NO_ARRAY_LIMIT
-    return ArrayLimit(None if ar.T_max_C is None else float(ar.T_max_C), float(ar.alpha_net), float(ar.eps_front),
-                      float(ar.eps_rear), str(ar.limit))
+    return ArrayLimit(
+        None if ar.T_max_C is None else float(ar.T_max_C),
+        float(ar.alpha_net),
+        float(ar.eps_front),
+        float(ar.eps_rear),
+        str(ar.limit),
+    )
 
 
-def r_SOM_follows_limit(cfg) -> bool:
-    """True when the target perihelion is r(T_max): limit=hard with ``mission.r_SOM_from_T`` (the default)."""
+def r_SOM_follows_limit(cfg: DictConfig) -> bool:
+    """True when the target perihelion is r(T_max): limit=hard with ``mission.r_SOM_from_T``
+    (the default)."""
     return array_of(cfg).hard and bool(getattr(cfg.mission, "r_SOM_from_T", True))
 
 
-def r_SOM_of(cfg) -> float:
+def r_SOM_of(cfg: DictConfig) -> float:
     """The effective target perihelion r_SOM (AU): r(T_max) under a hard array limit with
     ``mission.r_SOM_from_T``, else ``mission.r_SOM``."""
     return array_of(cfg).r_T_AU if r_SOM_follows_limit(cfg) else float(cfg.mission.r_SOM)
 
 
-def band_of(cfg, *, thermal: bool = True) -> tuple[float, float]:
+def band_of(cfg: DictConfig, *, thermal: bool = True) -> tuple[float, float]:
     """The stage-1 r_min window (AU) of a config (``mission.r_min_*``) around the effective r_SOM;
-    under a hard array limit its lower edge is at least r(T_max) (``thermal=False``: without that)."""
+    under a hard array limit its lower edge is at least r(T_max) (``thermal=False``: without
+    that)."""
     mi = cfg.mission
-    lo, hi = r_min_band(r_SOM_of(cfg), tol_AU=mi.r_min_tol_AU, lo_AU=mi.r_min_lo_AU, hi_AU=mi.r_min_hi_AU)
+    lo, hi = r_min_band(
+        r_SOM_of(cfg), tol_AU=mi.r_min_tol_AU, lo_AU=mi.r_min_lo_AU, hi_AU=mi.r_min_hi_AU
+    )
     ar = array_of(cfg)
     if thermal and ar.hard:
         lo = max(lo, ar.r_T_AU)
     return lo, hi
 
 
-def make_params(cfg, *, rtol: float | None = None, atol: float | None = None) -> ModelParams:
+def make_params(
+    cfg: DictConfig, *, rtol: float | None = None, atol: float | None = None
+) -> ModelParams:
     """The traced parameters of a validated config (optionally at other solver tolerances)."""
-    sc, la, mi, cu, ini, so = cfg.spacecraft, cfg.launcher, cfg.mission, cfg.cutoffs, cfg.initial, cfg.solver
+    sc, la, mi, cu, ini, so = (
+        cfg.spacecraft,
+        cfg.launcher,
+        cfg.mission,
+        cfg.cutoffs,
+        cfg.initial,
+        cfg.solver,
+    )
     ic = [ini.c3, ini.launch_angle, ini.mu_pp]
     band = band_of(cfg)
     ar = array_of(cfg)
@@ -109,31 +137,55 @@ def make_params(cfg, *, rtol: float | None = None, atol: float | None = None) ->
         return jnp.asarray(x, dtype=jnp.float64)
 
     return ModelParams(
-        m0_max=f(la.m0_max), gamma=f(la.gamma), alpha_EPS=f(sc.alpha_EPS), mu_s=f(sc.mu_s),
-        kappa=f(sc.kappa), isp=f(sc.isp), eta=f(sc.eta),
+        m0_max=f(la.m0_max),
+        gamma=f(la.gamma),
+        alpha_EPS=f(sc.alpha_EPS),
+        mu_s=f(sc.mu_s),
+        kappa=f(sc.kappa),
+        isp=f(sc.isp),
+        eta=f(sc.eta),
         p_cap=f(np.inf if sc.p_cap is None else sc.p_cap),
-        T_max_K=f(ar.T_max_K), alpha_net=f(ar.alpha_net), eps_front=f(ar.eps_front), eps_rear=f(ar.eps_rear),
-        limit_hard=f(1.0 if ar.hard else 0.0), limit_tilt=f(1.0 if ar.tilt else 0.0),
-        r_SOM=f(r_SOM_of(cfg)), t_thrust=f(mi.t_thrust), t_target_yr=f(mi.t_target_yr),
-        r_target_AU=f(mi.r_target_AU), flyby=f(1.0 if mi.flyby else 0.0),
-        r_jupiter_AU=f(mi.r_jupiter_AU), r_sundive_AU=f(mi.r_sundive_AU), flyby_rp_RJ=f(mi.flyby_rp_RJ),
-        r_min_lo_AU=f(band[0]), r_min_hi_AU=f(band[1]),
-        cut_r_AU=f(cu.r_max_AU), cut_m_kg=f(cu.m_min_kg), cut_m_frac=f(cu.m_min_frac),
+        T_max_K=f(ar.T_max_K),
+        alpha_net=f(ar.alpha_net),
+        eps_front=f(ar.eps_front),
+        eps_rear=f(ar.eps_rear),
+        limit_hard=f(1.0 if ar.hard else 0.0),
+        limit_tilt=f(1.0 if ar.tilt else 0.0),
+        r_SOM=f(r_SOM_of(cfg)),
+        t_thrust=f(mi.t_thrust),
+        t_target_yr=f(mi.t_target_yr),
+        r_target_AU=f(mi.r_target_AU),
+        flyby=f(1.0 if mi.flyby else 0.0),
+        r_jupiter_AU=f(mi.r_jupiter_AU),
+        r_sundive_AU=f(mi.r_sundive_AU),
+        flyby_rp_RJ=f(mi.flyby_rp_RJ),
+        r_min_lo_AU=f(band[0]),
+        r_min_hi_AU=f(band[1]),
+        cut_r_AU=f(cu.r_max_AU),
+        cut_m_kg=f(cu.m_min_kg),
+        cut_m_frac=f(cu.m_min_frac),
         cut_p_frac=f(cu.p_min_frac),
         ic_fixed=f([0.0 if v is None else 1.0 for v in ic]),
         ic_value=f([0.0 if v is None else v for v in ic]),
-        rtol=f(so.rtol if rtol is None else rtol), atol=f(so.atol if atol is None else atol),
+        rtol=f(so.rtol if rtol is None else rtol),
+        atol=f(so.atol if atol is None else atol),
     )
 
 
-def static_of(cfg, *, n_save: int | None = None) -> Static:
+def static_of(cfg: DictConfig, *, n_save: int | None = None) -> Static:
     """The static evaluation layout of a config (``controller.*``, ``solver.*``)."""
     so = cfg.solver
-    return Static(layout_of(cfg), int(n_save or so.n_save), int(so.max_steps), fast=bool(so.fast),
-                  lanes=int(so.lanes), devices=int(so.devices))
+    return Static(
+        layout_of(cfg),
+        int(n_save or so.n_save),
+        int(so.max_steps),
+        fast=bool(so.fast),
+        lanes=int(so.lanes),
+        devices=int(so.devices),
+    )
 
 
-def spec_of(cfg) -> GenomeSpec:
+def spec_of(cfg: DictConfig) -> GenomeSpec:
     """The chromosome of a validated config: layout, fixed initial conditions, mu_pp bound."""
     ini = cfg.initial
     vals = (ini.c3, ini.launch_angle, ini.mu_pp)
@@ -145,7 +197,7 @@ def spec_of(cfg) -> GenomeSpec:
     )
 
 
-def schedule_of(evo, *, continuation: bool = True) -> Schedule:
+def schedule_of(evo: DictConfig, *, continuation: bool = True) -> Schedule:
     """The exploration -> exploitation schedule of an EvolutionConfig, with its continuation
     (evolution.continuation_fraction) unless ``continuation`` is false."""
     f = lambda x: jnp.asarray(x, dtype=jnp.float64)  # noqa: E731
@@ -154,16 +206,23 @@ def schedule_of(evo, *, continuation: bool = True) -> Schedule:
     return Schedule(
         explore=Hyper(f(evo.p_m), f(evo.sigma_m), r, f(0.0)),
         exploit=Hyper(f(evo.exploit_p_m), f(evo.exploit_sigma_m), r, f(0.0)),
-        switch=i(int(round(evo.explore_fraction * evo.generations))),
-        release_until=i(int(round(evo.continuation_fraction * evo.generations)) if continuation else 0),
+        switch=i(round(evo.explore_fraction * evo.generations)),
+        release_until=i(round(evo.continuation_fraction * evo.generations) if continuation else 0),
         release_steps=i(max(int(evo.continuation_steps), 1)),
     )
 
 
-def refine_problem_of(cfg, *, rtol: float | None = None, atol: float | None = None, steps: int | None = None,
-                      n_starts: int | None = None) -> tuple[RefineProblem, ModelParams, ModelParams]:
-    """(refinement problem, params at the refinement's tolerance, params at solver.rtol / solver.atol)
-    of a validated config (``refine.*``); `rtol` / `atol` / `steps` / `n_starts` override the config.
+def refine_problem_of(
+    cfg: DictConfig,
+    *,
+    rtol: float | None = None,
+    atol: float | None = None,
+    steps: int | None = None,
+    n_starts: int | None = None,
+) -> tuple[RefineProblem, ModelParams, ModelParams]:
+    """(refinement problem, params at the refinement's tolerance, params at solver.rtol /
+    solver.atol) of a validated config (``refine.*``); `rtol` / `atol` / `steps` / `n_starts`
+    override the config.
 
     The r_min band (AU) is the mission's narrowed by refine.r_min_lo_AU / r_min_hi_AU (validate
     rejects an empty one). The refinement's tolerance: `rtol`, else refine.rtol, else solver.rtol.
@@ -173,21 +232,43 @@ def refine_problem_of(cfg, *, rtol: float | None = None, atol: float | None = No
     m_lo, m_hi = band_of(cfg)
     lo = max(m_lo, float(rf.r_min_lo_AU if rf.r_min_lo_AU is not None else -np.inf))
     hi = min(m_hi, float(rf.r_min_hi_AU if rf.r_min_hi_AU is not None else np.inf))
-    spec = Spec(str(rf.objective), float(rf.penalty_weight), float(rf.t_margin_yr), float(rf.r_min_margin_AU),
-                lo, hi)
+    spec = Spec(
+        str(rf.objective),
+        float(rf.penalty_weight),
+        float(rf.t_margin_yr),
+        float(rf.r_min_margin_AU),
+        lo,
+        hi,
+    )
     sm = Smoothing(
-        throttle_width=float(rf.throttle_width), cutoff_width=float(rf.cutoff_width),
+        throttle_width=float(rf.throttle_width),
+        cutoff_width=float(rf.cutoff_width),
         drop_r_cut=bool(cfg.cutoffs.r_max_AU >= cfg.mission.r_jupiter_AU),
     )
     launch = bool(rf.free_launch)
-    free = free_gene_indices(layout, (launch and ini.c3 is None, launch and ini.launch_angle is None,
-                                      bool(rf.free_mu_pp) and ini.mu_pp is None))
+    free = free_gene_indices(
+        layout,
+        (
+            launch and ini.c3 is None,
+            launch and ini.launch_angle is None,
+            bool(rf.free_mu_pp) and ini.mu_pp is None,
+        ),
+    )
     g_lo, g_hi = gene_bounds(free, float(cfg.spacecraft.mu_s))
     problem = RefineProblem(
-        static=static_of(cfg), smoothing=sm, spec=spec, free=free, lo=g_lo, hi=g_hi,
-        optimizer=str(rf.optimizer), learning_rate=float(rf.learning_rate),
-        steps=int(rf.steps if steps is None else steps), n_starts=int(rf.n_starts if n_starts is None else n_starts),
-        checkpoints=int(rf.checkpoints), perturb_sigma=float(rf.perturb_sigma), seed=int(cfg.seed),
+        static=static_of(cfg),
+        smoothing=sm,
+        spec=spec,
+        free=free,
+        lo=g_lo,
+        hi=g_hi,
+        optimizer=str(rf.optimizer),
+        learning_rate=float(rf.learning_rate),
+        steps=int(rf.steps if steps is None else steps),
+        n_starts=int(rf.n_starts if n_starts is None else n_starts),
+        checkpoints=int(rf.checkpoints),
+        perturb_sigma=float(rf.perturb_sigma),
+        seed=int(cfg.seed),
         progress_every=int(rf.progress_every),
     )
     so = cfg.solver

@@ -1,4 +1,5 @@
-"""Hydra entry point: ``python -m sombrero_jax.run +case=direct [mode=simulate|optimize|sensitivity|refine]``."""
+"""Hydra entry point:
+``python -m sombrero_jax.run +case=direct [mode=simulate|optimize|sensitivity|refine]``."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from omegaconf import DictConfig
 
 from ..model.genome import GenomeError
 from .host import configure_cpu_devices
-from .schema import CASES, CONF_DIR, MODES, ConfigError, register_configs, validate
+from .schema import CASES, CONF_DIR, ConfigError, register_configs, validate
 
 # mode -> module whose main(cfg, run_dir) runs it (the names are schema.MODES; imported on use so
 # that --help and a config error do not pay for loading the others)
@@ -29,7 +30,9 @@ def dispatch(cfg: DictConfig, run_dir: Path) -> dict:
     """Validate the composed config (once, here) and run its mode's driver."""
     validate(cfg)
     if cfg.case is None:
-        raise ConfigError(f"case=None is invalid: allowed one of {CASES} (add +case=direct or +case=jga)")
+        raise ConfigError(
+            f"case=None is invalid: allowed one of {CASES} (add +case=direct or +case=jga)"
+        )
     return importlib.import_module(MODE_DRIVERS[cfg.mode]).main(cfg, run_dir)
 
 

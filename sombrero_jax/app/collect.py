@@ -1,6 +1,7 @@
 """Aggregate a hydra multirun into one CSV and plots.
 
-    python -m sombrero_jax.collect multirun/2026-01-01/12-00-00_direct [--out DIR] [--reference published]
+    python -m sombrero_jax.collect multirun/2026-01-01/12-00-00_direct
+    python -m sombrero_jax.collect MULTIRUN_DIR [--out DIR] [--reference published]
 
 Reads every job dir under the multirun dir (``.hydra/config.yaml``,
 ``.hydra/overrides.yaml``, ``summary.json``, ``sensitivity.json``) and writes
@@ -47,19 +48,50 @@ from ..search.sensitivity import (
     reference_from_summary,
 )
 from .files import atomic_write
+from .schema import dotted_items
 from .sweep import CONFIG_FILES
 
-ALPHA, MU_S, R_SOM, T_TARGET = "spacecraft.alpha_EPS", "spacecraft.mu_s", "mission.r_SOM", "mission.t_target_yr"
-T_MAX, EPS_FRONT, EPS_REAR, LIMIT = ("spacecraft.array.T_max_C", "spacecraft.array.eps_front",
-                                     "spacecraft.array.eps_rear", "spacecraft.array.limit")
+ALPHA, MU_S, R_SOM, T_TARGET = (
+    "spacecraft.alpha_EPS",
+    "spacecraft.mu_s",
+    "mission.r_SOM",
+    "mission.t_target_yr",
+)
+T_MAX, EPS_FRONT, EPS_REAR, LIMIT = (
+    "spacecraft.array.T_max_C",
+    "spacecraft.array.eps_front",
+    "spacecraft.array.eps_rear",
+    "spacecraft.array.limit",
+)
 # config values written for every job (plus every overridden path)
 CONFIG_COLUMNS = (
-    "case", "mode", "seed", ALPHA, MU_S, R_SOM, T_TARGET, "mission.flyby", "cutoffs.m_min_frac",
-    "cutoffs.m_min_kg", "launcher.m0_max", "evolution.population_size", "evolution.generations",
-    "sweep.warm_start", "sensitivity.reference", T_MAX, EPS_FRONT, EPS_REAR, LIMIT,
+    "case",
+    "mode",
+    "seed",
+    ALPHA,
+    MU_S,
+    R_SOM,
+    T_TARGET,
+    "mission.flyby",
+    "cutoffs.m_min_frac",
+    "cutoffs.m_min_kg",
+    "launcher.m0_max",
+    "evolution.population_size",
+    "evolution.generations",
+    "sweep.warm_start",
+    "sensitivity.reference",
+    T_MAX,
+    EPS_FRONT,
+    EPS_REAR,
+    LIMIT,
 )
 # swept config path -> its summary.json key, which is also its DesignPoint field
-DESIGN_KEYS = {ALPHA: "alpha_EPS_W_per_kg", MU_S: "mu_s", R_SOM: "r_SOM_AU", T_TARGET: "t_target_yr"}
+DESIGN_KEYS = {
+    ALPHA: "alpha_EPS_W_per_kg",
+    MU_S: "mu_s",
+    R_SOM: "r_SOM_AU",
+    T_TARGET: "t_target_yr",
+}
 
 
 class CollectError(ValueError):
@@ -87,16 +119,6 @@ def _scalar(v):
     return None
 
 
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        elif _scalar(v) is not None or v is None:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def _read_json(path: Path) -> dict | None:
     if not path.is_file():
         return None
@@ -119,7 +141,8 @@ def _override_values(overrides: list[str]) -> dict[str, str]:
 
 
 def read_job(job: Path, root: Path) -> dict:
-    """One CSV row of a job dir: job, overrides, config values, summary (and sensitivity) scalars."""
+    """One CSV row of a job dir: job, overrides, config values, summary
+    (and sensitivity) scalars."""
     row: dict = {"job": str(job.relative_to(root)) if job != root else "."}
     ov_file = job / ".hydra" / "overrides.yaml"
     overrides = list(OmegaConf.to_container(OmegaConf.load(ov_file))) if ov_file.is_file() else []
@@ -130,16 +153,21 @@ def read_job(job: Path, root: Path) -> dict:
     ov = _override_values(overrides)
     for path in dict.fromkeys(CONFIG_COLUMNS + tuple(ov)):
         v = OmegaConf.select(cfg, path, default=None) if cfg is not None else None
-        if v is None and summary is not None:  # jobs without a saved config (summary keys of report.py)
+        if (
+            v is None and summary is not None
+        ):  # jobs without a saved config (summary keys of report.py)
             v = summary.get({**DESIGN_KEYS, "case": "case"}.get(path, "\0"))
         if v is None:  # e.g. a config group such as +experiment=...
             v = ov.get(path)
         row[path] = _scalar(v)
     sens = _read_json(job / "sensitivity.json")
-    row["status"] = "ok" if summary is not None else ("sensitivity" if sens is not None else "no summary.json")
+    row["status"] = (
+        "ok" if summary is not None else ("sensitivity" if sens is not None else "no summary.json")
+    )
     if summary is not None:
-        for k, v in _flatten(summary).items():
-            row.setdefault(k, v)
+        for k, v in dotted_items(summary).items():
+            if _scalar(v) is not None or v is None:  # lists and other non-scalars are left out
+                row.setdefault(k, v)
         if "feasible" not in row and isinstance(row.get("fitness"), (int, float)):
             row["feasible"] = row["fitness"] >= FEASIBLE_J
     if sens is not None:
@@ -167,11 +195,15 @@ class ClosedFormRef(NamedTuple):
         return self.reference.label
 
 
-def _closed_form_ref(case: str, summary: Mapping, label: str,
-                     point: DesignPoint = PUBLISHED_DESIGN) -> ClosedFormRef | None:
-    """The reference of a summary's masses at a DesignPoint; None when the masses are missing or not finite."""
+def _closed_form_ref(
+    case: str, summary: Mapping, label: str, point: DesignPoint = PUBLISHED_DESIGN
+) -> ClosedFormRef | None:
+    """The reference of a summary's masses at a DesignPoint;
+    None when the masses are missing or not finite."""
     try:
-        ref = reference_from_summary(summary, alpha_EPS=point.alpha_EPS_W_per_kg, mu_s=point.mu_s, label=label)
+        ref = reference_from_summary(
+            summary, alpha_EPS=point.alpha_EPS_W_per_kg, mu_s=point.mu_s, label=label
+        )
     except SensitivityError:
         return None
     return ClosedFormRef(case, ref, float(point.r_SOM_AU), float(point.t_target_yr))
@@ -179,8 +211,8 @@ def _closed_form_ref(case: str, summary: Mapping, label: str,
 
 def references(rows: list[dict], how: str) -> dict[str, ClosedFormRef]:
     """case -> closed-form reference: 'published' (this model's converged published trajectory),
-    'paper' (the published table), 'sweep' (the sweep's own job at PUBLISHED_DESIGN, else 'published')
-    or a path to a summary.json."""
+    'paper' (the published table), 'sweep' (the sweep's own job at PUBLISHED_DESIGN, else
+    'published') or a path to a summary.json."""
     pub = {c: _closed_form_ref(c, CONVERGED[c], "published genome (converged)") for c in CONVERGED}
     if how == "published":
         return pub
@@ -189,7 +221,9 @@ def references(rows: list[dict], how: str) -> dict[str, ClosedFormRef]:
     if how == "sweep":
         out = dict(pub)
         for r in rows:
-            at_ref = all(_close(r.get(k), getattr(PUBLISHED_DESIGN, f)) for k, f in DESIGN_KEYS.items())
+            at_ref = all(
+                _close(r.get(k), getattr(PUBLISHED_DESIGN, f)) for k, f in DESIGN_KEYS.items()
+            )
             case = r.get("case")
             if at_ref and case in out and out[case].label.startswith("published"):
                 out[case] = _closed_form_ref(case, r, f"sweep job {r['job']}") or out[case]
@@ -199,33 +233,52 @@ def references(rows: list[dict], how: str) -> dict[str, ClosedFormRef]:
     ref = None
     if s is not None and s.get("case") is not None:
         # the summary's own design point, the published one where it does not say
-        point = DesignPoint(**{f: float(s[f]) if isinstance(s.get(f), (int, float)) else getattr(PUBLISHED_DESIGN, f)
-                               for f in DESIGN_KEYS.values()})
+        point = DesignPoint(
+            **{
+                f: float(s[f])
+                if isinstance(s.get(f), (int, float))
+                else getattr(PUBLISHED_DESIGN, f)
+                for f in DESIGN_KEYS.values()
+            }
+        )
         ref = _closed_form_ref(s["case"], s, str(p), point)
     if ref is None:
-        raise CollectError(f"--reference {how!r}: not 'published', 'paper', 'sweep' or a summary.json with "
-                           "case, launch_mass_kg, propellant_kg, eps_mass_kg")
+        raise CollectError(
+            f"--reference {how!r}: not 'published', 'paper', 'sweep' or a summary.json with "
+            "case, launch_mass_kg, propellant_kg, eps_mass_kg"
+        )
     return {ref.case: ref}
 
 
 def _close(a, b, tol=1e-9) -> bool:
-    return isinstance(a, (int, float)) and not isinstance(a, bool) and abs(a - b) <= tol * max(1.0, abs(b))
+    return (
+        isinstance(a, (int, float))
+        and not isinstance(a, bool)
+        and abs(a - b) <= tol * max(1.0, abs(b))
+    )
 
 
 def _feasible(r: dict) -> bool:
-    """A job's feasible flag, else fitness >= FEASIBLE_J (reaches 200 AU within t_target, MODEL.md 6)."""
+    """A job's feasible flag, else fitness >= FEASIBLE_J
+    (reaches 200 AU within t_target, MODEL.md 6)."""
     return bool(r.get("feasible", _num(r, "fitness") >= FEASIBLE_J))
 
 
 def add_closed_form(rows: list[dict], refs: Mapping[str, ClosedFormRef]) -> None:
     """Columns closed_form_payload_kg and reopt_minus_closed_form_kg (kg) where the job's r_SOM and
-    t_target_yr equal the reference's and without an array temperature limit (the closed form changes
-    only alpha_EPS and mu_s)."""
+    t_target_yr equal the reference's and without an array temperature limit (the closed form
+    changes only alpha_EPS and mu_s)."""
     for r in rows:
         ref = refs.get(r.get("case"))
-        ok = (ref is not None and isinstance(r.get("payload_kg"), (int, float)) and r.get(T_MAX) is None
-              and _close(r.get(R_SOM), ref.r_SOM_AU) and _close(r.get(T_TARGET), ref.t_target_yr)
-              and isinstance(r.get(ALPHA), (int, float)) and isinstance(r.get(MU_S), (int, float)))
+        ok = (
+            ref is not None
+            and isinstance(r.get("payload_kg"), (int, float))
+            and r.get(T_MAX) is None
+            and _close(r.get(R_SOM), ref.r_SOM_AU)
+            and _close(r.get(T_TARGET), ref.t_target_yr)
+            and isinstance(r.get(ALPHA), (int, float))
+            and isinstance(r.get(MU_S), (int, float))
+        )
         cf = float(closed_form_payload(ref.reference, r[ALPHA], r[MU_S])) if ok else None
         r["closed_form_payload_kg"] = cf
         r["reopt_minus_closed_form_kg"] = r["payload_kg"] - cf if ok else None
@@ -274,7 +327,9 @@ def _curves(ok_rows, x_key, group_keys):
         groups.setdefault(key, []).append(r)
     out = {}
     for key, rs in sorted(groups.items(), key=lambda kv: tuple(str(x) for x in kv[0])):
-        out[_group_label(key[0], dict(zip(vary, key[1:])), FMT)] = sorted(rs, key=lambda r: _num(r, x_key))
+        out[_group_label(key[0], dict(zip(vary, key[1:])), FMT)] = sorted(
+            rs, key=lambda r: _num(r, x_key)
+        )
     return out
 
 
@@ -291,8 +346,15 @@ def _line(ax, rs, x_key, y_key="payload_kg", label="", color=None, ls="-"):
 INFEASIBLE_LABEL = f"open: not feasible (fitness < {FEASIBLE_J:g})"
 
 
-def plot_payload_vs(ok_rows: list[dict], x_key: str, path: Path, *, xlabel: str, title: str,
-                    group_keys: tuple[str, ...] = (ALPHA, MU_S, R_SOM, T_TARGET)) -> None:
+def plot_payload_vs(
+    ok_rows: list[dict],
+    x_key: str,
+    path: Path,
+    *,
+    xlabel: str,
+    title: str,
+    group_keys: tuple[str, ...] = (ALPHA, MU_S, R_SOM, T_TARGET),
+) -> None:
     """Payload (kg) vs the config value x_key, one curve per case and varying group_keys value."""
     fig = Figure(figsize=(7, 4.6), constrained_layout=True)
     ax = fig.subplots()
@@ -308,19 +370,27 @@ def plot_payload_vs(ok_rows: list[dict], x_key: str, path: Path, *, xlabel: str,
     fig.savefig(path, dpi=130)
 
 
-def plot_reopt_vs_closed_form(rows: list[dict], refs: Mapping[str, ClosedFormRef], path: Path) -> bool:
+def plot_reopt_vs_closed_form(
+    rows: list[dict], refs: Mapping[str, ClosedFormRef], path: Path
+) -> bool:
     """Re-optimised vs closed-form payload (kg) at the swept (alpha_EPS, mu_s) points, per case.
 
     False (and no file) when no case has two jobs to compare.
     """
-    cmp_rows = [r for r in rows if r.get("closed_form_payload_kg") is not None
-                and math.isfinite(_num(r, "payload_kg"))]
+    cmp_rows = [
+        r
+        for r in rows
+        if r.get("closed_form_payload_kg") is not None and math.isfinite(_num(r, "payload_kg"))
+    ]
     cases = sorted({str(r["case"]) for r in cmp_rows})
     cases = [c for c in cases if len([r for r in cmp_rows if r["case"] == c]) >= 2]
     if not cases:
         return False
-    grid = {c: len(_varying([r for r in cmp_rows if r["case"] == c], ALPHA)) > 1
-            and len(_varying([r for r in cmp_rows if r["case"] == c], MU_S)) > 1 for c in cases}
+    grid = {
+        c: len(_varying([r for r in cmp_rows if r["case"] == c], ALPHA)) > 1
+        and len(_varying([r for r in cmp_rows if r["case"] == c], MU_S)) > 1
+        for c in cases
+    }
     ncol = 3 if any(grid.values()) else 2
     fig = Figure(figsize=(4.6 * ncol, 4.0 * len(cases)), constrained_layout=True)
     axes = fig.subplots(len(cases), ncol, squeeze=False)
@@ -333,16 +403,20 @@ def plot_reopt_vs_closed_form(rows: list[dict], refs: Mapping[str, ClosedFormRef
             _line_panels(ax_row, rs, case, ref)
             for ax in ax_row[2:]:
                 ax.set_visible(False)
-    fig.suptitle("re-optimised vs closed-form payload (closed form: same trajectory, rescaled masses)",
-                 fontsize=10)
+    fig.suptitle(
+        "re-optimised vs closed-form payload (closed form: same trajectory, rescaled masses)",
+        fontsize=10,
+    )
     fig.savefig(path, dpi=130)
     return True
 
 
 def _grid_panels(axes, rs, case, ref):
     al, mu = _varying(rs, ALPHA), _varying(rs, MU_S)
-    grids = {k: np.full((len(mu), len(al)), np.nan) for k in ("payload_kg", "closed_form_payload_kg",
-                                                               "reopt_minus_closed_form_kg")}
+    grids = {
+        k: np.full((len(mu), len(al)), np.nan)
+        for k in ("payload_kg", "closed_form_payload_kg", "reopt_minus_closed_form_kg")
+    }
     infeasible = np.zeros((len(mu), len(al)), dtype=bool)
     for r in rs:
         i, j = mu.index(r[MU_S]), al.index(r[ALPHA])
@@ -352,9 +426,11 @@ def _grid_panels(axes, rs, case, ref):
     lim = np.nanmax(np.abs(grids["reopt_minus_closed_form_kg"])) or 1.0
     vmax = np.nanmax([grids["payload_kg"], grids["closed_form_payload_kg"]])
     vmin = min(0.0, np.nanmin([grids["payload_kg"], grids["closed_form_payload_kg"]]))
-    panels = (("payload_kg", "re-optimised (* not feasible)", "viridis", vmin, vmax),
-              ("closed_form_payload_kg", f"closed form ({ref.label})", "viridis", vmin, vmax),
-              ("reopt_minus_closed_form_kg", "difference re-optimised - closed form", "RdBu", -lim, lim))
+    panels = (
+        ("payload_kg", "re-optimised (* not feasible)", "viridis", vmin, vmax),
+        ("closed_form_payload_kg", f"closed form ({ref.label})", "viridis", vmin, vmax),
+        ("reopt_minus_closed_form_kg", "difference re-optimised - closed form", "RdBu", -lim, lim),
+    )
     for ax, (k, title, cmap, lo, hi) in zip(axes, panels):
         im = ax.imshow(grids[k], origin="lower", cmap=cmap, vmin=lo, vmax=hi, aspect="auto")
         for i in range(len(mu)):
@@ -362,8 +438,17 @@ def _grid_panels(axes, rs, case, ref):
                 v = grids[k][i, j]
                 if math.isfinite(v):
                     star = "*" if infeasible[i, j] and k != "closed_form_payload_kg" else ""
-                    ax.text(j, i, f"{v:,.0f}{star}", ha="center", va="center", fontsize=8,
-                            color="white" if cmap == "viridis" and v < lo + 0.5 * (hi - lo) else "black")
+                    ax.text(
+                        j,
+                        i,
+                        f"{v:,.0f}{star}",
+                        ha="center",
+                        va="center",
+                        fontsize=8,
+                        color="white"
+                        if cmap == "viridis" and v < lo + 0.5 * (hi - lo)
+                        else "black",
+                    )
         ax.set_xticks(range(len(al)), [f"{a:g}" for a in al])
         ax.set_yticks(range(len(mu)), [f"{m:g}" for m in mu])
         ax.set_xlabel("alpha_EPS (W/kg)")
@@ -380,8 +465,11 @@ def _line_panels(axes, rs, case, ref):
         sub = sorted((r for r in rs if r[other] == val), key=lambda r: r[x_key])
         x = np.array([r[x_key] for r in sub])
         xs = np.linspace(x.min(), x.max(), 200) if x.size > 1 else x
-        cf = (closed_form_payload(ref.reference, xs, val) if x_key == ALPHA
-              else closed_form_payload(ref.reference, val, xs))
+        cf = (
+            closed_form_payload(ref.reference, xs, val)
+            if x_key == ALPHA
+            else closed_form_payload(ref.reference, val, xs)
+        )
         lab = FMT[other].format(val)
         (ln,) = ax.plot(xs, cf, "--", lw=1.0, label=f"closed form, {lab}")
         _line(ax, sub, x_key, label=f"re-optimised, {lab}", color=ln.get_color())
@@ -414,15 +502,23 @@ def _gather_maps(root: Path, jobs: list[Path], rows: list[dict], out_dir: Path) 
     return out
 
 
-def collect(root: str | Path, *, out: str | Path | None = None, reference: str = "published",
-            plots: bool = True) -> tuple[list[dict], list[Path]]:
-    """Read every job under root; write sweep.csv (+ plots) into out (default root). Returns (rows, files)."""
+def collect(
+    root: str | Path,
+    *,
+    out: str | Path | None = None,
+    reference: str = "published",
+    plots: bool = True,
+) -> tuple[list[dict], list[Path]]:
+    """Read every job under root; write sweep.csv (+ plots) into out (default root). Returns
+    (rows, files)."""
     root = Path(root)
     if not root.is_dir():
         raise CollectError(f"multirun dir {str(root)!r}: no such directory")
     jobs = find_jobs(root)
     if not jobs:
-        raise CollectError(f"multirun dir {str(root)!r}: no job dirs (.hydra/config.yaml or summary.json) in it")
+        raise CollectError(
+            f"multirun dir {str(root)!r}: no job dirs (.hydra/config.yaml or summary.json) in it"
+        )
     rows = [read_job(j, root) for j in jobs]
     refs = references(rows, reference)
     add_closed_form(rows, refs)
@@ -443,20 +539,32 @@ def collect(root: str | Path, *, out: str | Path | None = None, reference: str =
         plot_payload_vs_T_max(ok_rows, files[-1])
     if len(_varying(ok_rows, R_SOM)) > 1:
         files.append(out_dir / "payload_vs_r_SOM.png")
-        plot_payload_vs(ok_rows, R_SOM, files[-1], xlabel="r_SOM (AU)",
-                        title="payload vs solar Oberth perihelion r_SOM", group_keys=(ALPHA, MU_S, T_TARGET))
+        plot_payload_vs(
+            ok_rows,
+            R_SOM,
+            files[-1],
+            xlabel="r_SOM (AU)",
+            title="payload vs solar Oberth perihelion r_SOM",
+            group_keys=(ALPHA, MU_S, T_TARGET),
+        )
     if len(_varying(ok_rows, T_TARGET)) > 1:
         # x = the allowed time: defined for every job (a feasible job arrives within it)
         files.append(out_dir / "payload_vs_t_target.png")
-        plot_payload_vs(ok_rows, T_TARGET, files[-1], xlabel="time to 200 AU allowed, t_target_yr (yr)",
-                        title="best payload vs time to 200 AU", group_keys=(ALPHA, MU_S, R_SOM))
+        plot_payload_vs(
+            ok_rows,
+            T_TARGET,
+            files[-1],
+            xlabel="time to 200 AU allowed, t_target_yr (yr)",
+            title="best payload vs time to 200 AU",
+            group_keys=(ALPHA, MU_S, R_SOM),
+        )
     f = out_dir / "reoptimised_vs_closed_form.png"
     if plot_reopt_vs_closed_form(rows, refs, f):
         files.append(f)
     return rows, files
 
 
-# ----------------------------------------------------------------------------- array temperature limit
+# ------------------------------------------------------------------ array temperature limit
 
 PAPER_T_MAX_C = 400.0  # degC: the paper's cell temperature for its r_SOM = 0.3 AU
 MARGINAL_STEP_C = 50.0  # degC: the marginal payload is stated per this step
@@ -476,24 +584,36 @@ def _counted_kg(r: dict) -> float:
 
 
 def thermal_curves(ok_rows: list[dict]) -> dict[tuple, list[dict]]:
-    """{(case, emission, limit, other varying values): rows sorted by T_max_C} of the jobs with a limit."""
+    """{(case, emission, limit, other varying values):
+    rows sorted by T_max_C} of the jobs with a limit."""
     rs = [r for r in ok_rows if math.isfinite(_num(r, T_MAX))]
     other = [k for k in (ALPHA, MU_S, R_SOM, T_TARGET) if len(_varying(rs, k)) > 1]
     out: dict[tuple, list[dict]] = {}
     for r in rs:
-        key = (str(r.get("case")), _emission(r), str(r.get(LIMIT))) + tuple((k, r.get(k)) for k in other)
+        key = (str(r.get("case")), _emission(r), str(r.get(LIMIT))) + tuple(
+            (k, r.get(k)) for k in other
+        )
         out.setdefault(key, []).append(r)
-    return {k: sorted(v, key=lambda r: _num(r, T_MAX)) for k, v in sorted(out.items(), key=lambda kv: str(kv[0]))}
+    return {
+        k: sorted(v, key=lambda r: _num(r, T_MAX))
+        for k, v in sorted(out.items(), key=lambda kv: str(kv[0]))
+    }
 
 
 def _curve_label(key: tuple) -> str:
     return ", ".join(list(key[:3]) + [FMT[k].format(v) for k, v in key[3:]])
 
 
-def marginal_kg_per_step(rs: list[dict], *, at_C: float = PAPER_T_MAX_C, step_C: float = MARGINAL_STEP_C,
-                         half_width_C: float = MARGINAL_STEP_C) -> float | None:
-    """Payload gained (kg) per step_C (degC) of T_max at at_C: the slope of a least-squares line through the
-    jobs (infeasible ones count 0 kg) within +-half_width_C of at_C, with jobs on both sides; None otherwise."""
+def marginal_kg_per_step(
+    rs: list[dict],
+    *,
+    at_C: float = PAPER_T_MAX_C,
+    step_C: float = MARGINAL_STEP_C,
+    half_width_C: float = MARGINAL_STEP_C,
+) -> float | None:
+    """Payload gained (kg) per step_C (degC) of T_max at at_C: the slope of a least-squares line
+    through the jobs (infeasible ones count 0 kg) within +-half_width_C of at_C, with jobs on both
+    sides; None otherwise."""
     temps_C = np.array([_num(r, T_MAX) for r in rs])
     p = np.array([_counted_kg(r) for r in rs])
     near = np.abs(temps_C - at_C) <= half_width_C
@@ -504,8 +624,8 @@ def marginal_kg_per_step(rs: list[dict], *, at_C: float = PAPER_T_MAX_C, step_C:
 
 
 def tilt_vs_hard(curves: dict[tuple, list[dict]]) -> list[dict]:
-    """Per (case, emission, ...) with both limits: every common T_max_C (degC) with the tilt - hard payload
-    (kg; infeasible jobs count 0 kg)."""
+    """Per (case, emission, ...) with both limits: every common T_max_C (degC) with the tilt - hard
+    payload (kg; infeasible jobs count 0 kg)."""
     out = []
     for key, rs in curves.items():
         if key[2] != "tilt":
@@ -514,22 +634,34 @@ def tilt_vs_hard(curves: dict[tuple, list[dict]]) -> list[dict]:
         if not hard:
             continue
         h = {_num(r, T_MAX): _counted_kg(r) for r in hard}
-        diffs = [(_num(r, T_MAX), _counted_kg(r) - h[_num(r, T_MAX)]) for r in rs if _num(r, T_MAX) in h]
+        diffs = [
+            (_num(r, T_MAX), _counted_kg(r) - h[_num(r, T_MAX)]) for r in rs if _num(r, T_MAX) in h
+        ]
         out.append({"curve": _curve_label(key[:2] + key[3:]), "diffs": diffs})
     return out
 
 
 def thermal_table(ok_rows: list[dict]) -> list[dict]:
-    """thermal.csv: one row per (case, emission, other swept values, T_max_C) with each limit's payload (kg),
-    feasibility, r_min (AU), hottest array temperature (degC) and job, and tilt - hard (kg)."""
+    """thermal.csv: one row per (case, emission, other swept values, T_max_C) with each limit's
+    payload (kg), feasibility, r_min (AU), hottest array temperature (degC) and job, and tilt - hard
+    (kg)."""
     table: dict[tuple, dict] = {}
     for key, rs in thermal_curves(ok_rows).items():
         case, emission, limit = key[:3]
         for r in rs:
             T = _num(r, T_MAX)
-            row = table.setdefault((case, emission) + key[3:] + (T,), {
-                "case": case, "emission": emission, "eps_front": r.get(EPS_FRONT), "eps_rear": r.get(EPS_REAR),
-                **{k: v for k, v in key[3:]}, "T_max_C": T, "r_T_max_AU": r.get("r_T_max_AU")})
+            row = table.setdefault(
+                (case, emission) + key[3:] + (T,),
+                {
+                    "case": case,
+                    "emission": emission,
+                    "eps_front": r.get(EPS_FRONT),
+                    "eps_rear": r.get(EPS_REAR),
+                    **{k: v for k, v in key[3:]},
+                    "T_max_C": T,
+                    "r_T_max_AU": r.get("r_T_max_AU"),
+                },
+            )
             row[f"payload_{limit}_kg"] = r.get("payload_kg")
             row[f"feasible_{limit}"] = _feasible(r)
             row[f"r_min_{limit}_AU"] = r.get("r_min_AU")
@@ -538,27 +670,58 @@ def thermal_table(ok_rows: list[dict]) -> list[dict]:
     rows = [table[k] for k in sorted(table, key=lambda k: (str(k[:-1]), k[-1]))]
     for row in rows:
         if "feasible_hard" in row and "feasible_tilt" in row:
-            counted = {lim: (_num(row, f"payload_{lim}_kg") if row[f"feasible_{lim}"] else 0.0)
-                       for lim in ("hard", "tilt")}
+            counted = {
+                lim: (_num(row, f"payload_{lim}_kg") if row[f"feasible_{lim}"] else 0.0)
+                for lim in ("hard", "tilt")
+            }
             row["tilt_minus_hard_kg"] = counted["tilt"] - counted["hard"]
     return rows
 
 
 def plot_payload_vs_T_max(ok_rows: list[dict], path: Path) -> None:
-    """Payload (kg) vs T_max (degC): colour per case x emission, solid = hard, dashed = tilt; the paper's
-    400 degC / 0.3 AU point (the published genomes, converged) marked per case."""
+    """Payload (kg) vs T_max (degC): colour per case x emission, solid = hard, dashed = tilt; the
+    paper's 400 degC / 0.3 AU point (the published genomes, converged) marked per case."""
     fig = Figure(figsize=(8, 5.2), constrained_layout=True)
     ax = fig.subplots()
     colours: dict = {}
-    cycle = iter(["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink",
-                  "tab:gray", "tab:olive", "tab:cyan"] * 4)
+    cycle = iter(
+        [
+            "tab:blue",
+            "tab:orange",
+            "tab:green",
+            "tab:red",
+            "tab:purple",
+            "tab:brown",
+            "tab:pink",
+            "tab:gray",
+            "tab:olive",
+            "tab:cyan",
+        ]
+        * 4
+    )
     for key, rs in thermal_curves(ok_rows).items():
         colour = colours.setdefault(key[:2] + key[3:], next(cycle))
-        _line(ax, rs, T_MAX, label=_curve_label(key), color=colour, ls="-" if key[2] == "hard" else "--")
+        _line(
+            ax,
+            rs,
+            T_MAX,
+            label=_curve_label(key),
+            color=colour,
+            ls="-" if key[2] == "hard" else "--",
+        )
     for case in sorted({str(r.get("case")) for r in ok_rows if math.isfinite(_num(r, T_MAX))}):
         if case in CONVERGED:
-            ax.plot(PAPER_T_MAX_C, CONVERGED[case]["payload_kg"], "*", ms=14, color="gold", mec="black", zorder=6,
-                    label=f"paper: {PAPER_T_MAX_C:g} degC / {PUBLISHED_DESIGN.r_SOM_AU:g} AU ({case}, converged)")
+            ax.plot(
+                PAPER_T_MAX_C,
+                CONVERGED[case]["payload_kg"],
+                "*",
+                ms=14,
+                color="gold",
+                mec="black",
+                zorder=6,
+                label=f"paper: {PAPER_T_MAX_C:g} degC / {PUBLISHED_DESIGN.r_SOM_AU:g} AU "
+                f"({case}, converged)",
+            )
     ax.plot([], [], "o", mfc="white", color="0.3", label=INFEASIBLE_LABEL)
     ax.axhline(0.0, color="0.5", lw=0.6)
     ax.axvline(PAPER_T_MAX_C, color="0.5", lw=0.6, ls=":")
@@ -578,8 +741,10 @@ def _ranges(runs: list[tuple[float, float]]) -> str:
 def format_thermal(ok_rows: list[dict]) -> str:
     """The marginal payload per 50 degC at 400 degC of every curve, and where tilt beats hard."""
     curves = thermal_curves(ok_rows)
-    lines = [f"marginal payload per {MARGINAL_STEP_C:g} degC of T_max at {PAPER_T_MAX_C:g} degC "
-             "(least squares within +-50 degC; infeasible jobs count 0 kg):"]
+    lines = [
+        f"marginal payload per {MARGINAL_STEP_C:g} degC of T_max at {PAPER_T_MAX_C:g} degC "
+        "(least squares within +-50 degC; infeasible jobs count 0 kg):"
+    ]
     for key, rs in curves.items():
         m = marginal_kg_per_step(rs)
         lines.append(f"  {_curve_label(key):<40} {'-' if m is None else f'{m:+.1f} kg':>12}")
@@ -593,15 +758,20 @@ def format_thermal(ok_rows: list[dict]) -> str:
             else:
                 runs.append((T, T))
         best = max(c["diffs"], key=lambda td: td[1]) if c["diffs"] else None
-        text = (f"tilt beats hard at T_max = {_ranges(runs)} (by up to {best[1]:.1f} kg at {best[0]:g} degC)"
-                if wins else "tilt never beats hard")
+        text = (
+            f"tilt beats hard at T_max = {_ranges(runs)} "
+            f"(by up to {best[1]:.1f} kg at {best[0]:g} degC)"
+            if wins
+            else "tilt never beats hard"
+        )
         lines.append(f"  {c['curve']}: {text}")
     return "\n".join(lines)
 
 
 def seed_summary(rows: list[dict]) -> list[dict]:
-    """Repeats of one setting over seeds: per group of jobs that differ only in ``seed``, the number of
-    seeds, how many ended feasible, and the median / best / worst payload (an infeasible job counts 0 kg)."""
+    """Repeats of one setting over seeds: per group of jobs that differ only in ``seed``, the number
+    of seeds, how many ended feasible, and the median / best / worst payload (an infeasible job
+    counts 0 kg)."""
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         if r.get("status") != "ok":
@@ -614,50 +784,96 @@ def seed_summary(rows: list[dict]) -> list[dict]:
             continue
         feas = [_feasible(r) for r in rs]
         pay = np.array([_num(r, "payload_kg") if f else 0.0 for r, f in zip(rs, feas)])
-        out.append({**dict(key), "seeds": " ".join(str(r.get("seed")) for r in rs), "n_seeds": len(rs),
-                    "n_feasible": int(sum(feas)), "median_payload_kg": float(np.median(pay)),
-                    "best_payload_kg": float(pay.max()), "worst_payload_kg": float(pay.min())})
+        out.append(
+            {
+                **dict(key),
+                "seeds": " ".join(str(r.get("seed")) for r in rs),
+                "n_seeds": len(rs),
+                "n_feasible": int(sum(feas)),
+                "median_payload_kg": float(np.median(pay)),
+                "best_payload_kg": float(pay.max()),
+                "worst_payload_kg": float(pay.min()),
+            }
+        )
     return out
 
 
 def format_seed_summary(summary: list[dict]) -> str:
-    """Plain-text table of seed_summary(): seeds, feasible count and median / best / worst payload (kg)."""
-    lines = [f"{'case':>8}{'seeds':>12}{'feasible':>10}{'median kg':>12}{'best kg':>10}{'worst kg':>10}"]
+    """Plain-text table of seed_summary(): seeds, feasible count and median / best / worst payload
+    (kg)."""
+    lines = [
+        f"{'case':>8}{'seeds':>12}{'feasible':>10}{'median kg':>12}{'best kg':>10}{'worst kg':>10}"
+    ]
     for s in summary:
-        lines.append(f"{s['case']!s:>8}{s['seeds']:>12}{s['n_feasible']:>7d}/{s['n_seeds']:<2d}"
-                     f"{s['median_payload_kg']:>12.1f}{s['best_payload_kg']:>10.1f}{s['worst_payload_kg']:>10.1f}")
+        lines.append(
+            f"{s['case']!s:>8}{s['seeds']:>12}{s['n_feasible']:>7d}/{s['n_seeds']:<2d}"
+            f"{s['median_payload_kg']:>12.1f}{s['best_payload_kg']:>10.1f}{s['worst_payload_kg']:>10.1f}"
+        )
     return "\n".join(lines)
 
 
 def format_rows(rows: list[dict]) -> str:
-    """Plain-text table of the jobs: swept values, payload (kg), time to 200 AU (yr), fitness, closed form (kg)."""
-    cols = [("job", "{}"), ("case", "{}"), (ALPHA, "{:g}"), (MU_S, "{:g}"), (R_SOM, "{:g}"), (T_TARGET, "{:g}"),
-            ("payload_kg", "{:.1f}"), ("t_200AU_yr", "{:.2f}"), ("fitness", "{:.4f}"),
-            ("closed_form_payload_kg", "{:.1f}")]
-    head = ["job", "case", "alpha", "mu_s", "r_SOM", "t_tgt", "payload", "t_200AU", "fitness", "closed form"]
+    """Plain-text table of the jobs: swept values, payload (kg), time to 200 AU (yr), fitness,
+    closed form (kg)."""
+    cols = [
+        ("job", "{}"),
+        ("case", "{}"),
+        (ALPHA, "{:g}"),
+        (MU_S, "{:g}"),
+        (R_SOM, "{:g}"),
+        (T_TARGET, "{:g}"),
+        ("payload_kg", "{:.1f}"),
+        ("t_200AU_yr", "{:.2f}"),
+        ("fitness", "{:.4f}"),
+        ("closed_form_payload_kg", "{:.1f}"),
+    ]
+    head = [
+        "job",
+        "case",
+        "alpha",
+        "mu_s",
+        "r_SOM",
+        "t_tgt",
+        "payload",
+        "t_200AU",
+        "fitness",
+        "closed form",
+    ]
     lines = ["".join(f"{h:>12}" for h in head)]
     for r in rows:
         cells = []
         for k, f in cols:
             v = r.get(k)
-            cells.append(f"{'-' if v is None else (f.format(v) if not isinstance(v, str) else v):>12}")
+            cells.append(
+                f"{'-' if v is None else (f.format(v) if not isinstance(v, str) else v):>12}"
+            )
         lines.append("".join(cells))
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sombrero_jax.collect``: collect, print the tables; exit status 0, or 2 on a CollectError."""
-    ap = argparse.ArgumentParser(prog="python -m sombrero_jax.collect", description=__doc__.split("\n\n")[0])
+    """``python -m sombrero_jax.collect``: collect, print the tables; exit status 0,
+    or 2 on a CollectError."""
+    ap = argparse.ArgumentParser(
+        prog="python -m sombrero_jax.collect", description=__doc__.split("\n\n")[0]
+    )
     ap.add_argument("multirun_dir", help="a hydra multirun dir (holding the job dirs 0, 1, ...)")
-    ap.add_argument("--out", default=None, help="where to write sweep.csv and the plots (default: multirun_dir)")
-    ap.add_argument("--reference", default="published",
-                    help="closed-form reference: published (default: this model's converged published "
-                         "trajectory), paper (the published table), sweep (the sweep's job at the published "
-                         "point), or a summary.json path")
+    ap.add_argument(
+        "--out", default=None, help="where to write sweep.csv and the plots (default: multirun_dir)"
+    )
+    ap.add_argument(
+        "--reference",
+        default="published",
+        help="closed-form reference: published (default: this model's converged published "
+        "trajectory), paper (the published table), sweep (the sweep's job at the published "
+        "point), or a summary.json path",
+    )
     ap.add_argument("--no-plots", action="store_true")
     a = ap.parse_args(argv)
     try:
-        rows, files = collect(a.multirun_dir, out=a.out, reference=a.reference, plots=not a.no_plots)
+        rows, files = collect(
+            a.multirun_dir, out=a.out, reference=a.reference, plots=not a.no_plots
+        )
     except CollectError as exc:
         print(f"sombrero_jax.collect: error: {exc}", file=sys.stderr)
         return 2

@@ -27,11 +27,15 @@ def load_ephemeris(path: str | Path | None = None) -> Ephemeris:
             coef = np.asarray(data[f"{name}_coef"], dtype=np.float64)
             if coef.ndim != 3 or coef.shape[1] != 3:
                 raise ValueError(f"{p}: {name}_coef has shape {coef.shape}, expected (n, 3, k)")
-            segments.append(Chebyshev(
-                init_jd=jnp.asarray(float(data[f"{name}_init_jd"]), dtype=jnp.float64),
-                interval_days=jnp.asarray(float(data[f"{name}_interval_days"]), dtype=jnp.float64),
-                coef=jnp.asarray(coef),
-            ))
+            segments.append(
+                Chebyshev(
+                    init_jd=jnp.asarray(float(data[f"{name}_init_jd"]), dtype=jnp.float64),
+                    interval_days=jnp.asarray(
+                        float(data[f"{name}_interval_days"]), dtype=jnp.float64
+                    ),
+                    coef=jnp.asarray(coef),
+                )
+            )
     return make_ephemeris(*segments)
 
 

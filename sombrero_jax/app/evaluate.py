@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -16,9 +18,18 @@ from ..solve.batch import check_genomes, evaluate_batch
 from ..solve.dense import dense_states
 from .adapters import make_params, static_of
 
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
 
-def evaluate_population(cfg, genomes, *, rtol: float | None = None, atol: float | None = None,
-                        params: ModelParams | None = None) -> Metrics:
+
+def evaluate_population(
+    cfg: DictConfig,
+    genomes: np.ndarray | jax.Array,
+    *,
+    rtol: float | None = None,
+    atol: float | None = None,
+    params: ModelParams | None = None,
+) -> Metrics:
     """Evaluate genomes (N, L) under config `cfg`; returns Metrics of numpy arrays of shape (N,).
 
     ``fitness_stages`` has shape (N, 5). Quantities that do not exist for an
@@ -31,13 +42,22 @@ def evaluate_population(cfg, genomes, *, rtol: float | None = None, atol: float 
     return jax.tree.map(np.asarray, out)
 
 
-
-def dense_trajectory(cfg, genome, *, n_points: int | None = None, rtol=None, atol=None) -> dict[str, np.ndarray]:
+def dense_trajectory(
+    cfg: DictConfig,
+    genome: np.ndarray | jax.Array,
+    *,
+    n_points: int | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> dict[str, np.ndarray]:
     """Time series of one individual's thrust phase (for CSV and plots), SI / AU / yr."""
     static = static_of(cfg, n_save=n_points or cfg.solver.dense_points)
     g = check_genomes(static.layout, genome)[0]
     params = make_params(cfg, rtol=rtol, atol=atol)
-    ts, ys, th = (np.asarray(a) if not isinstance(a, tuple) else a for a in dense_states(static, params, jnp.asarray(g)))
+    ts, ys, th = (
+        np.asarray(a) if not isinstance(a, tuple) else a
+        for a in dense_states(static, params, jnp.asarray(g))
+    )
     ok = np.isfinite(ts)
     # drop the duplicate last grid point when the run ended exactly on it
     ts, ys = ts[ok], ys[ok]
@@ -67,5 +87,3 @@ def dense_trajectory(cfg, genome, *, n_points: int | None = None, rtol=None, ato
         "dv_ms": ys[:, 5] * V_EARTH,
         "energy_gain_ep_J_per_kg": ys[:, 7] * V_EARTH**2,
     }
-
-

@@ -9,13 +9,17 @@ import json
 import math
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..model.genome import GenomeError, Layout
 
+if TYPE_CHECKING:
+    import jax
 
-def jsonable(x):
+
+def jsonable(x: Any) -> Any:
     """Python scalars / lists for JSON; NaN and inf become None (null): they do not exist."""
     if isinstance(x, dict):
         return {k: jsonable(v) for k, v in x.items()}
@@ -34,9 +38,10 @@ def jsonable(x):
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> None:
-    """Replace ``path`` by ``data`` (str: UTF-8) atomically and durably: the bytes go to ``<name>.tmp``
-    in the same directory, are flushed and fsynced, then renamed over ``path`` (a reader, or a run
-    killed at any moment, sees the old file or the new one, never a partial one)."""
+    """Replace ``path`` by ``data`` (str: UTF-8) atomically and durably: the bytes go to
+    ``<name>.tmp`` in the same directory, are flushed and fsynced, then renamed over ``path`` (a
+    reader, or a run killed at any moment, sees the old file or the new one, never a partial
+    one)."""
     p = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else bytes(data)
     tmp = p.with_name(p.name + ".tmp")
@@ -52,7 +57,7 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write(path, text)
 
 
-def write_json(path: str | Path, data) -> None:
+def write_json(path: str | Path, data: Any) -> None:
     """``data`` as indented JSON (non-finite numbers -> null), replaced atomically."""
     atomic_write(path, json.dumps(jsonable(data), indent=1))
 
@@ -80,7 +85,8 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def load_genome(path: str | Path, layout: Layout | None = None) -> tuple[np.ndarray, dict]:
-    """Read a genome JSON file; return (genome (L,), metadata). Checks its length against `layout`."""
+    """Read a genome JSON file; return (genome (L,), metadata). Checks its length against
+    `layout`."""
     p = Path(path)
     if not p.is_file():
         raise GenomeError(f"genome={str(path)!r}: no such file")
@@ -100,19 +106,31 @@ def load_genome(path: str | Path, layout: Layout | None = None) -> tuple[np.ndar
     return genome, data
 
 
-def save_genome(path: str | Path, genome, layout: Layout, *, case: str | None, note: str,
-                fixed_initial_conditions: dict | None = None, extra: dict | None = None) -> None:
+def save_genome(
+    path: str | Path,
+    genome: np.ndarray | jax.Array,
+    layout: Layout,
+    *,
+    case: str | None,
+    note: str,
+    fixed_initial_conditions: dict | None = None,
+    extra: dict | None = None,
+) -> None:
     """Write a genome file in the format of conf/genomes/*.json (atomically)."""
     g = np.asarray(genome, dtype=np.float64)
     ic = fixed_initial_conditions or {
-        "C3_km2_s2": float(g[0]), "launch_angle_rad": float(g[1]), "mu_pp": float(g[2]),
+        "C3_km2_s2": float(g[0]),
+        "launch_angle_rad": float(g[1]),
+        "mu_pp": float(g[2]),
     }
     data = {
         "case": case,
         "genome": [float(x) for x in g],
         "layout": {
-            "n_inputs": layout.n_inputs, "hidden_width": layout.hidden_width,
-            "n_hidden_layers": layout.n_hidden_layers, "n_outputs": layout.n_outputs,
+            "n_inputs": layout.n_inputs,
+            "hidden_width": layout.hidden_width,
+            "n_hidden_layers": layout.n_hidden_layers,
+            "n_outputs": layout.n_outputs,
         },
         "fixed_initial_conditions": ic,
         "note": note,

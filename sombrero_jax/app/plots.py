@@ -30,8 +30,14 @@ def _orbits(ax, lim):
     th = np.linspace(0, 2 * np.pi, 400)
     ax.plot(np.cos(th), np.sin(th), color="tab:blue", lw=0.8, ls="--", label="Earth orbit (1 AU)")
     if lim > 4:
-        ax.plot(R_JUPITER_ORBIT_AU * np.cos(th), R_JUPITER_ORBIT_AU * np.sin(th), color="tab:orange",
-                lw=0.8, ls="--", label="Jupiter orbit (5.2 AU)")
+        ax.plot(
+            R_JUPITER_ORBIT_AU * np.cos(th),
+            R_JUPITER_ORBIT_AU * np.sin(th),
+            color="tab:orange",
+            lw=0.8,
+            ls="--",
+            label="Jupiter orbit (5.2 AU)",
+        )
     ax.plot(0, 0, marker="o", color="gold", ms=10 if lim > 2 else 16, mec="darkorange", zorder=5)
 
 
@@ -45,14 +51,25 @@ def plot_trajectory(traj: dict, summary: dict, path: str | Path, *, title: str =
     for ax, lim in zip(axes, (max(5.6, np.nanmax(np.abs(np.r_[x, y])) * 1.05), 0.9)):
         _orbits(ax, lim)
         lc = _coloured_path(ax, x, y, v, norm)
-        ax.scatter(x[~thrusting][:: max(1, (~thrusting).sum() // 60)],
-                   y[~thrusting][:: max(1, (~thrusting).sum() // 60)],
-                   s=4, color="grey", zorder=4, label="coasting (no thrust)")
+        ax.scatter(
+            x[~thrusting][:: max(1, (~thrusting).sum() // 60)],
+            y[~thrusting][:: max(1, (~thrusting).sum() // 60)],
+            s=4,
+            color="grey",
+            zorder=4,
+            label="coasting (no thrust)",
+        )
         ax.plot(x[0], y[0], "s", color="tab:blue", ms=6, label="launch")
         ax.plot(x[-1], y[-1], "^", color="tab:red", ms=7, label="end of thrust phase")
         i_p = int(np.argmin(np.where(traj["t_yr"] > 0.1, traj["r_AU"], np.inf)))
-        ax.plot(x[i_p], y[i_p], "*", color="k", ms=9,
-                label=f"perihelion {summary.get('r_min_AU') or traj['r_AU'][i_p]:.4f} AU")
+        ax.plot(
+            x[i_p],
+            y[i_p],
+            "*",
+            color="k",
+            ms=9,
+            label=f"perihelion {summary.get('r_min_AU') or traj['r_AU'][i_p]:.4f} AU",
+        )
         ax.set_xlim(-lim, lim)
         ax.set_ylim(-lim, lim)
         ax.set_aspect("equal")
@@ -70,7 +87,8 @@ def plot_trajectory(traj: dict, summary: dict, path: str | Path, *, title: str =
 
 def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str = "") -> None:
     """Cumulative delta-v and energy gain on top; controller inputs and outputs; at the bottom the
-    arrays' temperature (degC, with T_max) and the available power against the full-Sun P(r) (kW)."""
+    arrays' temperature (degC, with T_max) and the available power against the full-Sun P(r)
+    (kW)."""
     t = traj["t_yr"]
     fig = Figure(figsize=(13, 12.5))
     ax = fig.subplots(4, 2, sharex=True)
@@ -110,14 +128,22 @@ def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str =
 
 def _array_panels(ax_T, ax_P, traj: dict, summary: dict) -> None:
     """The arrays' temperature (degC) with the limit T_max, and the available power (after the
-    p_cap / tilt caps) against the full-Sun P0 (1 AU / r)^kappa (kW); insets zoom on the perihelion."""
+    p_cap / tilt caps) against the full-Sun P0 (1 AU / r)^kappa (kW); insets zoom on the
+    perihelion."""
     t = traj["t_yr"]
     T_max, limit = summary.get("T_max_C"), summary.get("array_limit")
     tp = summary.get("t_perihelion_yr")
     near = (np.abs(t - tp) <= 0.06) if tp is not None else np.zeros_like(t, dtype=bool)
-    panels = ((ax_T, (("T_array_C", "tab:red", "-", "array temperature"),)),
-              (ax_P, (("power_kW", "tab:orange", "-", "available power (after caps)"),
-                      ("power_full_sun_kW", "tab:brown", "--", "full-Sun P0 (1 AU / r)^kappa"))))
+    panels = (
+        (ax_T, (("T_array_C", "tab:red", "-", "array temperature"),)),
+        (
+            ax_P,
+            (
+                ("power_kW", "tab:orange", "-", "available power (after caps)"),
+                ("power_full_sun_kW", "tab:brown", "--", "full-Sun P0 (1 AU / r)^kappa"),
+            ),
+        ),
+    )
     for ax, series in panels:
         axes = [ax]
         if near.sum() > 2:
@@ -125,13 +151,24 @@ def _array_panels(ax_T, ax_P, traj: dict, summary: dict) -> None:
         for i, a in enumerate(axes):
             sel = slice(None) if i == 0 else near
             for key, colour, ls, label in series:
-                a.plot(t[sel], traj[key][sel], color=colour, ls=ls, lw=1.2 if i == 0 else 1.0,
-                       label=label if i == 0 else None)
+                a.plot(
+                    t[sel],
+                    traj[key][sel],
+                    color=colour,
+                    ls=ls,
+                    lw=1.2 if i == 0 else 1.0,
+                    label=label if i == 0 else None,
+                )
             if ax is ax_T and T_max is not None:
                 r_T = summary.get("r_T_max_AU")
                 r_txt = f", r(T_max) = {r_T:.4f} AU" if r_T is not None else ""
-                a.axhline(T_max, color="k", lw=1.0, ls=":",
-                          label=f"T_max = {T_max:g} degC ({limit}{r_txt})" if i == 0 else None)
+                a.axhline(
+                    T_max,
+                    color="k",
+                    lw=1.0,
+                    ls=":",
+                    label=f"T_max = {T_max:g} degC ({limit}{r_txt})" if i == 0 else None,
+                )
             if i:
                 a.tick_params(labelsize=7)
                 a.grid(alpha=0.3)
@@ -142,9 +179,11 @@ def _array_panels(ax_T, ax_P, traj: dict, summary: dict) -> None:
     ax_P.legend(fontsize=8, loc="upper left")
 
 
-def _level_crossing(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, level: float,
-                    s: float) -> float | None:
-    """alpha_EPS (W/kg) where the payload map reaches `level` (kg) at structure fraction s; None off the map.
+def _level_crossing(
+    alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, level: float, s: float
+) -> float | None:
+    """alpha_EPS (W/kg) where the payload map reaches `level` (kg) at structure fraction s; None off
+    the map.
 
     Linear in mu_s and in 1 / alpha_EPS between grid points: exact for the closed form.
     """
@@ -156,11 +195,21 @@ def _level_crossing(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, le
     return float(1.0 / np.interp(level, row, 1.0 / alpha))
 
 
-def plot_map(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, path: str | Path, *,
-             ref_point: tuple[float, float, float], ref_label: str = "", title: str = "",
-             step_kg: float = 1000.0, threshold_mu_s: float | None = None,
-             threshold_values: dict[float, float] | None = None) -> None:
-    """Closed-form sensitivity map: payload (kg, shape (n_mu_s, n_alpha)) over alpha_EPS (W/kg) x mu_s.
+def plot_map(
+    alpha: np.ndarray,
+    mu_s: np.ndarray,
+    payload: np.ndarray,
+    path: str | Path,
+    *,
+    ref_point: tuple[float, float, float],
+    ref_label: str = "",
+    title: str = "",
+    step_kg: float = 1000.0,
+    threshold_mu_s: float | None = None,
+    threshold_values: dict[float, float] | None = None,
+) -> None:
+    """Closed-form sensitivity map: payload (kg, shape (n_mu_s, n_alpha)) over alpha_EPS (W/kg) x
+    mu_s.
 
     Heat map with labelled isolines every step_kg (kg), the m_pl = 0 boundary, the 100 kg isoline
     dashed, the reference point ref_point = (alpha_EPS W/kg, mu_s, payload kg) and, optionally, the
@@ -175,7 +224,9 @@ def plot_map(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, path: str
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label("payload at 200 AU (kg)")
     if payload.min() < 0.0:
-        ax.contourf(alpha, mu_s, payload, levels=[payload.min() - 1.0, 0.0], colors="none", hatches=["//"])
+        ax.contourf(
+            alpha, mu_s, payload, levels=[payload.min() - 1.0, 0.0], colors="none", hatches=["//"]
+        )
 
     levels = np.arange(step_kg, top, step_kg)
     if levels.size:
@@ -185,12 +236,22 @@ def plot_map(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, path: str
     ax.contour(alpha, mu_s, payload, levels=[100.0], colors="aqua", linewidths=1.4, linestyles="--")
     # the two lines run close together: label them by hand, on either side
     box = dict(boxstyle="round,pad=0.2", fc="white", ec="0.4", alpha=0.9)
-    for level, frac, offset, text in ((0.0, 0.75, (-78, 12), "m_pl = 0"), (100.0, 0.2, (22, -4), "100 kg")):
+    for level, frac, offset, text in (
+        (0.0, 0.75, (-78, 12), "m_pl = 0"),
+        (100.0, 0.2, (22, -4), "100 kg"),
+    ):
         s_lab = mu_s[0] + frac * (mu_s[-1] - mu_s[0])
         a_lab = _level_crossing(alpha, mu_s, payload, level, s_lab)
         if a_lab is not None:
-            ax.annotate(text, (a_lab, s_lab), xytext=offset, textcoords="offset points", fontsize=8,
-                        bbox=box, arrowprops=dict(arrowstyle="-", color="0.2", lw=0.8))
+            ax.annotate(
+                text,
+                (a_lab, s_lab),
+                xytext=offset,
+                textcoords="offset points",
+                fontsize=8,
+                bbox=box,
+                arrowprops=dict(arrowstyle="-", color="0.2", lw=0.8),
+            )
 
     if threshold_mu_s is not None:
         ax.axhline(threshold_mu_s, color="0.3", lw=0.6, ls=":")
@@ -199,12 +260,27 @@ def plot_map(alpha: np.ndarray, mu_s: np.ndarray, payload: np.ndarray, path: str
                 ax.plot(a, threshold_mu_s, marker="o", ms=5, color="tab:red", zorder=6)
                 # alternate below-left / above-right so that close thresholds stay readable
                 xy, ha = ((-6, -28), "right") if i % 2 == 0 else ((6, 8), "left")
-                ax.annotate(f"{a:.2f} W/kg\n({m:g} kg)", (a, threshold_mu_s), xytext=xy, ha=ha,
-                            textcoords="offset points", fontsize=7, color="tab:red",
-                            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
+                ax.annotate(
+                    f"{a:.2f} W/kg\n({m:g} kg)",
+                    (a, threshold_mu_s),
+                    xytext=xy,
+                    ha=ha,
+                    textcoords="offset points",
+                    fontsize=7,
+                    color="tab:red",
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8),
+                )
     a_ref, s_ref, m_ref = ref_point
-    ax.plot(a_ref, s_ref, marker="*", ms=15, color="tab:orange", mec="black", zorder=7,
-            label=f"reference: {a_ref:g} W/kg, mu_s = {s_ref:.2f}, {m_ref:,.0f} kg")
+    ax.plot(
+        a_ref,
+        s_ref,
+        marker="*",
+        ms=15,
+        color="tab:orange",
+        mec="black",
+        zorder=7,
+        label=f"reference: {a_ref:g} W/kg, mu_s = {s_ref:.2f}, {m_ref:,.0f} kg",
+    )
     ax.plot([], [], color="black", lw=2.0, label="m_pl = 0 (feasibility boundary)")
     ax.plot([], [], color="aqua", lw=1.4, ls="--", label="100 kg")
     ax.plot([], [], color="white", lw=1.0, label=f"every {step_kg:,.0f} kg")
@@ -244,8 +320,9 @@ def plot_history(hist: dict, path: str | Path, *, title: str = "") -> None:
     fig.savefig(path, dpi=110)
 
 
-def plot_refine_history(hist: dict, path: str | Path, *, target_yr: float, band: tuple[float, float],
-                        title: str = "") -> None:
+def plot_refine_history(
+    hist: dict, path: str | Path, *, target_yr: float, band: tuple[float, float], title: str = ""
+) -> None:
     """Exact-model payload (kg), t_200AU (yr, target_yr dashed) and r_min (AU, band dashed) of every
     refinement start against the iteration (the history columns of search.refine.refine_genomes)."""
     fig = Figure(figsize=(15, 4.5))
@@ -255,8 +332,15 @@ def plot_refine_history(hist: dict, path: str | Path, *, target_yr: float, band:
         sel = (hist["genome"] == gk) & (hist["start"] == sk)
         st, feas = hist["step"][sel], hist["feasible"][sel] > 0.5
         lab = f"genome {int(gk)} start {int(sk)}"
-        line, = ax[0].plot(st, np.where(feas, hist["payload_kg"][sel], np.nan), lw=1.2, label=lab)
-        ax[0].plot(st, np.where(feas, np.nan, hist["payload_kg"][sel]), ".", ms=2, color=line.get_color(), alpha=0.4)
+        (line,) = ax[0].plot(st, np.where(feas, hist["payload_kg"][sel], np.nan), lw=1.2, label=lab)
+        ax[0].plot(
+            st,
+            np.where(feas, np.nan, hist["payload_kg"][sel]),
+            ".",
+            ms=2,
+            color=line.get_color(),
+            alpha=0.4,
+        )
         ax[1].plot(st, hist["t_200AU_yr"][sel], lw=1.0, color=line.get_color())
         ax[2].plot(st, hist["r_min_AU"][sel], lw=1.0, color=line.get_color())
     first = hist["step"] == 0

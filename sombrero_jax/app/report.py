@@ -4,25 +4,60 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
+from ..model.fitness import FEASIBLE_J
+from ..model.reference import CONVERGED, PAPER
 from . import plots as P
 from .adapters import array_of, r_SOM_of
 from .evaluate import dense_trajectory, evaluate_population
 from .files import jsonable, write_csv, write_json
 from .schema import Config
-from ..model.fitness import FEASIBLE_J
-from ..model.reference import CONVERGED, PAPER
+
+if TYPE_CHECKING:
+    import jax
+    from omegaconf import DictConfig
 
 SUMMARY_KEYS = (
-    "payload_kg", "propellant_kg", "eps_mass_kg", "structure_mass_kg", "launch_mass_kg",
-    "P0_kW", "P_at_rmin_kW", "max_thrust_N", "r_min_AU", "r_aphelion_AU", "dv_ep_ms",
-    "dv_tsiolkovsky_ms", "dv_jga_ms", "speed_after_flyby_ms", "t_200AU_yr", "v_inf_AU_per_yr",
-    "fitness", "fitness_stages", "energy_gain_ep_J_per_kg", "energy_gain_jga_J_per_kg",
-    "energy_gain_analytic_J_per_kg", "oberth_leverage", "reached_5p2AU", "sun_dive", "hyperbolic",
-    "som_candidate", "c3_km2_s2", "launch_angle_rad", "mu_pp", "t_perihelion_yr", "t_end_thrust_yr",
-    "n_accepted", "n_rejected", "r_closest_AU", "r_T_max_AU", "T_array_rmin_C", "T_array_max_C",
+    "payload_kg",
+    "propellant_kg",
+    "eps_mass_kg",
+    "structure_mass_kg",
+    "launch_mass_kg",
+    "P0_kW",
+    "P_at_rmin_kW",
+    "max_thrust_N",
+    "r_min_AU",
+    "r_aphelion_AU",
+    "dv_ep_ms",
+    "dv_tsiolkovsky_ms",
+    "dv_jga_ms",
+    "speed_after_flyby_ms",
+    "t_200AU_yr",
+    "v_inf_AU_per_yr",
+    "fitness",
+    "fitness_stages",
+    "energy_gain_ep_J_per_kg",
+    "energy_gain_jga_J_per_kg",
+    "energy_gain_analytic_J_per_kg",
+    "oberth_leverage",
+    "reached_5p2AU",
+    "sun_dive",
+    "hyperbolic",
+    "som_candidate",
+    "c3_km2_s2",
+    "launch_angle_rad",
+    "mu_pp",
+    "t_perihelion_yr",
+    "t_end_thrust_yr",
+    "n_accepted",
+    "n_rejected",
+    "r_closest_AU",
+    "r_T_max_AU",
+    "T_array_rmin_C",
+    "T_array_max_C",
     "below_thermal_limit",
 )
 
@@ -49,8 +84,15 @@ TABLE = (
 )
 
 
-def summarize(cfg, genome, *, rtol=None, atol=None) -> dict:
-    """Metrics of one genome at the config's (converged) tolerance, JSON-ready (non-finite -> None)."""
+def summarize(
+    cfg: DictConfig,
+    genome: np.ndarray | jax.Array,
+    *,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> dict:
+    """Metrics of one genome at the config's (converged) tolerance, JSON-ready
+    (non-finite -> None)."""
     res = evaluate_population(cfg, np.asarray(genome)[None, :], rtol=rtol, atol=atol)
     out = {k: getattr(res, k)[0] for k in SUMMARY_KEYS}
     out["case"] = cfg.case
@@ -63,25 +105,37 @@ def summarize(cfg, genome, *, rtol=None, atol=None) -> dict:
     out["array_limit"] = ar.limit if ar.on else None
     out["rtol"] = float(cfg.solver.rtol if rtol is None else rtol)
     out["feasible"] = bool(res.fitness[0] >= FEASIBLE_J)
-    out["infeasible_reason"] = None if out["feasible"] else infeasible_reason(
-        {k: getattr(res, k)[0] for k in res._fields}, ar.T_max_C)
+    out["infeasible_reason"] = (
+        None
+        if out["feasible"]
+        else infeasible_reason({k: getattr(res, k)[0] for k in res._fields}, ar.T_max_C)
+    )
     return jsonable(out)
 
 
 def infeasible_reason(m: dict, T_max_C: float | None = None) -> str:
     """Why a genome's metrics (one genome's Metrics fields) are not feasible (J < 4), in words."""
     if bool(m["below_thermal_limit"]):
-        return (f"perihelion {float(m['r_closest_AU']):.4f} AU below the array temperature limit "
-                f"r(T_max = {T_max_C:g} degC) = {float(m['r_T_max_AU']):.4f} AU (spacecraft.array.limit=hard)")
+        return (
+            f"perihelion {float(m['r_closest_AU']):.4f} AU below the array temperature limit "
+            f"r(T_max = {T_max_C:g} degC) = {float(m['r_T_max_AU']):.4f} AU "
+            "(spacecraft.array.limit=hard)"
+        )
     if bool(m["sun_dive"]):
         return "sun dive (inside mission.r_sundive_AU)"
     if not bool(m["solver_ok"]):
         return "the solver did not finish (solver.max_steps)"
     if not bool(m["som_candidate"]):
-        return "not a solar Oberth candidate (one aphelion >= 2 AU before one solar pass, ending beyond 1 AU)"
+        return (
+            "not a solar Oberth candidate "
+            "(one aphelion >= 2 AU before one solar pass, ending beyond 1 AU)"
+        )
     stages = np.asarray(m["fitness_stages"], dtype=float)
-    for k, why in ((1, f"r_min = {float(m['r_min_AU']):.4f} AU outside the stage-1 window"),
-                   (2, "does not reach mission.r_jupiter_AU"), (3, "not hyperbolic after the thrust phase")):
+    for k, why in (
+        (1, f"r_min = {float(m['r_min_AU']):.4f} AU outside the stage-1 window"),
+        (2, "does not reach mission.r_jupiter_AU"),
+        (3, "not hyperbolic after the thrust phase"),
+    ):
         if stages[k] == 0.0:
             return why
     if stages[3] < 1.0:
@@ -89,8 +143,16 @@ def infeasible_reason(m: dict, T_max_C: float | None = None) -> str:
     return f"fitness J = {float(m['fitness']):.4f} < {FEASIBLE_J:g}"
 
 
-def write_report(cfg, genome, run_dir, *, label: str = "", plots: bool = True) -> dict:
-    """Write summary.json, trajectory.csv, trajectory.png, controller.png into run_dir; return the summary."""
+def write_report(
+    cfg: DictConfig,
+    genome: np.ndarray | jax.Array,
+    run_dir: str | Path,
+    *,
+    label: str = "",
+    plots: bool = True,
+) -> dict:
+    """Write summary.json, trajectory.csv, trajectory.png, controller.png into run_dir;
+    return the summary."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     prefix = f"{label}_" if label else ""
@@ -99,8 +161,11 @@ def write_report(cfg, genome, run_dir, *, label: str = "", plots: bool = True) -
     traj = dense_trajectory(cfg, genome)
     write_csv(run_dir / f"{prefix}trajectory.csv", traj)
     if plots:
-        title = f"{cfg.case or ''}  payload {_fmt(summary['payload_kg'], '{:.1f}')} kg, " \
-                f"t_200AU {_fmt(summary['t_200AU_yr'], '{:.2f}')} yr, J = {_fmt(summary['fitness'], '{:.3f}')}"
+        title = (
+            f"{cfg.case or ''}  payload {_fmt(summary['payload_kg'], '{:.1f}')} kg, "
+            f"t_200AU {_fmt(summary['t_200AU_yr'], '{:.2f}')} yr, "
+            f"J = {_fmt(summary['fitness'], '{:.3f}')}"
+        )
         P.plot_trajectory(traj, summary, run_dir / f"{prefix}trajectory.png", title=title)
         P.plot_controller(traj, summary, run_dir / f"{prefix}controller.png", title=title)
     return summary
@@ -111,7 +176,8 @@ def _fmt(v, f):
 
 
 def format_summary(summary: dict, case: str | None, *, reference: bool = True) -> str:
-    """The results table; with reference=True next to the paper's and the converged published values."""
+    """The results table; with reference=True next to the paper's and the converged published
+    values."""
     paper = PAPER.get(case, {}) if reference else {}
     conv = CONVERGED.get(case, {}) if reference else {}
     head = f"{'quantity':<22}{'unit':<7}{'sombrero_jax':>14}"
@@ -123,36 +189,47 @@ def format_summary(summary: dict, case: str | None, *, reference: bool = True) -
         row = f"{label:<22}{unit:<7}{_fmt(None if v is None else v * scale, f):>14}"
         if reference:
             p, c = paper.get(key), conv.get(key)
-            row += f"{_fmt(None if p is None else p * scale, f):>12}{_fmt(None if c is None else c * scale, f):>12}"
+            row += f"{_fmt(None if p is None else p * scale, f):>12}"
+            row += f"{_fmt(None if c is None else c * scale, f):>12}"
             row += f"{(100 * (v / c - 1)):>+9.3f}" if (v is not None and c) else f"{'':>9}"
         lines.append(row)
     st = summary.get("fitness_stages") or []
     lines.append(f"{'fitness stages':<22}{'':<7}" + " ".join(f"{s:.4f}" for s in st))
     lines.append(
-        f"reached 5.2 AU: {summary.get('reached_5p2AU')}   feasible (J >= 4): {summary.get('feasible')}   "
+        f"reached 5.2 AU: {summary.get('reached_5p2AU')}   "
+        f"feasible (J >= 4): {summary.get('feasible')}   "
         f"Oberth leverage: {_fmt(summary.get('oberth_leverage'), '{:.2f}')}"
     )
     if summary.get("T_max_C") is not None:
-        lines.append(f"array limit: T_max = {summary['T_max_C']:g} degC ({summary.get('array_limit')}), "
-                     f"r(T_max) = {_fmt(summary.get('r_T_max_AU'), '{:.4f}')} AU, "
-                     f"target r_SOM = {_fmt(summary.get('r_SOM_AU'), '{:.4f}')} AU")
+        lines.append(
+            f"array limit: T_max = {summary['T_max_C']:g} degC ({summary.get('array_limit')}), "
+            f"r(T_max) = {_fmt(summary.get('r_T_max_AU'), '{:.4f}')} AU, "
+            f"target r_SOM = {_fmt(summary.get('r_SOM_AU'), '{:.4f}')} AU"
+        )
     if summary.get("infeasible_reason"):
         lines.append(f"not feasible: {summary['infeasible_reason']}")
     return "\n".join(lines)
 
 
-def print_summary(summary: dict, case: str | None, *, reference: bool = True, file=None) -> None:
+def print_summary(
+    summary: dict, case: str | None, *, reference: bool = True, file: TextIO | None = None
+) -> None:
     print(format_summary(summary, case, reference=reference), file=file or sys.stdout, flush=True)
 
 
-def published_settings(cfg) -> bool:
+def published_settings(cfg: DictConfig) -> bool:
     """True when the config is the published model (reference columns are meaningful)."""
     d = Config()
     sc, la, mi = cfg.spacecraft, cfg.launcher, cfg.mission
     return (
-        sc.alpha_EPS == d.spacecraft.alpha_EPS and sc.mu_s == d.spacecraft.mu_s
-        and sc.kappa == d.spacecraft.kappa and sc.isp == d.spacecraft.isp and sc.eta == d.spacecraft.eta
-        and sc.p_cap is None and not array_of(cfg).on and la.m0_max == d.launcher.m0_max
+        sc.alpha_EPS == d.spacecraft.alpha_EPS
+        and sc.mu_s == d.spacecraft.mu_s
+        and sc.kappa == d.spacecraft.kappa
+        and sc.isp == d.spacecraft.isp
+        and sc.eta == d.spacecraft.eta
+        and sc.p_cap is None
+        and not array_of(cfg).on
+        and la.m0_max == d.launcher.m0_max
         and mi.r_SOM == d.mission.r_SOM
         and mi.t_target_yr == d.mission.t_target_yr
     )

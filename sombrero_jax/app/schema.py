@@ -20,9 +20,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
@@ -36,6 +37,10 @@ from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
 from ..solve.static import DEFAULT_LANES
 from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
+
+if TYPE_CHECKING:
+    import jax
+    import numpy as np
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 inf = math.inf
@@ -54,9 +59,11 @@ def _fail(path: str, value: Any, allowed: str) -> None:
 CHECK = "check"  # metadata key of a field's declaration (Range | Integer | Choice | Unbounded)
 _MISSING = object()
 
+
 @dataclass(frozen=True)
 class Derived:
-    """A bound computed from the config, ``fn(cfg) -> number``, checked after the fields ``refs``."""
+    """A bound computed from the config, ``fn(cfg) -> number``,
+    checked after the fields ``refs``."""
 
     fn: Callable
     refs: tuple
@@ -64,12 +71,17 @@ class Derived:
     def __call__(self, cfg) -> float | None:
         try:
             v = self.fn(cfg)
-        except (AttributeError, KeyError):  # a section absent from the config: nothing to compare with
+        except (
+            AttributeError,
+            KeyError,
+        ):  # a section absent from the config: nothing to compare with
             return None
         return None if v is None else float(v)
 
 
-Bound = typing.Union[float, str, Derived]  # a number, a dotted field path, "a - b" of those, or Derived
+Bound = typing.Union[
+    float, str, Derived
+]  # a number, a dotted field path, "a - b" of those, or Derived
 
 
 def _terms(bound: Bound) -> tuple:
@@ -131,12 +143,15 @@ class Range(_Spec):
                 out += [t] if isinstance(t, str) else list(t.refs) if isinstance(t, Derived) else []
         return tuple(dict.fromkeys(out))
 
-    def check(self, path: str, value: Any, cfg) -> None:
+    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
         lo, hi = _resolve(self.lo, cfg), _resolve(self.hi, cfg)
         if lo is None or hi is None:
             return  # a referenced field is null / absent: nothing to compare with
-        ok = _is_number(value) and (value >= lo if self.lo_incl else value > lo) and (
-            value <= hi if self.hi_incl else value < hi)
+        ok = (
+            _is_number(value)
+            and (value >= lo if self.lo_incl else value > lo)
+            and (value <= hi if self.hi_incl else value < hi)
+        )
         if not ok:
             note = self.note(cfg) if callable(self.note) else self.note
             interval = f"{'[' if self.lo_incl else '('}{lo}, {hi}{']' if self.hi_incl else ')'}"
@@ -145,7 +160,8 @@ class Range(_Spec):
 
 @dataclass(frozen=True)
 class Integer(_Spec):
-    """An integer ``>= min`` (and ``<= max`` where given; even where ``even``); ``note`` explains it."""
+    """An integer ``>= min`` (and ``<= max`` where given; even where ``even``);
+    ``note`` explains it."""
 
     min: int
     max: Optional[int] = None
@@ -159,20 +175,26 @@ class Integer(_Spec):
             text = f"an {'even ' if self.even else ''}integer >= {self.min}"
         return f"{text} {self.note}" if self.note else text
 
-    def check(self, path: str, value: Any, cfg) -> None:
-        if (isinstance(value, bool) or not isinstance(value, int) or value < self.min
-                or (self.max is not None and value > self.max) or (self.even and value % 2)):
+    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int)
+            or value < self.min
+            or (self.max is not None and value > self.max)
+            or (self.even and value % 2)
+        ):
             _fail(path, value, self.allowed())
 
 
 @dataclass(frozen=True)
 class Choice(_Spec):
-    """One of ``options`` (``joined``: the message lists them comma-separated instead of as a tuple)."""
+    """One of ``options`` (``joined``: the message lists them comma-separated instead of as a
+    tuple)."""
 
     options: tuple
     joined: bool = False
 
-    def check(self, path: str, value: Any, cfg) -> None:
+    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
         if value not in self.options:
             _fail(path, value, f"one of {', '.join(self.options) if self.joined else self.options}")
 
@@ -183,48 +205,76 @@ class Unbounded(_Spec):
 
     why: str
 
-    def check(self, path: str, value: Any, cfg) -> None:
+    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
         return None
 
 
-def _declared(default, spec, *, each: bool = False, value: Callable | None = None, after: tuple = (),
-              gene: tuple | None = None):
+def _declared(
+    default,
+    spec,
+    *,
+    each: bool = False,
+    value: Callable | None = None,
+    after: tuple = (),
+    gene: tuple | None = None,
+):
     md = {CHECK: spec, "each": each, "value": value, "after": tuple(after), "gene": gene}
     if isinstance(default, list):
         return field(default_factory=lambda: list(default), metadata=md)
     return field(default=default, metadata=md)
 
 
-def bounded(default, lo: Bound, hi: Bound, *, lo_incl: bool = False, hi_incl: bool = False, each: bool = False,
-            value: Callable | None = None, after: tuple = (), gene: tuple | None = None, note: Any = ""):
+def bounded(
+    default: Any,
+    lo: Bound,
+    hi: Bound,
+    *,
+    lo_incl: bool = False,
+    hi_incl: bool = False,
+    each: bool = False,
+    value: Callable | None = None,
+    after: tuple = (),
+    gene: tuple | None = None,
+    note: Any = "",
+) -> Any:
     """A number in an interval (null passes where the field is Optional).
 
     each: the field is a list and every element must lie in the interval; value: ``cfg -> number``,
     the effective value to check instead of the field's own (checked after the fields named in
-    ``after``); gene: ``(index, label)`` of the genome gene that this field fixes (validate_launch_genes);
-    note: text (or ``cfg -> text``) after the allowed range in the error message.
+    ``after``); gene: ``(index, label)`` of the genome gene that this field fixes
+    (validate_launch_genes); note: text (or ``cfg -> text``) after the allowed range in the error
+    message.
     """
-    return _declared(default, Range(lo, hi, lo_incl, hi_incl, note), each=each, value=value, after=after,
-                     gene=gene)
+    return _declared(
+        default,
+        Range(lo, hi, lo_incl, hi_incl, note),
+        each=each,
+        value=value,
+        after=after,
+        gene=gene,
+    )
 
 
-def integer(default: int, min: int, *, max: int | None = None, even: bool = False, note: str = ""):
+def integer(
+    default: int, min: int, *, max: int | None = None, even: bool = False, note: str = ""
+) -> Any:
     return _declared(default, Integer(min, max, even, note))
 
 
-def choice(default, options: tuple, *, joined: bool = False):
+def choice(default: Any, options: tuple, *, joined: bool = False) -> Any:
     return _declared(default, Choice(tuple(options), joined))
 
 
-def unbounded(default, why: str):
+def unbounded(default: Any, why: str) -> Any:
     return _declared(default, Unbounded(why))
 
 
 _RULES: dict[type, list[Callable]] = {}
 
 
-def rule(cls: type):
-    """Register ``fn(section, prefix)``: a check of ``cls`` that is not one field's range (runs after the ranges)."""
+def rule(cls: type) -> Callable[[Callable], Callable]:
+    """Register ``fn(section, prefix)``: a check of ``cls`` that is not one field's range
+    (runs after the ranges)."""
 
     def register(fn):
         _RULES.setdefault(cls, []).append(fn)
@@ -236,7 +286,11 @@ def rule(cls: type):
 # --- the schema -----------------------------------------------------------------------------------
 
 
-_ARRAY_OPTICS = ("spacecraft.array.alpha_net", "spacecraft.array.eps_front", "spacecraft.array.eps_rear")
+_ARRAY_OPTICS = (
+    "spacecraft.array.alpha_net",
+    "spacecraft.array.eps_front",
+    "spacecraft.array.eps_rear",
+)
 
 
 def _T_C_at(cfg, r_AU: float) -> float:
@@ -262,7 +316,8 @@ def _T_max_lo_C(cfg) -> float:
 
 
 def _T_max_hi_C(cfg) -> float:
-    """Highest T_max (degC, exclusive): under limit=hard with r_SOM = r(T_max), r(T_max) outside the sun dive."""
+    """Highest T_max (degC, exclusive): under limit=hard with r_SOM = r(T_max),
+    r(T_max) outside the sun dive."""
     return _T_C_at(cfg, cfg.mission.r_sundive_AU) if _hard(cfg) and _from_T(cfg) else inf
 
 
@@ -270,32 +325,46 @@ def _T_max_note(cfg) -> str:
     if not _hard(cfg):
         return f"(degC, above absolute zero {ABS_ZERO_C} degC)"
     if _from_T(cfg):
-        return ("(degC; limit=hard sets r_SOM = r(T_max), which must lie between mission.r_sundive_AU and "
-                "mission.r_jupiter_AU)")
-    return f"(degC; limit=hard with mission.r_SOM_from_T=false: r(T_max) inside mission.r_SOM={cfg.mission.r_SOM})"
+        return (
+            "(degC; limit=hard sets r_SOM = r(T_max), which must lie between "
+            "mission.r_sundive_AU and mission.r_jupiter_AU)"
+        )
+    return (
+        "(degC; limit=hard with mission.r_SOM_from_T=false: r(T_max) inside "
+        f"mission.r_SOM={cfg.mission.r_SOM})"
+    )
 
 
-_T_MAX_REFS = ("spacecraft.array.limit",) + _ARRAY_OPTICS + ("mission.r_SOM", "mission.r_jupiter_AU",
-                                                              "mission.r_sundive_AU")
+_T_MAX_REFS = (
+    ("spacecraft.array.limit",)
+    + _ARRAY_OPTICS
+    + ("mission.r_SOM", "mission.r_jupiter_AU", "mission.r_sundive_AU")
+)
 
 
 @dataclass
 class ArrayConfig:
     """The solar arrays' temperature limit (radiative equilibrium, sombrero_jax/model/thermal.py):
     alpha_net I0 / r^2 = (eps_front + eps_rear) sigma T^4 sets r(T_max), inside which the arrays
-    would exceed T_max. The defaults are the paper's symmetric case alpha_net = eps_front = eps_rear:
-    only the ratio alpha_net / (eps_front + eps_rear) enters, so any common value gives r(400 degC) =
-    0.242 AU; 0.9 is a typical infrared emissivity of a cover-glass front and a black rear coating, and
-    keeps a one-sided variant (eps_rear=0) at the same alpha_net / eps_front = 1 (0.342 AU)."""
+    would exceed T_max. The defaults are the paper's symmetric case alpha_net = eps_front =
+    eps_rear: only the ratio alpha_net / (eps_front + eps_rear) enters, so any common value gives
+    r(400 degC) = 0.242 AU; 0.9 is a typical infrared emissivity of a cover-glass front and a black
+    rear coating, and keeps a one-sided variant (eps_rear=0) at the same alpha_net / eps_front = 1
+    (0.342 AU)."""
 
     # degC, the arrays' temperature limit; null = no limit (the published model)
-    T_max_C: Optional[float] = bounded(None, Derived(_T_max_lo_C, _T_MAX_REFS), Derived(_T_max_hi_C, _T_MAX_REFS),
-                                       note=_T_max_note)
-    alpha_net: float = bounded(ALPHA_NET_DEFAULT, 0.0, 1.0, hi_incl=True)  # absorbed share of I0, less the electricity
+    T_max_C: Optional[float] = bounded(
+        None, Derived(_T_max_lo_C, _T_MAX_REFS), Derived(_T_max_hi_C, _T_MAX_REFS), note=_T_max_note
+    )
+    alpha_net: float = bounded(
+        ALPHA_NET_DEFAULT, 0.0, 1.0, hi_incl=True
+    )  # absorbed share of I0, less the electricity
     eps_front: float = bounded(EPS_DEFAULT, 0.0, 1.0, hi_incl=True)  # emissivity of the sunlit side
-    eps_rear: float = bounded(EPS_DEFAULT, 0.0, 1.0, lo_incl=True, hi_incl=True)  # rear side; 0 = does not emit
-    # inside r(T_max): hard = infeasible (fitness 0; the target r_SOM becomes r(T_max)) | tilt = the arrays
-    # are tilted off the Sun, held at T_max, and the power stays at P(r(T_max))
+    eps_rear: float = bounded(
+        EPS_DEFAULT, 0.0, 1.0, lo_incl=True, hi_incl=True
+    )  # rear side; 0 = does not emit
+    # inside r(T_max): hard = infeasible (fitness 0; the target r_SOM becomes r(T_max)) | tilt = the
+    # arrays are tilted off the Sun, held at T_max, and the power stays at P(r(T_max))
     limit: str = choice("hard", LIMITS)
 
 
@@ -303,7 +372,9 @@ class ArrayConfig:
 class SpacecraftConfig:
     alpha_EPS: float = bounded(200.0, 0.0, inf)  # W/kg, specific power of arrays + PPU at 1 AU
     mu_s: float = bounded(0.30, 0.0, 1.0, lo_incl=True)  # structure mass fraction of m0
-    kappa: float = bounded(1.5, 0.0, 10.0, lo_incl=True)  # effective exponent of P(r) = P0 (1 AU / r)^kappa
+    kappa: float = bounded(
+        1.5, 0.0, 10.0, lo_incl=True
+    )  # effective exponent of P(r) = P0 (1 AU / r)^kappa
     isp: float = bounded(6000.0, 0.0, inf)  # s
     eta: float = bounded(0.75, 0.0, 1.0, hi_incl=True)  # thruster efficiency
     p_cap: Optional[float] = bounded(None, 0.0, inf)  # W, cap on processed power; null = no cap
@@ -325,16 +396,21 @@ def _band_hi(cfg) -> float:
 
 
 # the effective target perihelion (AU): mission.r_SOM, or r(T_max) under a hard array limit
-_R_SOM_REFS = ("mission.r_SOM", "spacecraft.array.T_max_C", "spacecraft.array.limit") + _ARRAY_OPTICS
+_R_SOM_REFS = (
+    "mission.r_SOM",
+    "spacecraft.array.T_max_C",
+    "spacecraft.array.limit",
+) + _ARRAY_OPTICS
 R_SOM = Derived(r_SOM_of, _R_SOM_REFS)
 
 
 @dataclass
 class MissionConfig:
-    # AU, targeted perihelion of the solar Oberth manoeuvre (under spacecraft.array.limit=hard: r(T_max))
+    # AU, targeted perihelion of the solar Oberth manoeuvre
+    # (under spacecraft.array.limit=hard: r(T_max))
     r_SOM: float = bounded(0.30, "mission.r_sundive_AU", "mission.r_jupiter_AU")
-    # with spacecraft.array.T_max_C set and limit=hard, target r_SOM = r(T_max) (mission.r_SOM must then stay at
-    # its default); false: target mission.r_SOM, which must lie outside r(T_max)
+    # with spacecraft.array.T_max_C set and limit=hard, target r_SOM = r(T_max) (mission.r_SOM must
+    # then stay at its default); false: target mission.r_SOM, which must lie outside r(T_max)
     r_SOM_from_T: bool = True
     t_thrust: float = bounded(141_912_000.0, 0.0, inf)  # s, length of the thrust phase (4.5 yr)
     t_target_yr: float = bounded(25.0, 0.0, inf)  # yr, time allowed to reach r_target_AU
@@ -345,15 +421,23 @@ class MissionConfig:
     flyby_rp_RJ: float = bounded(1.34, 1.0, inf, lo_incl=True)  # flyby periapsis in Jupiter radii
     # fitness stage 1 passes when r_min_lo < r_min < r_min_hi (AU); null = the published
     # 0.25 / 0.70, widened to r_SOM - 0.05 / r_SOM + 0.2 when r_SOM lies near or outside them
-    # (checked as the effective window around the effective r_SOM, adapters.band_of, so also when null;
-    # under a hard array limit the lower edge is raised to r(T_max) after this check)
-    r_min_lo_AU: Optional[float] = bounded(None, 0.0, R_SOM, value=_band_lo, after=("mission.r_min_tol_AU",))
-    r_min_hi_AU: Optional[float] = bounded(None, R_SOM, "mission.r_jupiter_AU", value=_band_hi,
-                                           after=("mission.r_min_tol_AU",))
+    # (checked as the effective window around the effective r_SOM, adapters.band_of, so also when
+    # null; under a hard array limit the lower edge is raised to r(T_max) after this check)
+    r_min_lo_AU: Optional[float] = bounded(
+        None, 0.0, R_SOM, value=_band_lo, after=("mission.r_min_tol_AU",)
+    )
+    r_min_hi_AU: Optional[float] = bounded(
+        None, R_SOM, "mission.r_jupiter_AU", value=_band_hi, after=("mission.r_min_tol_AU",)
+    )
     # if set, the window is r_SOM -/+ r_min_tol_AU (holds the perihelion in r_SOM sweeps)
     r_min_tol_AU: Optional[float] = bounded(
-        None, 0.0, Derived(lambda cfg: r_SOM_of(cfg) - float(cfg.mission.r_sundive_AU),
-                           _R_SOM_REFS + ("mission.r_sundive_AU",)))
+        None,
+        0.0,
+        Derived(
+            lambda cfg: r_SOM_of(cfg) - float(cfg.mission.r_sundive_AU),
+            _R_SOM_REFS + ("mission.r_sundive_AU",),
+        ),
+    )
 
 
 @dataclass
@@ -361,9 +445,13 @@ class CutoffConfig:
     """Thrust is off when any of these holds (MODEL.md section 2)."""
 
     r_max_AU: float = bounded(5.2, 0.0, inf)  # no thrust beyond this radius
-    m_min_kg: float = bounded(250.0, 0.0, inf, lo_incl=True)  # remaining payload + propellant floor, kg
+    m_min_kg: float = bounded(
+        250.0, 0.0, inf, lo_incl=True
+    )  # remaining payload + propellant floor, kg
     m_min_frac: float = bounded(0.1, 0.0, 1.0, lo_incl=True)  # ... and floor as a fraction of m0
-    p_min_frac: float = bounded(0.01, 0.0, 1.0, lo_incl=True)  # no thrust when P(r) < p_min_frac * P(r_SOM)
+    p_min_frac: float = bounded(
+        0.01, 0.0, 1.0, lo_incl=True
+    )  # no thrust when P(r) < p_min_frac * P(r_SOM)
 
 
 @dataclass
@@ -373,9 +461,12 @@ class InitialConfig:
     The same ranges bound genome genes 0-2 where these are null (validate_launch_genes).
     """
 
-    c3: Optional[float] = bounded(None, *LAUNCH_GENE_BOUNDS[0], lo_incl=True, gene=(0, "C3, km^2/s^2"))
-    launch_angle: Optional[float] = bounded(None, *LAUNCH_GENE_BOUNDS[1], lo_incl=True, hi_incl=True,
-                                            gene=(1, "launch angle, rad"))
+    c3: Optional[float] = bounded(
+        None, *LAUNCH_GENE_BOUNDS[0], lo_incl=True, gene=(0, "C3, km^2/s^2")
+    )
+    launch_angle: Optional[float] = bounded(
+        None, *LAUNCH_GENE_BOUNDS[1], lo_incl=True, hi_incl=True, gene=(1, "launch angle, rad")
+    )
     # payload + propellant fraction of m0
     mu_pp: Optional[float] = bounded(None, 0.0, "1.0 - spacecraft.mu_s", gene=(2, "mu_pp"))
 
@@ -395,25 +486,30 @@ class SolverConfig:
     max_steps: int = integer(20000, 16)
     n_save: int = integer(512, 16)  # save points of the thrust phase for the r(t) filter
     dense_points: int = integer(4000, 16)  # save points of the reported trajectory
-    fast: bool = True  # lane-pool Dopri5 + vectorised RHS (same method); false = MODEL.md's vmap(diffeqsolve)
+    # lane-pool Dopri5 + vectorised RHS (same method); false = MODEL.md's vmap(diffeqsolve)
+    fast: bool = True
     # fast path: most trajectories integrated at once per CPU device (64 for small shares)
     lanes: int = integer(DEFAULT_LANES, 1)
     # fast path: CPU devices a population is split over (0 = all; see README Performance)
     devices: int = integer(0, 0, note="(0 = all CPU devices)")
 
 
-
-
 @dataclass
 class EvolutionConfig:
     """The GA of MODEL.md section 7 (a vectorised population)."""
 
-    # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well inside
-    # 15 minutes on 2 CPU cores (N/2 new genomes per generation)
-    population_size: int = integer(512, 4, even=True, note="(binary tournaments pair the population)")
+    # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well
+    # inside 15 minutes on 2 CPU cores (N/2 new genomes per generation)
+    population_size: int = integer(
+        512, 4, even=True, note="(binary tournaments pair the population)"
+    )
     generations: int = integer(5000, 0)
-    p_m: float = bounded(0.1, 0.0, 1.0, lo_incl=True, hi_incl=True)  # exploration: per-gene mutation probability
-    sigma_m: float = bounded(0.1, 0.0, 10.0, lo_incl=True, hi_incl=True)  # exploration: relative mutation size
+    p_m: float = bounded(
+        0.1, 0.0, 1.0, lo_incl=True, hi_incl=True
+    )  # exploration: per-gene mutation probability
+    sigma_m: float = bounded(
+        0.1, 0.0, 10.0, lo_incl=True, hi_incl=True
+    )  # exploration: relative mutation size
     exploit_p_m: float = bounded(0.05, 0.0, 1.0, lo_incl=True, hi_incl=True)
     exploit_sigma_m: float = bounded(0.05, 0.0, 10.0, lo_incl=True, hi_incl=True)
     # share of generations spent exploring
@@ -423,18 +519,21 @@ class EvolutionConfig:
     ranking: str = choice("shaped", RANKINGS, joined=True)
     # shaped ranking: payload-equivalent bonus per year of t_200AU margin
     time_bonus_kg_per_yr: float = bounded(2.0, 0.0, 100.0, lo_incl=True, hi_incl=True)
-    # continuation for fixed launch genes (initial.c3 / launch_angle / mu_pp set), cold starts only: released
-    # for the first continuation_fraction of the generations, narrowed back in continuation_steps steps
-    # (0 = off, as published)
+    # continuation for fixed launch genes (initial.c3 / launch_angle / mu_pp set), cold starts only:
+    # released for the first continuation_fraction of the generations, narrowed back in
+    # continuation_steps steps (0 = off, as published)
     continuation_fraction: float = bounded(0.5, 0.0, 1.0, lo_incl=True)
     continuation_steps: int = integer(20, 1)
     screen_rtol: float = bounded(1e-7, 0.0, 1e-2)  # solver tolerance while ranking
     screen_atol: float = bounded(1e-7, 0.0, 1e-2)
-    # rank against t_target_yr - this margin, so that the best genome stays on time when re-simulated at
-    # solver.rtol (the GA otherwise pushes t_200AU onto the boundary at the screening tolerance)
+    # rank against t_target_yr - this margin, so that the best genome stays on time when
+    # re-simulated at solver.rtol (the GA otherwise pushes t_200AU onto the boundary at the
+    # screening tolerance)
     screen_t_margin_yr: float = bounded(0.01, 0.0, 1.0, lo_incl=True, hi_incl=True)
     progress: bool = True  # one line per generation on stdout
-    report: bool = True  # at the end: re-simulate the best genome at solver.rtol and write the report files
+    report: bool = (
+        True  # at the end: re-simulate the best genome at solver.rtol and write the report files
+    )
 
 
 @dataclass
@@ -453,23 +552,30 @@ def _init_genome_is_a_path(ini, prefix: str) -> None:
         _fail(f"{prefix}genome", ini.genome, "null (cold start) or the path of a genome file")
 
 
-
-
 @dataclass
 class RefineConfig:
-    """Gradient refinement of genomes (sombrero_jax/search/refine.py): optax on a smoothed, penalised payload."""
+    """Gradient refinement of genomes (sombrero_jax/search/refine.py): optax on a smoothed,
+    penalised payload."""
 
     steps: int = integer(100, 1)  # optimiser iterations
     # Adam: peak step per gene (cosine-decayed); L-BFGS: ignored (line search)
     learning_rate: float = bounded(1e-4, 0.0, 1.0)
-    n_starts: int = integer(4, 1)  # starts per genome: the genome itself plus perturbed copies (vmapped)
+    n_starts: int = integer(
+        4, 1
+    )  # starts per genome: the genome itself plus perturbed copies (vmapped)
     top_k: int = integer(0, 0)  # optimize mode: refine the top-k genomes at the end (0 = off)
     optimizer: str = choice("lbfgs", REFINE_OPTIMIZERS)  # lbfgs | adam
-    objective: str = choice("payload", REFINE_OBJECTIVES)  # payload (kg) | fitness (payload + j1 of the r_min stage)
+    objective: str = choice(
+        "payload", REFINE_OBJECTIVES
+    )  # payload (kg) | fitness (payload + j1 of the r_min stage)
     # relative size of the perturbations of the extra starts
     perturb_sigma: float = bounded(1e-3, 0.0, 1.0, lo_incl=True)
-    penalty_weight: float = bounded(100.0, 0.0, inf)  # t per squared normalised constraint violation
-    t_margin_yr: float = bounded(5e-3, 0.0, 1.0, lo_incl=True)  # aim at t_200AU <= t_target_yr - margin
+    penalty_weight: float = bounded(
+        100.0, 0.0, inf
+    )  # t per squared normalised constraint violation
+    t_margin_yr: float = bounded(
+        5e-3, 0.0, 1.0, lo_incl=True
+    )  # aim at t_200AU <= t_target_yr - margin
     # aim at r_min inside the band shrunk by this margin
     r_min_margin_AU: float = bounded(1e-3, 0.0, 0.05, lo_incl=True)
     # band for r_min while refining; null = mission.r_min_lo_AU (and lo < hi where both are set)
@@ -479,18 +585,28 @@ class RefineConfig:
     throttle_width: float = bounded(1e-3, 0.0, 0.2, lo_incl=True)
     # relative width of the logistic thrust cut-offs; 0 = exact switches
     cutoff_width: float = bounded(1e-4, 0.0, 0.1, lo_incl=True)
-    free_launch: bool = False  # also move the C3 / launch-angle genes (where cfg.initial leaves them free)
+    free_launch: bool = (
+        False  # also move the C3 / launch-angle genes (where cfg.initial leaves them free)
+    )
     free_mu_pp: bool = True  # move the mu_pp gene (where cfg.initial leaves it free)
-    rtol: Optional[float] = bounded(None, 0.0, 1e-2)  # solver tolerance while refining; null = solver.rtol
+    rtol: Optional[float] = bounded(
+        None, 0.0, 1e-2
+    )  # solver tolerance while refining; null = solver.rtol
     atol: Optional[float] = bounded(None, 0.0, 1e-2)
     # diffrax RecursiveCheckpointAdjoint checkpoints (>= steps of a solve: no recomputation)
     checkpoints: int = integer(1024, 1)
-    progress_every: int = integer(10, 0)  # print a progress line every this many iterations (0 = quiet)
+    progress_every: int = integer(
+        10, 0
+    )  # print a progress line every this many iterations (0 = quiet)
 
 
 @rule(RefineConfig)
 def _refine_band_is_ordered(rf, prefix: str) -> None:
-    if rf.r_min_lo_AU is not None and rf.r_min_hi_AU is not None and rf.r_min_lo_AU >= rf.r_min_hi_AU:
+    if (
+        rf.r_min_lo_AU is not None
+        and rf.r_min_hi_AU is not None
+        and rf.r_min_lo_AU >= rf.r_min_hi_AU
+    ):
         _fail(f"{prefix}r_min_lo_AU", rf.r_min_lo_AU, f"< {prefix}r_min_hi_AU={rf.r_min_hi_AU}")
 
 
@@ -499,7 +615,8 @@ SENSITIVITY_REFERENCES = ("trajectory", "paper")
 
 @dataclass
 class SensitivityConfig:
-    """Closed-form payload map over alpha_EPS x mu_s of one reference trajectory (MODEL.md section 8)."""
+    """Closed-form payload map over alpha_EPS x mu_s of one reference trajectory
+    (MODEL.md section 8)."""
 
     alpha_min: float = bounded(50.0, 0.0, inf)  # W/kg
     alpha_max: float = bounded(300.0, "sensitivity.alpha_min", inf)  # W/kg
@@ -520,7 +637,9 @@ class SensitivityConfig:
 @rule(SensitivityConfig)
 def _thresholds_not_empty(se, prefix: str) -> None:
     if len(se.thresholds_kg) == 0:
-        _fail(f"{prefix}thresholds_kg", list(se.thresholds_kg), "a non-empty list of payloads >= 0 kg")
+        _fail(
+            f"{prefix}thresholds_kg", list(se.thresholds_kg), "a non-empty list of payloads >= 0 kg"
+        )
 
 
 @dataclass
@@ -529,12 +648,15 @@ class SweepConfig:
 
     # null: off (init.genome / cold start as usual); "published": the case's published
     # genome; "sweep": the nearest finished job of this multirun (or the published genome);
-    # a directory: the nearest best_genome.json under it (or the published genome); a file: that genome
+    # a directory: the nearest best_genome.json under it (or the published genome); a file:
+    # that genome
     warm_start: Optional[str] = None
     # distance between sweep points = sqrt(sum((difference / scale)^2))
     scale_alpha_EPS: float = bounded(50.0, 0.0, inf)  # W/kg
     scale_mu_s: float = bounded(0.05, 0.0, inf)
-    scale_r_SOM: float = bounded(0.05, 0.0, inf)  # AU; also of r_limit = max(r(T_max), r_SOM) (app/sweep.py)
+    scale_r_SOM: float = bounded(
+        0.05, 0.0, inf
+    )  # AU; also of r_limit = max(r(T_max), r_SOM) (app/sweep.py)
     scale_t_target_yr: float = bounded(5.0, 0.0, inf)  # yr
 
 
@@ -563,7 +685,9 @@ class Config:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     resume: Optional[str] = None  # optimize: path of a run dir to continue
-    checkpoint_every: int = integer(10, 1, note="(generations between checkpoints)")  # optimize: generations
+    checkpoint_every: int = integer(
+        10, 1, note="(generations between checkpoints)"
+    )  # optimize: generations
     evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
     init: InitConfig = field(default_factory=InitConfig)
     refine: RefineConfig = field(default_factory=RefineConfig)
@@ -573,7 +697,8 @@ class Config:
 
 @rule(Config)
 def _refine_band_not_empty(cfg, prefix: str) -> None:
-    """The refinement's r_min band (AU), the mission's narrowed by refine.r_min_lo_AU / r_min_hi_AU, is not empty."""
+    """The refinement's r_min band (AU), the mission's narrowed by refine.r_min_lo_AU / r_min_hi_AU,
+    is not empty."""
     rf = _lookup(cfg, "refine")
     if rf is _MISSING or _lookup(cfg, "mission") is _MISSING:
         return
@@ -582,20 +707,27 @@ def _refine_band_not_empty(cfg, prefix: str) -> None:
     lo = m_lo if r_lo is None or r_lo is _MISSING else max(m_lo, float(r_lo))
     hi = m_hi if r_hi is None or r_hi is _MISSING else min(m_hi, float(r_hi))
     if lo >= hi:
-        raise ConfigError(f"{prefix}refine.r_min_lo_AU / r_min_hi_AU: the band ({lo}, {hi}) inside the mission's "
-                          f"({m_lo}, {m_hi}) is empty")
+        raise ConfigError(
+            f"{prefix}refine.r_min_lo_AU / r_min_hi_AU: the band ({lo}, {hi}) inside the mission's "
+            f"({m_lo}, {m_hi}) is empty"
+        )
 
 
 @rule(Config)
 def _r_SOM_left_at_its_default_when_it_follows_the_limit(cfg, prefix: str) -> None:
-    """Under a hard array limit r_SOM is r(T_max) (mission.r_SOM_from_T): a mission.r_SOM set too would be ignored."""
+    """Under a hard array limit r_SOM is r(T_max) (mission.r_SOM_from_T):
+    a mission.r_SOM set too would be ignored."""
     if _lookup(cfg, "mission") is _MISSING or _lookup(cfg, "spacecraft") is _MISSING:
         return
     r_som, default = _lookup(cfg, "mission.r_SOM"), MissionConfig.r_SOM
     if r_SOM_follows_limit(cfg) and r_som != default:
-        _fail(f"{prefix}mission.r_SOM", r_som,
-              f"only its default {default} while spacecraft.array.limit=hard sets r_SOM = r(T_max) = "
-              f"{array_of(cfg).r_T_AU:.4f} AU (mission.r_SOM_from_T=false targets mission.r_SOM instead)")
+        _fail(
+            f"{prefix}mission.r_SOM",
+            r_som,
+            f"only its default {default} while spacecraft.array.limit=hard sets r_SOM = r(T_max) = "
+            f"{array_of(cfg).r_T_AU:.4f} AU "
+            "(mission.r_SOM_from_T=false targets mission.r_SOM instead)",
+        )
 
 
 def register_configs() -> None:
@@ -625,7 +757,8 @@ class Declared:
 
 
 def _walk(cls: type, prefix: str = ""):
-    """(declared fields, (section class, prefix) pairs) of a schema dataclass, in declaration order."""
+    """(declared fields, (section class, prefix) pairs) of a schema dataclass,
+    in declaration order."""
     hints = typing.get_type_hints(cls)
     fields_, sections = [], [(cls, prefix)]
     for f in dataclasses.fields(cls):
@@ -637,8 +770,17 @@ def _walk(cls: type, prefix: str = ""):
         elif CHECK in f.metadata:
             md = f.metadata
             optional = type(None) in typing.get_args(hint)
-            fields_.append(Declared(f"{prefix}{f.name}", md[CHECK], optional, md["each"], md["value"],
-                                    md["after"], md["gene"]))
+            fields_.append(
+                Declared(
+                    f"{prefix}{f.name}",
+                    md[CHECK],
+                    optional,
+                    md["each"],
+                    md["value"],
+                    md["after"],
+                    md["gene"],
+                )
+            )
     return fields_, sections
 
 
@@ -693,7 +835,8 @@ def _check_declared(d: Declared, value: Any, cfg) -> None:
 
 
 def validate(cfg: DictConfig | Any) -> None:
-    """Check every declared field of a composed config against its declaration; raise ConfigError naming it.
+    """Check every declared field of a composed config against its declaration; raise ConfigError
+    naming it.
 
     Sections or fields absent from ``cfg`` (e.g. the saved config of an older run) are skipped.
     """
@@ -713,8 +856,21 @@ def to_container(cfg: DictConfig) -> dict:
     return OmegaConf.to_container(cfg, resolve=True)
 
 
+def dotted_items(d: dict, prefix: str = "") -> dict:
+    """A nested dict flattened to dotted keys, ``{"a": {"b": 1}}`` -> ``{"a.b": 1}`` (in order;
+    every value that is not a dict is kept, under ``prefix`` + its dotted path)."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(dotted_items(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
 def load_config(case: str | None = "direct", overrides: list[str] | None = None) -> DictConfig:
-    """Compose the same hydra config the CLI uses, e.g. ``load_config("jga", ["spacecraft.alpha_EPS=150"])``.
+    """Compose the same hydra config the CLI uses,
+    e.g. ``load_config("jga", ["spacecraft.alpha_EPS=150"])``.
 
     Raises ConfigError for an unknown case or an invalid value.
     """
@@ -738,8 +894,9 @@ def published_genome_path(case: str) -> Path:
     return CONF_DIR / "genomes" / f"genome_{case}.json"
 
 
-def resolve_genome_path(cfg, value: str | None = None) -> Path:
-    """The genome file to hot-start: `genome=` (absolute, cwd- or conf-relative) or the published one."""
+def resolve_genome_path(cfg: DictConfig, value: str | None = None) -> Path:
+    """The genome file to hot-start: `genome=`
+    (absolute, cwd- or conf-relative) or the published one."""
     v = cfg.genome if value is None else value
     if v is None:
         if cfg.case is None:
@@ -749,16 +906,21 @@ def resolve_genome_path(cfg, value: str | None = None) -> Path:
     for cand in (p, CONF_DIR / p, CONF_DIR / "genomes" / p):
         if cand.is_file():
             return cand.resolve()
-    raise ConfigError(f"genome={str(v)!r}: no such file (looked in the working directory and {CONF_DIR})")
+    raise ConfigError(
+        f"genome={str(v)!r}: no such file (looked in the working directory and {CONF_DIR})"
+    )
 
 
 _GENES = tuple(sorted((d for d in _DECLARED if d.gene is not None), key=lambda d: d.gene[0]))
 
 
-def validate_launch_genes(cfg, genome, *, source: str = "genome") -> None:
+def validate_launch_genes(
+    cfg: DictConfig, genome: np.ndarray | jax.Array, *, source: str = "genome"
+) -> None:
     """Check a genome file's C3 / launch angle / mu_pp genes where the config does not fix them.
 
-    The ranges are those of initial.c3 / initial.launch_angle / initial.mu_pp (the fields with a ``gene``).
+    The ranges are those of initial.c3 / initial.launch_angle / initial.mu_pp (the fields with a
+    ``gene``).
     """
     for d in _GENES:
         if _lookup(cfg, d.path) is not None:

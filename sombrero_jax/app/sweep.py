@@ -30,7 +30,9 @@ from .adapters import array_of, layout_of, r_SOM_of
 from .schema import CASES, ConfigError, published_genome_path, resolve_genome_path
 
 GENOME_FILE = "best_genome.json"
-def r_limit_AU(cfg) -> float:
+
+
+def r_limit_AU(cfg: DictConfig) -> float:
     """max(r(T_max), r_SOM) (AU): inside it the arrays' temperature limit acts on the trajectory
     (r_SOM without a limit, and where r(T_max) lies inside the target perihelion)."""
     r_T, r_som = array_of(cfg).r_T_AU, r_SOM_of(cfg)
@@ -47,8 +49,10 @@ COORDS = {
 }
 # where the published genomes were optimised, as sweep coordinates (no array temperature limit)
 PUBLISHED_POINT = {
-    "alpha_EPS": PUBLISHED_DESIGN.alpha_EPS_W_per_kg, "mu_s": PUBLISHED_DESIGN.mu_s,
-    "r_SOM": PUBLISHED_DESIGN.r_SOM_AU, "t_target_yr": PUBLISHED_DESIGN.t_target_yr,
+    "alpha_EPS": PUBLISHED_DESIGN.alpha_EPS_W_per_kg,
+    "mu_s": PUBLISHED_DESIGN.mu_s,
+    "r_SOM": PUBLISHED_DESIGN.r_SOM_AU,
+    "t_target_yr": PUBLISHED_DESIGN.t_target_yr,
     "r_limit": PUBLISHED_DESIGN.r_SOM_AU,
 }
 
@@ -65,8 +69,8 @@ class Candidate:
 
 
 def point_of(cfg: DictConfig) -> dict[str, float]:
-    """The sweep coordinates of a config: alpha_EPS (W/kg), mu_s, r_SOM (AU, effective), t_target_yr (yr),
-    r_limit (AU)."""
+    """The sweep coordinates of a config: alpha_EPS (W/kg), mu_s, r_SOM (AU, effective), t_target_yr
+    (yr), r_limit (AU)."""
     try:
         return {name: float(value(cfg)) for name, (value, _) in COORDS.items()}
     except (AttributeError, KeyError) as exc:  # a config without those sections
@@ -74,7 +78,8 @@ def point_of(cfg: DictConfig) -> dict[str, float]:
 
 
 def distance(p: dict[str, float], q: dict[str, float], scales: dict[str, float]) -> float:
-    """Scaled distance between two sweep points (dimensionless: each coordinate in units of its scale)."""
+    """Scaled distance between two sweep points
+    (dimensionless: each coordinate in units of its scale)."""
     return math.sqrt(sum(((p[k] - q[k]) / scales[k]) ** 2 for k in COORDS))
 
 
@@ -136,27 +141,38 @@ def find_candidates(root: str | Path, *, exclude: Path | None = None) -> list[Ca
             point = point_of(jc)
         except (json.JSONDecodeError, TypeError, ValueError):
             continue
-        out.append(Candidate(gp, jc.get("case", data.get("case")), point, _fitness(gp, data),
-                             genome_length(data)))
+        out.append(
+            Candidate(
+                gp, jc.get("case", data.get("case")), point, _fitness(gp, data), genome_length(data)
+            )
+        )
     return out
 
 
 def nearest(cfg: DictConfig, candidates: list[Candidate]) -> Candidate:
-    """The candidate of cfg.case closest to cfg's sweep point; the published genome unless one is closer.
+    """The candidate of cfg.case closest to cfg's sweep point; the published genome unless one is
+    closer.
 
     Ties go to the fitter candidate, then to the published genome.
     """
     here, sc = point_of(cfg), scales_of(cfg)
     n_genes = layout_of(cfg).length
     pub_path = published_genome_path(cfg.case)
-    published = Candidate(pub_path, cfg.case, dict(PUBLISHED_POINT), CONVERGED[cfg.case]["fitness"],
-                          genome_length(json.loads(pub_path.read_text())))
+    published = Candidate(
+        pub_path,
+        cfg.case,
+        dict(PUBLISHED_POINT),
+        CONVERGED[cfg.case]["fitness"],
+        genome_length(json.loads(pub_path.read_text())),
+    )
     pool = [c for c in candidates if c.case == cfg.case and c.n_genes in (None, n_genes)]
     if n_genes == published.n_genes:
         pool.append(published)
     if not pool:
-        raise ConfigError(f"sweep.warm_start={cfg.sweep.warm_start!r}: no genome of case {cfg.case!r} with "
-                          f"{n_genes} genes (controller layout) to start from")
+        raise ConfigError(
+            f"sweep.warm_start={cfg.sweep.warm_start!r}: no genome of case {cfg.case!r} with "
+            f"{n_genes} genes (controller layout) to start from"
+        )
 
     def key(c: Candidate):
         f = c.fitness if math.isfinite(c.fitness) else -math.inf
@@ -179,22 +195,28 @@ def choose_warm_start(cfg: DictConfig, run_dir: str | Path | None = None) -> Pat
     if ws is None:
         return None
     if cfg.case not in CASES:
-        raise ConfigError(f"case={cfg.case!r} is invalid: allowed one of {CASES} (sweep.warm_start needs it)")
+        raise ConfigError(
+            f"case={cfg.case!r} is invalid: allowed one of {CASES} (sweep.warm_start needs it)"
+        )
     ws = str(ws)
     if ws == "published":
         return published_genome_path(cfg.case)
     run = Path(run_dir) if run_dir is not None else None
     if ws == "sweep":
         if run is None:
-            raise ConfigError("sweep.warm_start='sweep' needs the job's run dir (inside a hydra multirun)")
+            raise ConfigError(
+                "sweep.warm_start='sweep' needs the job's run dir (inside a hydra multirun)"
+            )
         root = run.parent
     else:
         root = Path(ws).expanduser()
         if root.is_file():
             return root.resolve()
         if not root.is_dir():
-            raise ConfigError(f"sweep.warm_start={ws!r}: no such file or directory "
-                              "(allowed null, 'published', 'sweep' or a path)")
+            raise ConfigError(
+                f"sweep.warm_start={ws!r}: no such file or directory "
+                "(allowed null, 'published', 'sweep' or a path)"
+            )
     return nearest(cfg, find_candidates(root, exclude=run)).path
 
 

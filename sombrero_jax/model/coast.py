@@ -7,13 +7,15 @@ import jax.numpy as jnp
 from .constants import GM_SUN
 
 
-def specific_energy(pos, vel):
+def specific_energy(pos: jnp.ndarray, vel: jnp.ndarray) -> jnp.ndarray:
     """Specific orbital energy (J/kg) of a heliocentric state in SI units."""
     r = jnp.sqrt(jnp.sum(pos**2))
     return 0.5 * jnp.sum(vel**2) - GM_SUN / r
 
 
-def hyperbolic_time_to_radius(pos, vel, r_target):
+def hyperbolic_time_to_radius(
+    pos: jnp.ndarray, vel: jnp.ndarray, r_target: float | jnp.ndarray
+) -> jnp.ndarray:
     """Time of flight (s) from the state (pos m, vel m/s) to radius r_target (m), outbound.
 
     Uses the hyperbolic Kepler equation M = e sinh F - F; an inbound state first

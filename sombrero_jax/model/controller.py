@@ -11,17 +11,16 @@ from jaxtyping import Array, Float
 
 from .genome import Layout, split_layers
 
-
 U_SATURATION = 0.8  # the throttle saturates at 1 where u_raw >= 0.8 (MODEL.md section 3)
 
 
-def output_law(o0, o1):
+def output_law(o0: Array, o1: Array) -> tuple[Array, Array]:
     """The network's output law (MODEL.md section 3): (e, demand) of the raw outputs.
 
     The thrust angle is theta = -pi e (rad, e = exp(-o0^2) in (0, 1], theta = 0 prograde);
     the throttle is min(demand, 1) with demand = (1 - exp(-5 o1^2)) / 0.8.
     """
-    return jnp.exp(-o0**2), (1.0 - jnp.exp(-5.0 * o1**2)) / U_SATURATION
+    return jnp.exp(-(o0**2)), (1.0 - jnp.exp(-5.0 * o1**2)) / U_SATURATION
 
 
 class Controller(eqx.Module):
@@ -45,7 +44,7 @@ class Controller(eqx.Module):
         self.weights, self.biases, self.layout = tuple(ws), tuple(bs), layout
 
     @classmethod
-    def from_genome(cls, layout: Layout, genome: Float[Array, " L"]) -> "Controller":
+    def from_genome(cls, layout: Layout, genome: Float[Array, " L"]) -> Controller:
         """Unflatten the network part of a genome (MODEL.md section 3 layout)."""
         obj = object.__new__(cls)
         bs, ws = zip(*split_layers(layout, genome))

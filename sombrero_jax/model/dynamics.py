@@ -6,17 +6,22 @@ unwrapped polar angle (rad), EP energy gain (v_E^2), integral of r dt (AU TU).
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
-from .controller import Controller, output_law
-from .genome import Layout
 from . import fastmath
 from .constants import AU, G0, MU_SCALED, TU, TWO_PI, V_EARTH
+from .controller import Controller, output_law
+from .genome import Layout
 from .launch import initial_state, launch_mass
 from .thermal import r_limit_AU
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from .params import ModelParams
 
 N_STATE = 9
 
@@ -29,7 +34,9 @@ class Craft(NamedTuple):
     P0: jnp.ndarray  # W, power at 1 AU
     acc0: jnp.ndarray  # scaled acceleration at full throttle, 1 AU, m = m0
     mdot0: jnp.ndarray  # scaled mass flow at full throttle, 1 AU
-    cap_rel: jnp.ndarray  # power cap / P0 (spacecraft.p_cap, and r(T_max)^-kappa with tilted arrays)
+    cap_rel: (
+        jnp.ndarray
+    )  # power cap / P0 (spacecraft.p_cap, and r(T_max)^-kappa with tilted arrays)
     p_min_rel: jnp.ndarray  # thrust off below this P / P0
     m_floor: jnp.ndarray  # scaled mass below which thrust is off
     kappa: jnp.ndarray
@@ -47,13 +54,15 @@ class Thrust(NamedTuple):
     power_W: jnp.ndarray  # available power P(r) (after the cap)
 
 
-def launch_genes(params, genome):
+def launch_genes(
+    params: ModelParams, genome: jnp.ndarray
+) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
     """C3, launch angle, mu_pp after applying the config's fixed initial conditions."""
     g = jnp.where(params.ic_fixed > 0.5, params.ic_value, genome[:3])
     return g[0], g[1], g[2]
 
 
-def make_craft(params, genome) -> tuple[Craft, jnp.ndarray]:
+def make_craft(params: ModelParams, genome: jnp.ndarray) -> tuple[Craft, jnp.ndarray]:
     """Derive the craft numbers and the scaled initial state y0 (9,)."""
     c3, angle, mu_pp = launch_genes(params, genome)
     m0 = launch_mass(c3, params.m0_max, params.gamma)
@@ -64,20 +73,30 @@ def make_craft(params, genome) -> tuple[Craft, jnp.ndarray]:
     # NaN thrust, which made the solver reject every step up to max_steps)
     powered = P0 > 0.0
     capped = jnp.isfinite(params.p_cap)
-    # tilted arrays hold the power at P(r(T_max)) inside r(T_max): a cap relative to P0 (inf otherwise;
-    # without a limit r(T_max) is NaN and never selected, so cap_rel is then bitwise the p_cap one)
+    # tilted arrays hold the power at P(r(T_max)) inside r(T_max): a cap relative to P0 (inf
+    # otherwise; without a limit r(T_max) is NaN and never selected,
+    # so cap_rel is then bitwise the p_cap one)
     tilt_rel = jnp.where(params.limit_tilt > 0.5, r_limit_AU(params) ** (-params.kappa), jnp.inf)
     craft = Craft(
-        m0=m0, mu_eps=mu_eps, P0=P0,
+        m0=m0,
+        mu_eps=mu_eps,
+        P0=P0,
         acc0=F0 / m0 * TU / V_EARTH,
         mdot0=F0 / (G0 * params.isp) * TU / m0,
         # "no cap" is p_cap = inf; dividing inf by P0 would make d(cap_rel)/d(mu_pp) NaN
         cap_rel=jnp.minimum(
-            jnp.where(powered & capped, jnp.where(capped, params.p_cap, 1.0) / jnp.where(powered, P0, 1.0), jnp.inf),
-            tilt_rel),
+            jnp.where(
+                powered & capped,
+                jnp.where(capped, params.p_cap, 1.0) / jnp.where(powered, P0, 1.0),
+                jnp.inf,
+            ),
+            tilt_rel,
+        ),
         p_min_rel=params.cut_p_frac * params.r_SOM ** (-params.kappa),
         m_floor=jnp.where(
-            powered, params.mu_s + mu_eps + jnp.maximum(params.cut_m_kg / m0, params.cut_m_frac), jnp.inf
+            powered,
+            params.mu_s + mu_eps + jnp.maximum(params.cut_m_kg / m0, params.cut_m_frac),
+            jnp.inf,
         ),
         kappa=params.kappa,
         r_cut=params.cut_r_AU,
@@ -87,7 +106,7 @@ def make_craft(params, genome) -> tuple[Craft, jnp.ndarray]:
     return craft, y0
 
 
-def thrust(y, craft: Craft, ctrl: Controller) -> Thrust:
+def thrust(y: jnp.ndarray, craft: Craft, ctrl: Controller) -> Thrust:
     """Controller inputs, steering and thrust magnitude at the scaled state y."""
     x, yy, vx, vy, m, _, ang = y[0], y[1], y[2], y[3], y[4], y[5], y[6]
     r = jnp.sqrt(x * x + yy * yy)
@@ -100,10 +119,12 @@ def thrust(y, craft: Craft, ctrl: Controller) -> Thrust:
     on = (r <= craft.r_cut) & (m >= craft.m_floor) & (p_rel >= craft.p_min_rel)
     throttle = jnp.where(on, u, 0.0)
     f = throttle * p_rel
-    return Thrust(inputs, theta, throttle, f, f * craft.acc0 * craft.m0 * V_EARTH / TU, p_rel * craft.P0)
+    return Thrust(
+        inputs, theta, throttle, f, f * craft.acc0 * craft.m0 * V_EARTH / TU, p_rel * craft.P0
+    )
 
 
-def rhs(t, y, args):
+def rhs(t: float | jnp.ndarray, y: jnp.ndarray, args: tuple[Craft, Controller]) -> jnp.ndarray:
     """dy/dt of the scaled state; args = (craft, controller)."""
     craft, ctrl = args
     x, yy, vx, vy, m = y[0], y[1], y[2], y[3], y[4]
@@ -117,20 +138,22 @@ def rhs(t, y, args):
     # the velocity direction turned by theta (counter-clockwise), times |v|
     ux, uy = c * vx - s * vy, c * vy + s * vx
     g = -MU_SCALED / (r2 * r)
-    return jnp.stack([
-        vx,
-        vy,
-        g * x + a * ux / v,
-        g * yy + a * uy / v,
-        -f * craft.mdot0,
-        a,
-        (x * vy - yy * vx) / r2,
-        a * v * c,
-        r,
-    ])
+    return jnp.stack(
+        [
+            vx,
+            vy,
+            g * x + a * ux / v,
+            g * yy + a * uy / v,
+            -f * craft.mdot0,
+            a,
+            (x * vy - yy * vx) / r2,
+            a * v * c,
+            r,
+        ]
+    )
 
 
-def to_si(y):
+def to_si(y: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Position (m), velocity (m/s) of a scaled state."""
     return y[..., 0:2] * AU, y[..., 2:4] * V_EARTH
 
@@ -148,13 +171,14 @@ def to_si(y):
 
 
 class LaneNet(NamedTuple):
-    """Controller weights with trailing lane axes: weights[i] (n_out, n_in, *B), biases[i] (n_out, *B)."""
+    """Controller weights with trailing lane axes: weights[i] (n_out, n_in, *B), biases[i]
+    (n_out, *B)."""
 
     weights: tuple
     biases: tuple
 
 
-def lane_net(layout: Layout, genomes_t) -> LaneNet:
+def lane_net(layout: Layout, genomes_t: jnp.ndarray) -> LaneNet:
     """LaneNet of genomes stored gene-major, (L, *B) (a single genome (L,) gives B = ())."""
     ws, bs = [], []
     for (n_in, n_out), off in zip(layout.layer_sizes, layout.layer_offsets):
@@ -218,17 +242,25 @@ def _steer_lanes(y, craft: Craft, net: LaneNet):
     p_rel = _power_rel(r, craft)
     on = (r <= craft.r_cut) & (m >= craft.m_floor) & (p_rel >= craft.p_min_rel)
     throttle = jnp.where(on, u, 0.0)
-    return dict(r=r, r2=r2, v=v, inputs=inputs, e=e, throttle=throttle, p_rel=p_rel, f=throttle * p_rel)
+    return dict(
+        r=r, r2=r2, v=v, inputs=inputs, e=e, throttle=throttle, p_rel=p_rel, f=throttle * p_rel
+    )
 
 
-def thrust_lanes(y, craft: Craft, net: LaneNet) -> Thrust:
+def thrust_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet) -> Thrust:
     """`thrust` at lane states y (9 x B); Thrust fields have shape B (inputs (4, *B))."""
     s = _steer_lanes(y, craft, net)
-    return Thrust(jnp.stack(s["inputs"]), -jnp.pi * s["e"], s["throttle"], s["f"],
-                  s["f"] * craft.acc0 * craft.m0 * V_EARTH / TU, s["p_rel"] * craft.P0)
+    return Thrust(
+        jnp.stack(s["inputs"]),
+        -jnp.pi * s["e"],
+        s["throttle"],
+        s["f"],
+        s["f"] * craft.acc0 * craft.m0 * V_EARTH / TU,
+        s["p_rel"] * craft.P0,
+    )
 
 
-def rhs_lanes(y, craft: Craft, net: LaneNet) -> tuple:
+def rhs_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet) -> tuple:
     """dy/dt of the lane states y (9 x B) as a tuple of 9 arrays of shape B."""
     x, yy, vx, vy, m = y[0], y[1], y[2], y[3], y[4]
     s = _steer_lanes(y, craft, net)
@@ -253,7 +285,8 @@ def rhs_lanes(y, craft: Craft, net: LaneNet) -> tuple:
     )
 
 
-def rhs_fast(t, y, args):
-    """`rhs` through the fast kernels: a drop-in diffrax vector field; args = (craft, controller)."""
+def rhs_fast(t: float | jnp.ndarray, y: jnp.ndarray, args: tuple[Craft, Controller]) -> jnp.ndarray:
+    """`rhs` through the fast kernels: a drop-in diffrax vector field; args =
+    (craft, controller)."""
     craft, ctrl = args
     return jnp.stack(rhs_lanes(y, craft, net_of_controller(ctrl)))

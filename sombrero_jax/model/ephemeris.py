@@ -28,11 +28,14 @@ from __future__ import annotations
 
 import math
 from datetime import datetime, timedelta
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax.numpy as jnp
 
 from . import constants
+
+if TYPE_CHECKING:
+    from jax.typing import ArrayLike
 
 AU_KM = 1.495978707e8  # km, IAU 2012 (used for the DE421 conversion only)
 AU_M = AU_KM * 1e3  # m
@@ -86,7 +89,7 @@ def make_ephemeris(sun: Chebyshev, emb: Chebyshev, jupiter: Chebyshev) -> Epheme
     return Ephemeris(sun, emb, jupiter, jd_min, jd_max)
 
 
-def position_velocity(segment: Chebyshev, jd_tdb) -> tuple[jnp.ndarray, jnp.ndarray]:
+def position_velocity(segment: Chebyshev, jd_tdb: ArrayLike) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Position (km) and velocity (km/day) of a segment at ``jd_tdb`` (any shape): (..., 3) each.
 
     Clenshaw's recurrence for the Chebyshev series and its derivative. Outside the segment the
@@ -112,7 +115,7 @@ def position_velocity(segment: Chebyshev, jd_tdb) -> tuple[jnp.ndarray, jnp.ndar
     return value, dvalue_ds * (2.0 / segment.interval_days)
 
 
-def equatorial_to_ecliptic(v) -> jnp.ndarray:
+def equatorial_to_ecliptic(v: ArrayLike) -> jnp.ndarray:
     """(..., 3) ICRF/J2000 equatorial vectors in the ecliptic of J2000 (IAU 1976 obliquity)."""
     v = jnp.asarray(v)
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
@@ -127,7 +130,9 @@ def _segment_of(eph: Ephemeris, body: str) -> Chebyshev:
     raise ValueError(f"body must be one of {BODIES}, got {body!r}")
 
 
-def heliocentric_ecliptic(eph: Ephemeris, body: str, jd_tdb) -> tuple[jnp.ndarray, jnp.ndarray]:
+def heliocentric_ecliptic(
+    eph: Ephemeris, body: str, jd_tdb: ArrayLike
+) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Heliocentric ecliptic-J2000 position (AU) and velocity (AU/day) of ``body`` at ``jd_tdb``.
 
     ``body`` is ``"emb"`` (Earth-Moon barycentre) or ``"jupiter"`` (Jupiter's system barycentre),
@@ -145,7 +150,7 @@ def heliocentric_ecliptic(eph: Ephemeris, body: str, jd_tdb) -> tuple[jnp.ndarra
     return jnp.where(inside, r, jnp.nan), jnp.where(inside, v, jnp.nan)
 
 
-def planar(eph: Ephemeris, body: str, jd_tdb) -> tuple[jnp.ndarray, jnp.ndarray]:
+def planar(eph: Ephemeris, body: str, jd_tdb: ArrayLike) -> tuple[jnp.ndarray, jnp.ndarray]:
     """(x, y) position (AU) and (vx, vy) velocity (AU/day) in the ecliptic plane: (..., 2) each.
 
     The z components (out of the ecliptic; Jupiter's reach 0.12 AU) are dropped, not projected
@@ -155,18 +160,22 @@ def planar(eph: Ephemeris, body: str, jd_tdb) -> tuple[jnp.ndarray, jnp.ndarray]
     return r[..., :2], v[..., :2]
 
 
-def au_per_day_to_m_per_s(v):
+def au_per_day_to_m_per_s(v: ArrayLike) -> jnp.ndarray:
     """AU/day (the ephemeris' AU, :data:`AU_M`) to m/s."""
     return jnp.asarray(v) * (AU_M / DAY_S)
 
 
-def velocity_m_per_s(eph: Ephemeris, body: str, jd_tdb) -> jnp.ndarray:
+def velocity_m_per_s(eph: Ephemeris, body: str, jd_tdb: ArrayLike) -> jnp.ndarray:
     """Heliocentric ecliptic-J2000 velocity of ``body`` in m/s: (..., 3)."""
     return au_per_day_to_m_per_s(heliocentric_ecliptic(eph, body, jd_tdb)[1])
 
 
-def to_model_units(pos_au, vel_au_per_day, model_au_m: float = constants.AU,
-                   speed_unit_m_s: float = constants.V_EARTH) -> tuple[jnp.ndarray, jnp.ndarray]:
+def to_model_units(
+    pos_au: ArrayLike,
+    vel_au_per_day: ArrayLike,
+    model_au_m: float = constants.AU,
+    speed_unit_m_s: float = constants.V_EARTH,
+) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Ephemeris AU and AU/day to the model's scaled units: the project's AU, and v_E for speeds.
 
     ``model_au_m`` is the project's AU (default :data:`sombrero_jax.model.constants.AU`, 1.496e11 m,

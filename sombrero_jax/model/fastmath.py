@@ -50,7 +50,7 @@ def _horner(coeffs, x):
     return acc
 
 
-def atan2(y, x):
+def atan2(y: jnp.ndarray, x: jnp.ndarray) -> jnp.ndarray:
     """atan2(y, x) in (-pi, pi] for float64 arrays (atan2(0, 0) = 0)."""
     ax, ay = jnp.abs(x), jnp.abs(y)
     hi, lo = jnp.maximum(ax, ay), jnp.minimum(ax, ay)
@@ -63,7 +63,7 @@ def atan2(y, x):
     return jnp.where(y < 0.0, -a, a)
 
 
-def sincos(a):
+def sincos(a: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
     """(sin a, cos a) for float64 arrays with |a| <= pi."""
     b = jnp.abs(a)
     flip = b > _PI_2

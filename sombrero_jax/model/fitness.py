@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import jax.numpy as jnp
+
+if TYPE_CHECKING:
+    from .dynamics import Craft
+    from .metrics import Metrics
+    from .params import ModelParams
 
 # Tests at 5.2 AU use a relative tolerance: the event state sits on 5.2 AU only
 # to root-finding precision.
@@ -10,7 +17,7 @@ REL_TOL_5P2 = 1e-9
 FEASIBLE_J = 4.0  # J >= 4: all four trajectory stages passed (reaches r_target within t_target)
 
 
-def som_candidate(m, params, craft):
+def som_candidate(m: Metrics, params: ModelParams, craft: Craft) -> jnp.ndarray:
     """The filter (a)-(e): a single aphelion >= 2 AU before one solar pass, ending beyond 1 AU."""
     return (
         (m.r_mean_AU > 1.2)
@@ -21,7 +28,9 @@ def som_candidate(m, params, craft):
     )
 
 
-def staged_fitness(m, params, craft):
+def staged_fitness(
+    m: Metrics, params: ModelParams, craft: Craft
+) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
     """Return (J, stages (5,), som_candidate) for one individual's metrics.
 
     Failed individuals (solver failure, sun dive, a perihelion inside the hard array temperature
@@ -38,7 +47,7 @@ def staged_fitness(m, params, craft):
     pass2 = r_max >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2)
 
     speed = jnp.where(params.flyby > 0.5, m.speed_after_flyby_ms, m.speed_end_thrust_ms)
-    j3 = jnp.minimum(speed**2 / m.v_esc_final_ms ** 2, 1.0)
+    j3 = jnp.minimum(speed**2 / m.v_esc_final_ms**2, 1.0)
     pass3 = m.hyperbolic
 
     t200, t_target = m.t_200AU_yr, params.t_target_yr
@@ -50,13 +59,15 @@ def staged_fitness(m, params, craft):
     g2 = g1 & pass1
     g3 = g2 & pass2
     g4 = g3 & pass3
-    stages = jnp.stack([
-        jnp.where(g1, j1, 0.0),
-        jnp.where(g2, j2, 0.0),
-        jnp.where(g3, j3, 0.0),
-        jnp.where(g4, j4, 0.0),
-        jnp.where(g4, j5, 0.0),
-    ])
+    stages = jnp.stack(
+        [
+            jnp.where(g1, j1, 0.0),
+            jnp.where(g2, j2, 0.0),
+            jnp.where(g3, j3, 0.0),
+            jnp.where(g4, j4, 0.0),
+            jnp.where(g4, j5, 0.0),
+        ]
+    )
     ok = m.solver_ok & ~m.sun_dive & ~m.below_thermal_limit & jnp.all(jnp.isfinite(stages))
     stages = jnp.where(ok, stages, 0.0)
     J = jnp.sum(stages)

@@ -7,7 +7,9 @@ import jax.numpy as jnp
 from .constants import GM_JUPITER, V_JUPITER
 
 
-def jupiter_flyby(pos, vel, r_periapsis):
+def jupiter_flyby(
+    pos: jnp.ndarray, vel: jnp.ndarray, r_periapsis: float | jnp.ndarray
+) -> jnp.ndarray:
     """Velocity (m/s) after an unpowered flyby with favourable phasing.
 
     pos, vel: heliocentric position (m) and velocity (m/s), shape (2,);

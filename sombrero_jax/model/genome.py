@@ -11,8 +11,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+    import jax
 
 N_INITIAL = 3  # C3 (km^2/s^2), launch angle (rad), mu_pp
 LAUNCH_GENES = ("C3", "launch angle", "mu_pp")  # names of genes 0-2
@@ -92,8 +98,11 @@ class Layout:
         return out
 
 
-def split_layers(layout: Layout, genome):
-    """Yield (bias (n_out,), weight (n_out, n_in)) of each layer from a flat genome (numpy or jax)."""
+def split_layers(
+    layout: Layout, genome: np.ndarray | jax.Array
+) -> Iterator[tuple[np.ndarray | jax.Array, np.ndarray | jax.Array]]:
+    """Yield (bias (n_out,), weight (n_out, n_in)) of each layer from a flat genome
+    (numpy or jax)."""
     for (n_in, n_out), off in zip(layout.layer_sizes, layout.layer_offsets):
         b = genome[..., off : off + n_out]
         w = genome[..., off + n_out : off + n_out + n_out * n_in]

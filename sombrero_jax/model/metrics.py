@@ -6,18 +6,30 @@ solver paths (diffrax and the lane pool) produce it, so one piece of code comput
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from .coast import hyperbolic_time_to_radius, specific_energy
 from .constants import AU, AU_PER_YR, G0, GM_SUN, R_JUPITER, TU, V_EARTH, YEAR
-from .dynamics import Craft, LaneNet, launch_genes, net_of_controller, rhs, thrust, thrust_lanes, to_si
+from .dynamics import (
+    Craft,
+    LaneNet,
+    launch_genes,
+    net_of_controller,
+    rhs,
+    thrust,
+    thrust_lanes,
+    to_si,
+)
 from .fitness import REL_TOL_5P2, staged_fitness
 from .flyby import jupiter_flyby
 from .params import ModelParams
 from .thermal import array_T_K, celsius, r_limit_AU
+
+if TYPE_CHECKING:
+    from .controller import Controller
 
 
 class Outcome(NamedTuple):
@@ -126,8 +138,11 @@ class Metrics(NamedTuple):
     c3_km2_s2: jnp.ndarray
     launch_angle_rad: jnp.ndarray
     mu_pp: jnp.ndarray  # payload + propellant fraction of m0
-    # the arrays' temperature limit (model/thermal.py; the temperature is held at T_max where they tilt)
-    r_closest_AU: jnp.ndarray  # closest approach to the Sun in the thrust phase (grid and perihelion)
+    # the arrays' temperature limit (model/thermal.py; the temperature is held at T_max where they
+    # tilt)
+    r_closest_AU: (
+        jnp.ndarray
+    )  # closest approach to the Sun in the thrust phase (grid and perihelion)
     r_T_max_AU: jnp.ndarray  # r(T_max), where the arrays reach T_max (NaN: no limit)
     T_array_rmin_C: jnp.ndarray  # degC, array temperature at the perihelion r_min
     T_array_max_C: jnp.ndarray  # degC, highest array temperature of the thrust phase (at r_closest)
@@ -182,8 +197,17 @@ def _perihelion(ts, ys, craft: Craft, ctrl, valid, r, rdot) -> _Perihelion:
     return _Perihelion(r_min, r_aphelion, r_max_after, n_max, has_bracket, t_p, y_p)
 
 
-def compute_metrics(params: ModelParams, genome, craft: Craft, ctrl, ts, ys, out: Outcome, *,
-                    fast: bool = False) -> Metrics:
+def compute_metrics(
+    params: ModelParams,
+    genome: jnp.ndarray,
+    craft: Craft,
+    ctrl: Controller,
+    ts: jnp.ndarray,
+    ys: jnp.ndarray,
+    out: Outcome,
+    *,
+    fast: bool = False,
+) -> Metrics:
     """All reported quantities of one individual (SI / AU / yr), plus the fitness.
 
     ts, ys: the save grid up to the end of the thrust phase, then the final state,
@@ -235,7 +259,8 @@ def compute_metrics(params: ModelParams, genome, craft: Craft, ctrl, ts, ys, out
     e_spiral = 0.5 * v_spiral**2 + GM_SUN / (2.0 * AU)
     c3, angle, mu_pp = launch_genes(params, genome)
 
-    # the arrays' temperature: hottest at the closest approach (the save grid or the refined perihelion)
+    # the arrays' temperature: hottest at the closest approach
+    # (the save grid or the refined perihelion)
     r_grid_min = jnp.min(jnp.where(valid, r, jnp.inf))
     r_closest = jnp.where(jnp.isfinite(peri.r_min), jnp.minimum(r_grid_min, peri.r_min), r_grid_min)
     r_T = r_limit_AU(params)

@@ -45,11 +45,16 @@ class ModelParams(NamedTuple):
     atol: jnp.ndarray
 
 
-def r_min_band(r_SOM: float, *, tol_AU: float | None = None, lo_AU: float | None = None,
-               hi_AU: float | None = None) -> tuple[float, float]:
-    """The stage-1 window (AU) of r_min: ``lo_AU`` / ``hi_AU`` where given, else r_SOM -/+ ``tol_AU``,
-    else the published 0.25 / 0.70 widened around r_SOM (so that a perihelion sweep, e.g. r_SOM = 0.25
-    or 0.7, keeps a window around it)."""
+def r_min_band(
+    r_SOM: float,
+    *,
+    tol_AU: float | None = None,
+    lo_AU: float | None = None,
+    hi_AU: float | None = None,
+) -> tuple[float, float]:
+    """The stage-1 window (AU) of r_min: ``lo_AU`` / ``hi_AU`` where given, else r_SOM -/+
+    ``tol_AU``, else the published 0.25 / 0.70 widened around r_SOM (so that a perihelion sweep,
+    e.g. r_SOM = 0.25 or 0.7, keeps a window around it)."""
     if tol_AU is not None:
         lo_default, hi_default = r_SOM - tol_AU, r_SOM + tol_AU
     else:

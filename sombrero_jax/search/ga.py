@@ -42,9 +42,10 @@ exactly what an uninterrupted run draws.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property, partial
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -57,9 +58,14 @@ from ..model.genome import N_INITIAL, Layout
 IC_INIT_LO = (10.0, -math.radians(10.0), 0.5)
 IC_INIT_HI = (40.0, 0.0, 0.6)
 IC_SIGMA_SCALE = 0.1  # the launch genes mutate with sigma_m / 10
-IC_FLOOR = (10.0, math.radians(10.0), 0.0)  # below this |gene| the mutation step is floor * N(0, sigma)
+IC_FLOOR = (
+    10.0,
+    math.radians(10.0),
+    0.0,
+)  # below this |gene| the mutation step is floor * N(0, sigma)
 MU_PP_MARGIN = 1e-6  # keeps mu_pp strictly inside (0, 1 - mu_s)
-# continuation: at release w a fixed launch gene may lie in [value + w * lo, value + w * hi] (w^2 for C3)
+# continuation: at release w a fixed launch gene may lie in [value + w * lo, value + w * hi]
+# (w^2 for C3)
 IC_RELEASE_LO = (0.0, -math.radians(10.0), -0.05)
 IC_RELEASE_HI = (40.0, math.radians(10.0), 0.05)
 
@@ -114,8 +120,13 @@ class GenomeSpec:
         lim = 1.0 / np.sqrt(np.maximum(self.layout.fan_in, 1))
         lo, hi = -lim, lim.copy()
         lo[:N_INITIAL], hi[:N_INITIAL] = IC_INIT_LO, IC_INIT_HI
-        if hi[2] >= self.mu_pp_max:  # 1 - mu_s <= 0.6: the same band relative to the bound as at mu_s = 0.3
-            lo[2], hi[2] = IC_INIT_LO[2] / 0.7 * self.mu_pp_max, IC_INIT_HI[2] / 0.7 * self.mu_pp_max
+        if (
+            hi[2] >= self.mu_pp_max
+        ):  # 1 - mu_s <= 0.6: the same band relative to the bound as at mu_s = 0.3
+            lo[2], hi[2] = (
+                IC_INIT_LO[2] / 0.7 * self.mu_pp_max,
+                IC_INIT_HI[2] / 0.7 * self.mu_pp_max,
+            )
         return lo, hi
 
 
@@ -125,7 +136,9 @@ class Hyper(NamedTuple):
     p_m: Float[Array, ""]  # per-gene mutation probability
     sigma_m: Float[Array, ""]  # relative mutation size
     reinit_failed: Bool[Array, ""]  # a pair of two J = 0 individuals gets a fresh random one
-    release: Float[Array, ""] = 0.0  # continuation: how far fixed launch genes may leave their value, in [0, 1]
+    release: Float[Array, ""] = (
+        0.0  # continuation: how far fixed launch genes may leave their value, in [0, 1]
+    )
 
 
 class Schedule(NamedTuple):
@@ -147,24 +160,27 @@ class Schedule(NamedTuple):
     release_steps: Int[Array, ""] = 1
 
 
-def release_at(schedule: Schedule, generation) -> Float[Array, ""]:
-    """Continuation band w of generation ``generation`` (0 = the initial population): 1 - k / steps in
-    step k, 0 from ``release_until`` on."""
+def release_at(schedule: Schedule, generation: int | Int[Array, ""]) -> Float[Array, ""]:
+    """Continuation band w of generation ``generation`` (0 = the initial population): 1 - k / steps
+    in step k, 0 from ``release_until`` on."""
     until = jnp.maximum(schedule.release_until, 1)
     k = jnp.floor(generation * schedule.release_steps / until)
     w = 1.0 - k / schedule.release_steps
     return jnp.where(generation < schedule.release_until, w, 0.0).astype(jnp.float64)
 
 
-def narrows_at(schedule: Schedule, generation) -> Bool[Array, ""]:
-    """Whether generation ``generation`` starts a continuation step (its band is narrower than the last)."""
+def narrows_at(schedule: Schedule, generation: int | Int[Array, ""]) -> Bool[Array, ""]:
+    """Whether generation ``generation`` starts a continuation step
+    (its band is narrower than the last)."""
     return release_at(schedule, generation) < release_at(schedule, generation - 1)
 
 
-def hyper_at(schedule: Schedule, generation) -> Hyper:
+def hyper_at(schedule: Schedule, generation: int | Int[Array, ""]) -> Hyper:
     """Operator settings that produce generation ``generation`` (1 = the first offspring)."""
     exploring = generation <= schedule.switch
-    h = jax.tree_util.tree_map(lambda a, b: jnp.where(exploring, a, b), schedule.explore, schedule.exploit)
+    h = jax.tree_util.tree_map(
+        lambda a, b: jnp.where(exploring, a, b), schedule.explore, schedule.exploit
+    )
     return h._replace(release=release_at(schedule, generation))
 
 
@@ -182,8 +198,11 @@ class GAState(NamedTuple):
 # --- genes -------------------------------------------------------------------
 
 
-def release_band(spec: GenomeSpec, release) -> tuple[Float[Array, " 3"], Float[Array, " 3"]]:
-    """(lo, hi) of the launch genes allowed at continuation band ``release`` = w (for the fixed ones).
+def release_band(
+    spec: GenomeSpec, release: float | Float[Array, ""]
+) -> tuple[Float[Array, " 3"], Float[Array, " 3"]]:
+    """(lo, hi) of the launch genes allowed at continuation band ``release`` = w (for the fixed
+    ones).
 
     C3 scales with w^2, so that the launch v_inf = sqrt(C3) narrows linearly in w.
     """
@@ -193,10 +212,12 @@ def release_band(spec: GenomeSpec, release) -> tuple[Float[Array, " 3"], Float[A
     return value + scale * jnp.asarray(IC_RELEASE_LO), value + scale * jnp.asarray(IC_RELEASE_HI)
 
 
-def constrain(spec: GenomeSpec, genomes: Float[Array, "... L"], release=0.0) -> Float[Array, "... L"]:
-    """Bounds of free initial conditions (C3 >= 0, angle wrapped to [-pi, pi), mu_pp in (0, 1 - mu_s));
-    fixed ones set to their configured value, or, during a continuation (release w > 0), clipped
-    to [value + w * IC_RELEASE_LO, value + w * IC_RELEASE_HI]."""
+def constrain(
+    spec: GenomeSpec, genomes: Float[Array, "... L"], release: float | Float[Array, ""] = 0.0
+) -> Float[Array, "... L"]:
+    """Bounds of free initial conditions (C3 >= 0, angle wrapped to [-pi, pi), mu_pp in (0, 1 -
+    mu_s)); fixed ones set to their configured value, or, during a continuation (release w > 0),
+    clipped to [value + w * IC_RELEASE_LO, value + w * IC_RELEASE_HI]."""
     c3 = jnp.maximum(genomes[..., 0], 0.0)
     a = genomes[..., 1]
     angle = jnp.where((a >= -jnp.pi) & (a < jnp.pi), a, jnp.mod(a + jnp.pi, 2.0 * jnp.pi) - jnp.pi)
@@ -204,12 +225,16 @@ def constrain(spec: GenomeSpec, genomes: Float[Array, "... L"], release=0.0) -> 
     ic = jnp.stack([c3, angle, mu_pp], axis=-1)
     value = jnp.asarray(spec.fixed_value)
     banded = jnp.clip(ic, *release_band(spec, release))
-    banded = banded.at[..., 2].set(jnp.clip(banded[..., 2], MU_PP_MARGIN, spec.mu_pp_max - MU_PP_MARGIN))
+    banded = banded.at[..., 2].set(
+        jnp.clip(banded[..., 2], MU_PP_MARGIN, spec.mu_pp_max - MU_PP_MARGIN)
+    )
     ic = jnp.where(jnp.asarray(spec.fixed), jnp.where(release > 0.0, banded, value), ic)
     return jnp.concatenate([ic, genomes[..., N_INITIAL:]], axis=-1)
 
 
-def random_genomes(key: jax.Array, spec: GenomeSpec, n: int, release=0.0) -> Float[Array, "n L"]:
+def random_genomes(
+    key: jax.Array, spec: GenomeSpec, n: int, release: float | Float[Array, ""] = 0.0
+) -> Float[Array, "n L"]:
     """Fresh individuals (MODEL.md section 7): network genes ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)),
     C3 ~ U(10, 40) km^2/s^2, launch angle ~ U(-10 deg, 0), mu_pp ~ U(0.5, 0.6); fixed launch genes
     take their value, or during a continuation are uniform over the band (release_band)."""
@@ -222,19 +247,31 @@ def random_genomes(key: jax.Array, spec: GenomeSpec, n: int, release=0.0) -> Flo
     return constrain(spec, lo + (hi - lo) * u, release)
 
 
-def mutate(key: jax.Array, spec: GenomeSpec, genomes: Float[Array, "n L"], p_m, sigma_m, release=0.0
-           ) -> Float[Array, "n L"]:
+def mutate(
+    key: jax.Array,
+    spec: GenomeSpec,
+    genomes: Float[Array, "n L"],
+    p_m: float | Float[Array, ""],
+    sigma_m: float | Float[Array, ""],
+    release: float | Float[Array, ""] = 0.0,
+) -> Float[Array, "n L"]:
     """Each gene with probability p_m: g *= 1 + N(0, sigma) (sigma_m / 10 for the launch genes);
     launch genes below their floor move by floor * N(0, sigma) instead."""
     k_hit, k_z = jax.random.split(key)
     hit = jax.random.uniform(k_hit, genomes.shape, dtype=jnp.float64) < p_m
-    step = sigma_m * jnp.asarray(spec.sigma_scale) * jax.random.normal(k_z, genomes.shape, dtype=jnp.float64)
+    step = (
+        sigma_m
+        * jnp.asarray(spec.sigma_scale)
+        * jax.random.normal(k_z, genomes.shape, dtype=jnp.float64)
+    )
     floor = jnp.asarray(spec.floor)
     moved = jnp.where(jnp.abs(genomes) >= floor, genomes * (1.0 + step), genomes + floor * step)
     return constrain(spec, jnp.where(hit, moved, genomes), release)
 
 
-def crossover_weights(key: jax.Array, spec: GenomeSpec) -> tuple[Int[Array, ""], Float[Array, " G"]]:
+def crossover_weights(
+    key: jax.Array, spec: GenomeSpec
+) -> tuple[Int[Array, ""], Float[Array, " G"]]:
     """Draw one crossover: (kind, per-node share of the winner in [0, 1]).
 
     one-point: nodes before a cut (1..G-1) from the winner; uniform: each node from
@@ -248,17 +285,20 @@ def crossover_weights(key: jax.Array, spec: GenomeSpec) -> tuple[Int[Array, ""],
     cut = jax.random.randint(k_cut, (), 1, G)
     lo = jax.random.randint(k_lo, (), 0, G)
     hi = jax.random.randint(k_hi, (), lo + 1, G + 1)
-    shares = jnp.stack([
-        (node < cut).astype(jnp.float64),
-        jax.random.bernoulli(k_uni, 0.5, (G,)).astype(jnp.float64),
-        ((node < lo) | (node >= hi)).astype(jnp.float64),
-        jax.random.uniform(k_a, (G,), dtype=jnp.float64),
-    ])
+    shares = jnp.stack(
+        [
+            (node < cut).astype(jnp.float64),
+            jax.random.bernoulli(k_uni, 0.5, (G,)).astype(jnp.float64),
+            ((node < lo) | (node >= hi)).astype(jnp.float64),
+            jax.random.uniform(k_a, (G,), dtype=jnp.float64),
+        ]
+    )
     return kind, shares[kind]
 
 
-def crossover(key: jax.Array, spec: GenomeSpec, winner: Float[Array, " L"], loser: Float[Array, " L"]
-              ) -> Float[Array, " L"]:
+def crossover(
+    key: jax.Array, spec: GenomeSpec, winner: Float[Array, " L"], loser: Float[Array, " L"]
+) -> Float[Array, " L"]:
     """A child of one pair; discrete crossovers copy whole nodes bit for bit."""
     kind, share = crossover_weights(key, spec)
     a = share[jnp.asarray(spec.gene_group)]
@@ -275,8 +315,15 @@ def _stream(key, stream: int, generation=None):
 
 
 @partial(jax.jit, static_argnames=("spec", "n"))
-def init(key: UInt32[Array, " 2"], spec: GenomeSpec, n: int, warm: Float[Array, " L"] | None = None,
-         copy_fraction: float = 0.5, jitter_sigma: float = 0.05, release=0.0) -> GAState:
+def init(
+    key: UInt32[Array, " 2"],
+    spec: GenomeSpec,
+    n: int,
+    warm: Float[Array, " L"] | None = None,
+    copy_fraction: float = 0.5,
+    jitter_sigma: float = 0.05,
+    release: float | Float[Array, ""] = 0.0,
+) -> GAState:
     """Generation 0, not yet evaluated. Cold start: n random individuals. Warm start from ``warm``:
     one exact copy, jittered copies (all genes mutated with sigma = jitter_sigma) up to
     ``copy_fraction`` of the population, the rest random. ``release``: the continuation band of
@@ -319,7 +366,9 @@ def ask(state: GAState, spec: GenomeSpec, hyper: Hyper) -> tuple[Float[Array, "M
     win, lose = jnp.where(a_wins, a, b), jnp.where(a_wins, b, a)
     parents_w, parents_l = pop[win], pop[lose]
     m = n // 2
-    children = jax.vmap(crossover, in_axes=(0, None, 0, 0))(jax.random.split(k_xo, m), spec, parents_w, parents_l)
+    children = jax.vmap(crossover, in_axes=(0, None, 0, 0))(
+        jax.random.split(k_xo, m), spec, parents_w, parents_l
+    )
     children = mutate(k_mut, spec, children, hyper.p_m, hyper.sigma_m, hyper.release)
     dead = hyper.reinit_failed & (fit[win] <= 0.0)
     offspring = jnp.where(dead[:, None], random_genomes(k_new, spec, m, hyper.release), children)
@@ -332,7 +381,7 @@ def ask(state: GAState, spec: GenomeSpec, hyper: Hyper) -> tuple[Float[Array, "M
 
 
 @partial(jax.jit, static_argnames=("spec",))
-def rebase(state: GAState, spec: GenomeSpec, release) -> GAState:
+def rebase(state: GAState, spec: GenomeSpec, release: float | Float[Array, ""]) -> GAState:
     """A continuation step: clip the population's fixed launch genes to the narrower band
     ``release`` and forget every fitness and the best so far (they belong to the wider band);
     the caller evaluates the whole population next (``tell`` with all N rows)."""
@@ -373,8 +422,9 @@ def step(state: GAState, spec: GenomeSpec, hyper: Hyper, fitness_fn: Callable) -
 
 
 @partial(jax.jit, static_argnames=("spec", "fitness_fn", "n_generations"))
-def run(state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callable, n_generations: int
-        ) -> tuple[GAState, Float[Array, " n_generations"]]:
+def run(
+    state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callable, n_generations: int
+) -> tuple[GAState, Float[Array, " n_generations"]]:
     """``n_generations`` generations in one ``lax.scan``; returns (state, best J after each).
 
     With a continuation in ``schedule``, a generation whose band is narrower than the last one
@@ -387,7 +437,9 @@ def run(state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callab
 
     def body(s, _):
         g = s.generation + 1
-        s = jax.lax.cond(narrows_at(schedule, g), rebased, lambda s, w: s, s, release_at(schedule, g))
+        s = jax.lax.cond(
+            narrows_at(schedule, g), rebased, lambda s, w: s, s, release_at(schedule, g)
+        )
         s = step(s, spec, hyper_at(schedule, g), fitness_fn)
         return s, s.best_fitness
 
@@ -395,7 +447,23 @@ def run(state: GAState, spec: GenomeSpec, schedule: Schedule, fitness_fn: Callab
 
 
 __all__ = [
-    "GAState", "GenomeSpec", "Hyper", "Schedule", "ask", "constrain", "crossover", "crossover_weights",
-    "hyper_at", "init", "mutate", "narrows_at", "random_genomes", "rebase", "release_at", "release_band", "run",
-    "step", "tell",
+    "GAState",
+    "GenomeSpec",
+    "Hyper",
+    "Schedule",
+    "ask",
+    "constrain",
+    "crossover",
+    "crossover_weights",
+    "hyper_at",
+    "init",
+    "mutate",
+    "narrows_at",
+    "random_genomes",
+    "rebase",
+    "release_at",
+    "release_band",
+    "run",
+    "step",
+    "tell",
 ]

@@ -9,8 +9,11 @@ from ..model.metrics import Metrics
 RANKINGS = ("published", "shaped")  # evolution.ranking
 
 
-def ranking_fitness(res: Metrics, *, t_target_yr: float, kind: str = "shaped", time_bonus_kg_per_yr: float = 2.0):
-    """The value the GA ranks by, from evaluate_batch outputs (arrays of N): ``published`` is J itself.
+def ranking_fitness(
+    res: Metrics, *, t_target_yr: float, kind: str = "shaped", time_bonus_kg_per_yr: float = 2.0
+) -> jnp.ndarray:
+    """The value the GA ranks by, from evaluate_batch outputs (arrays of N): ``published`` is J
+    itself.
 
     ``shaped`` keeps J wherever a trajectory reaches 200 AU in time, except for a small bonus
     ``time_bonus_kg_per_yr`` (kg of payload per year of margin, J units / 1000) and replaces
@@ -33,6 +36,8 @@ def ranking_fitness(res: Metrics, *, t_target_yr: float, kind: str = "shaped", t
     t_safe = jnp.where(scored4, t200, 1.0)
     j4 = jnp.where(scored4, jnp.minimum(t_target_yr / t_safe, 1.0), 0.0)
     margin = jnp.clip(t_target_yr - t_safe, 0.0, t_target_yr)
-    bonus = jnp.where(scored4 & (t_safe <= t_target_yr), time_bonus_kg_per_yr * margin / 1000.0, 0.0)
+    bonus = jnp.where(
+        scored4 & (t_safe <= t_target_yr), time_bonus_kg_per_yr * margin / 1000.0, 0.0
+    )
     shaped = J - stages[:, 3] + j4 + bonus
     return jnp.where(J > 0.0, shaped, 0.0)

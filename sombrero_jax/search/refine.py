@@ -1,4 +1,5 @@
-"""Gradient refinement of genomes (issue 5): optax on a smooth, penalised payload, exact re-evaluation.
+"""Gradient refinement of genomes (issue 5): optax on a smooth, penalised payload, exact
+re-evaluation.
 
 The objective of one genome is its payload (t) minus quadratic penalties on
 the constraints of a feasible trajectory (t_200AU <= target, r_min in the
@@ -55,7 +56,12 @@ OPTIMIZERS = ("adam", "lbfgs")
 OBJECTIVES = ("payload", "fitness")
 MU_PP_MARGIN = 1e-3  # the refinement keeps mu_pp this far inside (0, 1 - mu_s)
 SEED_OFFSET = 7919  # the perturbed starts draw from default_rng(seed + SEED_OFFSET)
-HISTORY_KEYS = ("payload_kg", "t_200AU_yr", "r_min_AU", "fitness")  # exact-model metrics kept per iterate
+HISTORY_KEYS = (
+    "payload_kg",
+    "t_200AU_yr",
+    "r_min_AU",
+    "fitness",
+)  # exact-model metrics kept per iterate
 
 # constraint violations are normalised by these before squaring
 T_SCALE_YR = 1.0
@@ -67,7 +73,9 @@ ESC_SCALE = 0.01  # of (speed / local escape speed)^2
 class Smoothing:
     """How the refinement's right-hand side departs from the exact one (static: a jit key)."""
 
-    throttle_width: float = 0.0  # soft min(demand, 1) of this width (model.controller.output_law); 0 = exact
+    throttle_width: float = (
+        0.0  # soft min(demand, 1) of this width (model.controller.output_law); 0 = exact
+    )
     cutoff_width: float = 0.0  # relative width of the logistic cut-offs; 0 = exact switches
     drop_r_cut: bool = True  # r_max >= r_jupiter: the event ends the thrust phase first
 
@@ -98,7 +106,8 @@ def soft_min_one(a: jax.Array, width: float) -> jax.Array:
 
 
 class SmoothController(eqx.Module):
-    """The genome's controller with a soft throttle saturation, scaled by a cut-off gate in [0, 1]."""
+    """The genome's controller with a soft throttle saturation, scaled by a cut-off gate in [0,
+    1]."""
 
     base: Controller
     gate: jax.Array
@@ -148,14 +157,20 @@ def smooth_vector_field(sm: Smoothing) -> Callable:
 
 
 def penalised_objective(m: Metrics, params: ModelParams, spec: Spec) -> tuple[jax.Array, dict]:
-    """(score to maximise, in t; dict of the parts: payload_t, penalty, j1) from one genome's metrics."""
+    """(score to maximise, in t; dict of the parts: payload_t, penalty, j1) from one genome's
+    metrics."""
     payload_t = m.payload_kg / 1000.0
     relu = jax.nn.relu
-    safe = lambda x, v: jnp.where(jnp.isfinite(x), x, v)
+
+    def safe(x, v):
+        return jnp.where(jnp.isfinite(x), x, v)
 
     t200 = m.t_200AU_yr
     on_grid = jnp.isfinite(t200)
-    v_t = jnp.where(on_grid, relu(safe(t200, 0.0) - (params.t_target_yr - spec.t_margin_yr)), 0.0) / T_SCALE_YR
+    v_t = (
+        jnp.where(on_grid, relu(safe(t200, 0.0) - (params.t_target_yr - spec.t_margin_yr)), 0.0)
+        / T_SCALE_YR
+    )
 
     r_min = safe(m.r_min_AU, 0.0)
     mr = spec.r_min_margin_AU
@@ -217,12 +232,16 @@ class RefineProblem:
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"optimizer={self.optimizer!r}: expected one of {OPTIMIZERS}")
         if self.spec.objective not in OBJECTIVES:
-            raise ValueError(f"spec.objective={self.spec.objective!r}: expected one of {OBJECTIVES}")
+            raise ValueError(
+                f"spec.objective={self.spec.objective!r}: expected one of {OBJECTIVES}"
+            )
         for name in ("steps", "n_starts", "checkpoints"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name}={getattr(self, name)!r}: expected an integer >= 1")
         if not len(self.free) == len(self.lo) == len(self.hi):
-            raise ValueError(f"free, lo, hi have lengths {len(self.free)}, {len(self.lo)}, {len(self.hi)}")
+            raise ValueError(
+                f"free, lo, hi have lengths {len(self.free)}, {len(self.lo)}, {len(self.hi)}"
+            )
         if len(set(self.free)) != len(self.free) or any(not 0 <= i < L for i in self.free):
             raise ValueError(f"free={self.free!r}: expected distinct gene indices in [0, {L})")
         if any(not lo <= hi for lo, hi in zip(self.lo, self.hi)):
@@ -238,9 +257,14 @@ def free_gene_indices(layout: Layout, launch_free: tuple[bool, bool, bool]) -> t
 
 def gene_bounds(free: tuple[int, ...], mu_s: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(lo, hi) box of the genes `free`: LAUNCH_GENE_BOUNDS for C3 (km^2/s^2) and the angle (rad),
-    mu_pp in [MU_PP_MARGIN, 1 - mu_s - MU_PP_MARGIN] (mu_s: structure fraction); network genes unbounded."""
+    mu_pp in [MU_PP_MARGIN, 1 - mu_s - MU_PP_MARGIN] (mu_s: structure fraction); network genes
+    unbounded."""
     (c3_lo, c3_hi), (a_lo, a_hi), (m_lo, m_hi) = LAUNCH_GENE_BOUNDS
-    box = {0: (c3_lo, c3_hi), 1: (a_lo, a_hi), 2: (m_lo + MU_PP_MARGIN, m_hi - float(mu_s) - MU_PP_MARGIN)}
+    box = {
+        0: (c3_lo, c3_hi),
+        1: (a_lo, a_hi),
+        2: (m_lo + MU_PP_MARGIN, m_hi - float(mu_s) - MU_PP_MARGIN),
+    }
     lo = tuple(float(box[i][0]) if i in box else -np.inf for i in free)
     hi = tuple(float(box[i][1]) if i in box else np.inf for i in free)
     return lo, hi
@@ -254,7 +278,15 @@ def _optimizer(name: str, lr: float, steps: int) -> optax.GradientTransformation
 
 
 @lru_cache(maxsize=16)
-def _programs(static: Static, sm: Smoothing, spec: Spec, opt_name: str, lr: float, steps: int, checkpoints: int):
+def _programs(
+    static: Static,
+    sm: Smoothing,
+    spec: Spec,
+    opt_name: str,
+    lr: float,
+    steps: int,
+    checkpoints: int,
+):
     """(init, step, exact) jitted functions over a batch of starts; cached per static setting."""
     opt = _optimizer(opt_name, lr, steps)
     adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
@@ -277,13 +309,25 @@ def _programs(static: Static, sm: Smoothing, spec: Spec, opt_name: str, lr: floa
         (val, aux), grad = jax.value_and_grad(loss, has_aux=True)(z, base, idx, params)
         extra = {}
         if opt_name == "lbfgs":
-            extra = {"value": val, "grad": grad, "value_fn": lambda zz: loss(zz, base, idx, params)[0]}
+            extra = {
+                "value": val,
+                "grad": grad,
+                "value_fn": lambda zz: loss(zz, base, idx, params)[0],
+            }
         updates, opt_state = opt.update(grad, opt_state, z, **extra)
         z_new = jnp.clip(optax.apply_updates(z, updates), lo, hi)
         score, feasible, em = exact(z, base, idx, params)
-        rec = dict(objective=-val, payload_t_surrogate=aux[0]["payload_t"], penalty=aux[0]["penalty"],
-                   t_200AU_surrogate_yr=aux[1], r_min_surrogate_AU=aux[2], exact_score=score,
-                   feasible=feasible, grad_norm=jnp.sqrt(jnp.sum(grad**2)), **em)
+        rec = dict(
+            objective=-val,
+            payload_t_surrogate=aux[0]["payload_t"],
+            penalty=aux[0]["penalty"],
+            t_200AU_surrogate_yr=aux[1],
+            r_min_surrogate_AU=aux[2],
+            exact_score=score,
+            feasible=feasible,
+            grad_norm=jnp.sqrt(jnp.sum(grad**2)),
+            **em,
+        )
         # a NaN objective (a failed solve) leaves the start where it was
         z_new = jnp.where(jnp.isfinite(val), z_new, z)
         return z_new, opt_state, rec
@@ -304,12 +348,22 @@ def _starts(genomes: np.ndarray, problem: RefineProblem) -> np.ndarray:
     for k in range(z.shape[0]):
         out.append(z[k])
         for _ in range(problem.n_starts - 1):
-            out.append(np.clip(z[k] * (1.0 + problem.perturb_sigma * rng.standard_normal(z.shape[1])), lo, hi))
+            out.append(
+                np.clip(
+                    z[k] * (1.0 + problem.perturb_sigma * rng.standard_normal(z.shape[1])), lo, hi
+                )
+            )
     return np.stack(out)
 
 
-def refine_genomes(problem: RefineProblem, genomes, params_refine: ModelParams, params_final: ModelParams,
-                   *, progress: bool | None = None) -> tuple[np.ndarray, dict]:
+def refine_genomes(
+    problem: RefineProblem,
+    genomes: np.ndarray | jax.Array,
+    params_refine: ModelParams,
+    params_final: ModelParams,
+    *,
+    progress: bool | None = None,
+) -> tuple[np.ndarray, dict]:
     """Refine genomes (K, L) by gradient ascent; return (refined (K, L), history dict).
 
     Each genome runs ``problem.n_starts`` vmapped starts (itself + perturbed copies) for
@@ -336,8 +390,15 @@ def refine_genomes(problem: RefineProblem, genomes, params_refine: ModelParams, 
     z = jnp.asarray(_starts(g, pr))
     base = jnp.asarray(np.repeat(g, n_starts, axis=0))
     params = params_refine
-    init, step, exact = _programs(pr.static, pr.smoothing, spec, str(pr.optimizer), float(pr.learning_rate), steps,
-                                  int(pr.checkpoints))
+    init, step, exact = _programs(
+        pr.static,
+        pr.smoothing,
+        spec,
+        str(pr.optimizer),
+        float(pr.learning_rate),
+        steps,
+        int(pr.checkpoints),
+    )
     args = (base, jnp.asarray(idx), jnp.asarray(lo), jnp.asarray(hi), params)
 
     # strong-typed leaves, as the step returns them (else the step compiles twice)
@@ -362,20 +423,30 @@ def refine_genomes(problem: RefineProblem, genomes, params_refine: ModelParams, 
         if show and (it % every == 0 or it == steps):
             b = best.reshape(K, n_starts).max(axis=1)
             obj = rec.get("objective", np.full(S, np.nan))
-            print(f"refine {it:4d}/{steps}  best feasible {spec.objective}: "
-                  + " ".join(f"{v:.3f}" for v in b)
-                  + f"  objective(start 0) {obj[0]:.5f}  t_200AU(start 0) {rec['t_200AU_yr'][0]:.4f} yr"
-                  + f"  [{time.time() - t0:.0f} s]", file=sys.stderr, flush=True)
+            print(
+                f"refine {it:4d}/{steps}  best feasible {spec.objective}: "
+                + " ".join(f"{v:.3f}" for v in b)
+                + f"  objective(start 0) {obj[0]:.5f}"
+                + f"  t_200AU(start 0) {rec['t_200AU_yr'][0]:.4f} yr"
+                + f"  [{time.time() - t0:.0f} s]",
+                file=sys.stderr,
+                flush=True,
+            )
         if it < steps:
             z = z_new
 
-    # re-evaluate the originals and every start's best iterate with the exact model at the converged tolerance
+    # re-evaluate the originals and every start's best iterate with the exact model at the converged
+    # tolerance
     cand = np.asarray(base).copy()
     cand[:, idx] = best_z
     pool = np.concatenate([g, cand])
     res = jax.tree.map(np.asarray, evaluate_batch(pr.static, params_final, jnp.asarray(pool)))
-    feas = ((res.fitness_stages[:, 3] == 1.0) & np.isfinite(res.fitness)
-            & (res.r_min_AU > band[0]) & (res.r_min_AU < band[1]))
+    feas = (
+        (res.fitness_stages[:, 3] == 1.0)
+        & np.isfinite(res.fitness)
+        & (res.r_min_AU > band[0])
+        & (res.r_min_AU < band[1])
+    )
     val = res.payload_kg if spec.objective == "payload" else res.fitness
     val = np.where(feas, val, -np.inf)
     refined = g.copy()
@@ -392,7 +463,9 @@ def refine_genomes(problem: RefineProblem, genomes, params_refine: ModelParams, 
         "before": {key: getattr(res, key)[:K] for key in HISTORY_KEYS},
         "after": {key: getattr(res, key)[chosen] for key in HISTORY_KEYS},
         "improved": chosen >= K,
-        "rtol_refine": float(params_refine.rtol), "rtol_final": float(params_final.rtol), "free_genes": int(idx.size),
+        "rtol_refine": float(params_refine.rtol),
+        "rtol_final": float(params_final.rtol),
+        "free_genes": int(idx.size),
         "r_min_band_AU": band,
         "seconds": time.time() - t0,
     }
@@ -400,9 +473,23 @@ def refine_genomes(problem: RefineProblem, genomes, params_refine: ModelParams, 
 
 
 def _history_columns(rows, K: int, n_starts: int) -> dict:
-    cols: dict[str, list] = {k: [] for k in (
-        "step", "start", "genome", "objective", "penalty", "payload_kg", "t_200AU_yr", "r_min_AU",
-        "fitness", "feasible", "best_kg_or_J", "grad_norm")}
+    cols: dict[str, list] = {
+        k: []
+        for k in (
+            "step",
+            "start",
+            "genome",
+            "objective",
+            "penalty",
+            "payload_kg",
+            "t_200AU_yr",
+            "r_min_AU",
+            "fitness",
+            "feasible",
+            "best_kg_or_J",
+            "grad_norm",
+        )
+    }
     S = K * n_starts
     nan = np.full(S, np.nan)
     for it, rec, best in rows:
@@ -419,9 +506,17 @@ def _history_columns(rows, K: int, n_starts: int) -> dict:
     return {k: np.concatenate(v).astype(np.float64) for k, v in cols.items()}
 
 
-def refine_top_k(problem: RefineProblem, population, fitness, params_refine: ModelParams,
-                 params_final: ModelParams, *, k: int) -> tuple[np.ndarray | None, float, dict]:
-    """Refine the top-`k` distinct feasible genomes (J >= FEASIBLE_J) of a population (N, L) with fitness (N,).
+def refine_top_k(
+    problem: RefineProblem,
+    population: np.ndarray | jax.Array,
+    fitness: np.ndarray | jax.Array,
+    params_refine: ModelParams,
+    params_final: ModelParams,
+    *,
+    k: int,
+) -> tuple[np.ndarray | None, float, dict]:
+    """Refine the top-`k` distinct feasible genomes (J >= FEASIBLE_J) of a population (N, L) with
+    fitness (N,).
 
     Returns (the best genome (L,) of the refined and unrefined ones, its exact-model payload (kg),
     the history of :func:`refine_genomes`); (None, nan, {}) when k = 0 or no genome is feasible.
@@ -440,13 +535,28 @@ def refine_top_k(problem: RefineProblem, population, fitness, params_refine: Mod
         return None, float("nan"), {}
     refined, hist = refine_genomes(problem, pop[chosen], params_refine, params_final)
     fin = hist["final"]
-    score = fin["after"]["payload_kg"] if problem.spec.objective == "payload" else fin["after"]["fitness"]
+    score = (
+        fin["after"]["payload_kg"]
+        if problem.spec.objective == "payload"
+        else fin["after"]["fitness"]
+    )
     best = int(np.argmax(score))
     return refined[best], float(fin["after"]["payload_kg"][best]), hist
 
 
 __all__ = [
-    "OBJECTIVES", "OPTIMIZERS", "RefineProblem", "SmoothController", "Smoothing", "Spec", "exact_score",
-    "free_gene_indices", "gene_bounds", "penalised_objective", "refine_genomes", "refine_top_k",
-    "smooth_vector_field", "soft_min_one",
+    "OBJECTIVES",
+    "OPTIMIZERS",
+    "RefineProblem",
+    "SmoothController",
+    "Smoothing",
+    "Spec",
+    "exact_score",
+    "free_gene_indices",
+    "gene_bounds",
+    "penalised_objective",
+    "refine_genomes",
+    "refine_top_k",
+    "smooth_vector_field",
+    "soft_min_one",
 ]

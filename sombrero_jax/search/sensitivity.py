@@ -24,7 +24,8 @@ from numpy.typing import ArrayLike
 
 from ..model.reference import PAPER, PUBLISHED_DESIGN
 
-# MODEL.md section 8: published alpha_EPS thresholds (W/kg) at mu_s = PUBLISHED_DESIGN.mu_s, by payload (kg)
+# MODEL.md section 8: published alpha_EPS thresholds (W/kg) at mu_s = PUBLISHED_DESIGN.mu_s,
+# by payload (kg)
 PUBLISHED_THRESHOLDS = {
     "direct": {100.0: 118.78, 1000.0: 158.80},
     "jga": {100.0: 71.80, 1000.0: 89.02},
@@ -64,38 +65,56 @@ class Reference(NamedTuple):
     def as_dict(self) -> dict:
         """JSON-ready masses (kg), alpha_EPS (W/kg), mu_s, mu_p, P0 (kW) and payload (kg)."""
         return {
-            "label": self.label, "m0_kg": self.m0_kg, "propellant_kg": self.propellant_kg,
-            "eps_mass_kg": self.eps_mass_kg, "alpha_EPS_W_per_kg": self.alpha_EPS, "mu_s": self.mu_s,
-            "mu_p": self.mu_p, "P0_kW": self.P0_W / 1e3, "payload_kg": self.payload_kg,
+            "label": self.label,
+            "m0_kg": self.m0_kg,
+            "propellant_kg": self.propellant_kg,
+            "eps_mass_kg": self.eps_mass_kg,
+            "alpha_EPS_W_per_kg": self.alpha_EPS,
+            "mu_s": self.mu_s,
+            "mu_p": self.mu_p,
+            "P0_kW": self.P0_W / 1e3,
+            "payload_kg": self.payload_kg,
         }
 
 
-def reference_from_summary(summary: Mapping, *, alpha_EPS: float, mu_s: float, label: str = "") -> Reference:
-    """Reference from a summary / evaluate_population row (launch_mass_kg, propellant_kg, eps_mass_kg in kg)
-    flown at alpha_EPS (W/kg) and structure fraction mu_s. Raises SensitivityError on missing or
-    non-finite masses."""
+def reference_from_summary(
+    summary: Mapping, *, alpha_EPS: float, mu_s: float, label: str = ""
+) -> Reference:
+    """Reference from a summary / evaluate_population row (launch_mass_kg, propellant_kg,
+    eps_mass_kg in kg) flown at alpha_EPS (W/kg) and structure fraction mu_s. Raises
+    SensitivityError on missing or non-finite masses."""
     try:
         m0, mp, me = (float(summary[k]) for k in ("launch_mass_kg", "propellant_kg", "eps_mass_kg"))
     except (KeyError, TypeError, ValueError) as exc:
-        raise SensitivityError(f"reference summary lacks a finite {exc}: need launch_mass_kg, propellant_kg, "
-                               "eps_mass_kg") from None
+        raise SensitivityError(
+            f"reference summary lacks a finite {exc}: need launch_mass_kg, propellant_kg, "
+            "eps_mass_kg"
+        ) from None
     if not (np.isfinite([m0, mp, me]).all() and m0 > 0):
-        raise SensitivityError(f"reference summary has non-finite masses (m0={m0}, propellant={mp}, "
-                               f"m_EPS={me})")
+        raise SensitivityError(
+            f"reference summary has non-finite masses (m0={m0}, propellant={mp}, m_EPS={me})"
+        )
     return Reference(m0, mp, me, float(alpha_EPS), float(mu_s), label)
 
 
 def paper_reference(case: str) -> Reference:
-    """The published table's masses (kg) of the case's published genome (coarse integration), flown at
-    PUBLISHED_DESIGN's alpha_EPS and mu_s."""
+    """The published table's masses (kg) of the case's published genome (coarse integration), flown
+    at PUBLISHED_DESIGN's alpha_EPS and mu_s."""
     if case not in PAPER:
-        raise SensitivityError(f"case={case!r} has no published table: allowed one of {tuple(PAPER)}")
-    return reference_from_summary(PAPER[case], alpha_EPS=PUBLISHED_DESIGN.alpha_EPS_W_per_kg,
-                                  mu_s=PUBLISHED_DESIGN.mu_s, label="published table (paper, coarse integration)")
+        raise SensitivityError(
+            f"case={case!r} has no published table: allowed one of {tuple(PAPER)}"
+        )
+    return reference_from_summary(
+        PAPER[case],
+        alpha_EPS=PUBLISHED_DESIGN.alpha_EPS_W_per_kg,
+        mu_s=PUBLISHED_DESIGN.mu_s,
+        label="published table (paper, coarse integration)",
+    )
 
 
 def closed_form_payload(ref: Reference, alpha_EPS: ArrayLike, mu_s: ArrayLike) -> np.ndarray:
-    """Payload (kg) of the rescaled reference craft at specific power alpha_EPS (W/kg) and structure mu_s.
+    """Payload (kg) of the rescaled reference craft at specific power alpha_EPS (W/kg) and structure
+    mu_s.
 
     Broadcasts over alpha_EPS and mu_s; negative where the rescaled craft is infeasible.
     """
@@ -105,7 +124,8 @@ def closed_form_payload(ref: Reference, alpha_EPS: ArrayLike, mu_s: ArrayLike) -
 
 
 def alpha_threshold(ref: Reference, payload_kg: float, mu_s: float) -> float:
-    """Specific power (W/kg) at which the rescaled reference delivers `payload_kg` (kg) at structure `mu_s`.
+    """Specific power (W/kg) at which the rescaled reference delivers `payload_kg` (kg) at structure
+    `mu_s`.
 
     inf when no alpha_EPS suffices (structure + propellant + payload exceed m0).
     """
@@ -123,8 +143,9 @@ def thresholds(ref: Reference, payloads_kg: Iterable[float], mu_s: float) -> dic
     return {threshold_key(float(m)): alpha_threshold(ref, float(m), mu_s) for m in payloads_kg}
 
 
-def payload_grid(ref: Reference, alpha_EPS: tuple[float, float, int],
-                 mu_s: tuple[float, float, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def payload_grid(
+    ref: Reference, alpha_EPS: tuple[float, float, int], mu_s: tuple[float, float, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closed form on an even grid: alpha_EPS = (min, max, n) in W/kg, mu_s = (min, max, n).
 
     Returns (alpha (n_alpha,) W/kg, mu_s (n_mu_s,), payload (n_mu_s, n_alpha) kg).
@@ -138,9 +159,12 @@ def format_thresholds(out: Mapping) -> str:
     """Plain-text table of a sensitivity.json: threshold alpha_EPS (W/kg) of every reference variant
     (and the published values)."""
     keys = [k for k in out if k.startswith(THRESHOLD_PREFIX)]
-    lines = [f"alpha_EPS thresholds (W/kg) at mu_s = {out['threshold_mu_s']:.2f}, case {out['case']}"]
+    lines = [
+        f"alpha_EPS thresholds (W/kg) at mu_s = {out['threshold_mu_s']:.2f}, case {out['case']}"
+    ]
     head = f"  {'reference':<12}" + "".join(
-        f"{k[len(THRESHOLD_PREFIX):-len(THRESHOLD_SUFFIX)] + 'kg':>12}" for k in keys)
+        f"{k[len(THRESHOLD_PREFIX) : -len(THRESHOLD_SUFFIX)] + 'kg':>12}" for k in keys
+    )
     lines.append(head)
     rows = list(out["variants"].items())
     if "published_thresholds" in out:

@@ -6,6 +6,8 @@ terminal events on the MODEL.md right-hand side, one genome at a time (vmapped f
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import diffrax
 import jax
 import jax.numpy as jnp
@@ -18,10 +20,22 @@ from ..model.metrics import Metrics, Outcome, compute_metrics
 from ..model.params import ModelParams
 from .static import Static
 
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from typing import Any
 
-def outcome_of(sol) -> Outcome:
-    return Outcome(sol.event_mask[0], sol.event_mask[1], diffrax.is_okay(sol.result), sol.stats["num_steps"],
-                   sol.stats["num_accepted_steps"], sol.stats["num_rejected_steps"])
+    from ..model.dynamics import Craft
+
+
+def outcome_of(sol: diffrax.Solution) -> Outcome:
+    return Outcome(
+        sol.event_mask[0],
+        sol.event_mask[1],
+        diffrax.is_okay(sol.result),
+        sol.stats["num_steps"],
+        sol.stats["num_accepted_steps"],
+        sol.stats["num_rejected_steps"],
+    )
 
 
 def _events(params: ModelParams):
@@ -38,8 +52,15 @@ def _events(params: ModelParams):
     )
 
 
-def solve_thrust_phase(static: Static, params: ModelParams, genome, *, save_ts=None, vector_field=rhs,
-                       adjoint=None):
+def solve_thrust_phase(
+    static: Static,
+    params: ModelParams,
+    genome: jax.Array,
+    *,
+    save_ts: jax.Array | None = None,
+    vector_field: Callable[..., jax.Array] = rhs,
+    adjoint: diffrax.AbstractAdjoint | None = None,
+) -> tuple[Craft, Controller, jax.Array, jax.Array, diffrax.Solution]:
     """Integrate one individual's thrust phase.
 
     Returns (craft, controller, ts, ys, sol): ``ts``/``ys`` are the save grid
@@ -69,7 +90,9 @@ def solve_thrust_phase(static: Static, params: ModelParams, genome, *, save_ts=N
     return craft, ctrl, sol.ts, sol.ys, sol
 
 
-def evaluate_one(static: Static, params: ModelParams, genome: jax.Array, **solve_kw) -> Metrics:
+def evaluate_one(
+    static: Static, params: ModelParams, genome: jax.Array, **solve_kw: Any
+) -> Metrics:
     """Metrics of one genome (L,) (solve_kw: see solve_thrust_phase)."""
     craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome, **solve_kw)
     return compute_metrics(params, genome, craft, ctrl, ts, ys, outcome_of(sol))

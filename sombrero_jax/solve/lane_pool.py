@@ -26,16 +26,19 @@ once, instead of spinning to max_steps; its fitness is 0 either way.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..model.genome import Layout
 from ..model.constants import TU
 from ..model.dynamics import Craft, lane_net, make_craft, rhs_lanes
+from ..model.genome import Layout
+
+if TYPE_CHECKING:
+    from ..model.params import ModelParams
 
 _TABLEAU = diffrax.Dopri5.tableau
 _A = tuple(tuple(float(v) for v in row) for row in _TABLEAU.a_lower)
@@ -116,7 +119,8 @@ def _interp_dot(coeffs, s):
 
 
 def _event_root(coeffs, g0, g1, radius):
-    """Fraction s in [0, 1] of the step where |position(s)| = radius (Newton from the secant guess)."""
+    """Fraction s in [0, 1] of the step where |position(s)| = radius
+    (Newton from the secant guess)."""
     pos = tuple(q[0:2] for q in coeffs)
 
     def newton(_, s):
@@ -168,8 +172,17 @@ def _stages(y0, f0, h, craft, net):
     return jnp.stack(ks, axis=1), f
 
 
-def integrate_population(layout: Layout, n_save: int, max_steps: int, params, genomes, *,
-                         width: int = 128, tail_widths: tuple[int, ...] | None = None, save_chunk: int = 8):
+def integrate_population(
+    layout: Layout,
+    n_save: int,
+    max_steps: int,
+    params: ModelParams,
+    genomes: jax.Array,
+    *,
+    width: int = 128,
+    tail_widths: tuple[int, ...] | None = None,
+    save_chunk: int = 8,
+) -> tuple[PoolOut, PoolStats]:
     """Thrust phases of genomes (N, L); returns (PoolOut, PoolStats).
 
     width: lanes integrated at once; once the queue is empty and fewer than
@@ -197,14 +210,29 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
         """Fresh lanes for genome ids q (W,) (ids >= N give idle lanes)."""
         src = _take(queue, q)
         zero_i = jnp.zeros(q.shape, jnp.int32)
-        return Lanes(gid=jnp.where(q < n, q, n).astype(jnp.int32), t0=jnp.zeros(q.shape),
-                     t1=jnp.full(q.shape, jnp.minimum(DT0, t_end)), y=src["y"], f=src["f"], ev=src["ev"],
-                     save_i=zero_i, n_steps=zero_i, n_acc=zero_i, genes=src["genes"], craft=src["craft"])
+        return Lanes(
+            gid=jnp.where(q < n, q, n).astype(jnp.int32),
+            t0=jnp.zeros(q.shape),
+            t1=jnp.full(q.shape, jnp.minimum(DT0, t_end)),
+            y=src["y"],
+            f=src["f"],
+            ev=src["ev"],
+            save_i=zero_i,
+            n_steps=zero_i,
+            n_acc=zero_i,
+            genes=src["genes"],
+            craft=src["craft"],
+        )
 
     out = PoolOut(
-        grid=jnp.full((n, n_save, len(GRID_COMPONENTS)), jnp.inf), n_grid=jnp.zeros(n, jnp.int32), t_final=jnp.zeros(n),
-        y_final=jnp.zeros((n, 9)), event_mask=jnp.zeros((n, 2), bool), ok=jnp.zeros(n, bool),
-        n_steps=jnp.zeros(n, jnp.int32), n_accepted=jnp.zeros(n, jnp.int32),
+        grid=jnp.full((n, n_save, len(GRID_COMPONENTS)), jnp.inf),
+        n_grid=jnp.zeros(n, jnp.int32),
+        t_final=jnp.zeros(n),
+        y_final=jnp.zeros((n, 9)),
+        event_mask=jnp.zeros((n, 2), bool),
+        ok=jnp.zeros(n, bool),
+        n_steps=jnp.zeros(n, jnp.int32),
+        n_accepted=jnp.zeros(n, jnp.int32),
     )
 
     def step(lanes: Lanes, out: PoolOut, next_q):
@@ -222,8 +250,11 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
         scale = atol + rtol * jnp.maximum(jnp.abs(y0), jnp.abs(y1_safe))
         err = jnp.sqrt(jnp.mean((y_err / scale) ** 2, axis=0))
         keep = err < 1.0
-        factor = jnp.clip(_PID.safety * (1.0 / err) ** (1.0 / _ERROR_ORDER),
-                          jnp.where(keep, 1.0, _PID.factormin), jnp.where(keep, _PID.factormax, _PID.safety))
+        factor = jnp.clip(
+            _PID.safety * (1.0 / err) ** (1.0 / _ERROR_ORDER),
+            jnp.where(keep, 1.0, _PID.factormin),
+            jnp.where(keep, _PID.factormax, _PID.safety),
+        )
         dt = h * factor
         t0n = jnp.where(keep, lanes.t1, lanes.t0)
         t1n = t0n + dt
@@ -265,8 +296,9 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
             taken = jnp.minimum(pend, save_chunk)
             return grid, save_i + taken, pend - taken
 
-        grid, save_i, _ = jax.lax.while_loop(lambda c: jnp.any(c[2] > 0), save_body,
-                                             (out.grid, lanes.save_i, pending))
+        grid, save_i, _ = jax.lax.while_loop(
+            lambda c: jnp.any(c[2] > 0), save_body, (out.grid, lanes.save_i, pending)
+        )
 
         n_steps = lanes.n_steps + 1
         n_acc = lanes.n_acc + keep.astype(jnp.int32)
@@ -282,14 +314,26 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
             n_grid=out.n_grid.at[rows].set(save_i, mode="drop"),
             t_final=out.t_final.at[rows].set(t_fin, mode="drop"),
             y_final=out.y_final.at[rows].set(y_fin.T, mode="drop"),
-            event_mask=out.event_mask.at[rows].set(jnp.stack([ev_out, ev_in], axis=-1), mode="drop"),
+            event_mask=out.event_mask.at[rows].set(
+                jnp.stack([ev_out, ev_in], axis=-1), mode="drop"
+            ),
             ok=out.ok.at[rows].set(fired | reached_end, mode="drop"),
             n_steps=out.n_steps.at[rows].set(n_steps, mode="drop"),
             n_accepted=out.n_accepted.at[rows].set(n_acc, mode="drop"),
         )
-        lanes = Lanes(gid=lanes.gid, t0=t0n, t1=t1n, y=y_new, f=jnp.where(keep, f1, lanes.f),
-                      ev=jnp.where(keep, ev1, lanes.ev), save_i=save_i, n_steps=n_steps, n_acc=n_acc,
-                      genes=lanes.genes, craft=lanes.craft)
+        lanes = Lanes(
+            gid=lanes.gid,
+            t0=t0n,
+            t1=t1n,
+            y=y_new,
+            f=jnp.where(keep, f1, lanes.f),
+            ev=jnp.where(keep, ev1, lanes.ev),
+            save_i=save_i,
+            n_steps=n_steps,
+            n_acc=n_acc,
+            genes=lanes.genes,
+            craft=lanes.craft,
+        )
 
         # refill finished lanes from the queue, in genome order
         def refill(args):
@@ -328,7 +372,8 @@ def integrate_population(layout: Layout, n_save: int, max_steps: int, params, ge
         if k > 0:
             # compact: the (fewer than w) live lanes go first, into a pool of width w
             order = jnp.argsort(lanes.gid >= n, stable=True)[:w]
-            lanes = jax.tree_util.tree_map(lambda a: jnp.take(a, order, axis=-1), lanes)
+            # B023: the lambda runs in this iteration, on this iteration's order
+            lanes = jax.tree_util.tree_map(lambda a: jnp.take(a, order, axis=-1), lanes)  # noqa: B023
         stop_live = widths[k + 1] if k + 1 < len(widths) else 1
         lanes, out, next_q, it, lane_steps = run_phase(lanes, out, next_q, stop_live)
         iters, paid = iters + it, paid + lane_steps

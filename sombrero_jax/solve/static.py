@@ -1,4 +1,5 @@
-"""The static layout of an evaluation: what fixes array shapes and the compiled program (a jit key)."""
+"""The static layout of an evaluation: what fixes array shapes and the compiled program
+(a jit key)."""
 
 from __future__ import annotations
 

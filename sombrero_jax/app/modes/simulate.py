@@ -6,14 +6,15 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from ..files import load_genome
 from ..adapters import layout_of
+from ..files import load_genome
 from ..report import print_summary, published_settings, write_report
 from ..schema import CONF_DIR, resolve_genome_path, validate_launch_genes
 
 
 def main(cfg: DictConfig, run_dir: Path) -> dict:
-    """Simulate ``genome=`` (default: the case's published genome) at solver.rtol; returns the summary."""
+    """Simulate ``genome=`` (default: the case's published genome) at solver.rtol;
+    returns the summary."""
     path = resolve_genome_path(cfg)
     genome, _ = load_genome(path, layout_of(cfg))
     validate_launch_genes(cfg, genome, source=f"genome={path.name}")
@@ -21,5 +22,8 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
     summary = write_report(cfg, genome, run_dir)
     published = path.parent.resolve() == (CONF_DIR / "genomes").resolve()
     print_summary(summary, cfg.case, reference=published and published_settings(cfg))
-    print(f"wrote summary.json, trajectory.csv, trajectory.png, controller.png to {run_dir}", flush=True)
+    print(
+        f"wrote summary.json, trajectory.csv, trajectory.png, controller.png to {run_dir}",
+        flush=True,
+    )
     return summary
