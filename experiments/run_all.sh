@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every experiment of experiments/README.md, one after the other (the four sweeps took 565 s
+# The experiments marked for run_all.sh in experiments/README.md, one after the other (the four sweeps took 565 s
 # together on 2 CPU cores, docs/results.md; the sensitivity maps take seconds).
 #   experiments/run_all.sh [hydra overrides passed to every experiment]
 set -euo pipefail

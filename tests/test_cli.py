@@ -111,3 +111,15 @@ def test_unknown_case_is_rejected(tmp_path):
     p = _run(["+case=venus", "mode=simulate", f"hydra.run.dir={tmp_path}/r"], tmp_path)
     assert p.returncode != 0
     assert "case" in p.stderr and "direct" in p.stderr
+
+
+def test_every_mode_has_exactly_one_driver():
+    """The mode names validation accepts are the keys of the one driver table, each importable
+    with a main(cfg, run_dir)."""
+    import importlib
+
+    from sombrero_jax.app.cli import MODE_DRIVERS
+    from sombrero_jax.app.schema import MODES
+
+    assert tuple(MODE_DRIVERS) == MODES
+    assert all(callable(importlib.import_module(m).main) for m in MODE_DRIVERS.values())

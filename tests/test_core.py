@@ -197,3 +197,13 @@ def test_cold_start_genomes_beat_the_published_ones_under_the_published_setting(
     assert r["payload_kg"] == pytest.approx(payload, abs=0.05)
     assert r["payload_kg"] > CONVERGED[case]["payload_kg"]
     assert r["dv_ep_ms"] == pytest.approx(r["dv_tsiolkovsky_ms"], rel=1e-6)
+
+
+def test_string_keys_of_the_old_dict_results_still_work_with_a_warning(
+    published_results, cfg_direct, published_genomes
+):
+    res = evaluate_population(cfg_direct, published_genomes["direct"][None])
+    with pytest.warns(DeprecationWarning, match="payload_kg"):
+        old = res["payload_kg"]
+    np.testing.assert_array_equal(old, res.payload_kg)
+    assert res[0] is res.payload_kg  # positions, as any tuple

@@ -1,4 +1,4 @@
-"""The GA's ranking value (fitness.ranking_fitness): shaped where the published J is flat,
+"""The GA's ranking value (search.ranking.ranking_fitness): shaped where the published J is flat,
 J elsewhere."""
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ from sombrero_jax.app.collect import collect
 from sombrero_jax.app.collect import main as collect_main
 from sombrero_jax.app.report import format_summary, summarize
 from sombrero_jax.app.schema import ConfigError
+from sombrero_jax.app.sweep import distance, point_of, scales_of
 from sombrero_jax.model.thermal import T_of_r, kelvin, r_limit_AU, r_of_T
 
 SYMMETRIC = (0.9, 0.9, 0.9)  # alpha_net, eps_front, eps_rear (the defaults)
@@ -294,3 +295,12 @@ def test_collector_thermal_curves_table_and_marginals(tmp_path, capsys):
         r["closed_form_payload_kg"] is None for r in rows
     )  # the closed form ignores the limit
     assert not math.isnan(rows[0]["spacecraft.array.T_max_C"])
+
+
+def test_sweep_distance_without_a_limit_is_the_distance_over_the_other_coordinates():
+    """The warm-start distance gains a term only where r(T_max) lies outside r_SOM."""
+    a, b = load_config("direct"), load_config("direct", ["mission.r_SOM=0.4"])
+    assert distance(point_of(a), point_of(b), scales_of(a)) == pytest.approx(2.0, rel=1e-12)
+    hot = load_config("direct", ["spacecraft.array.T_max_C=300", "spacecraft.array.limit=tilt"])
+    r_T = array_of(hot).r_T_AU  # 0.3335 AU, outside r_SOM = 0.3
+    assert distance(point_of(a), point_of(hot), scales_of(a)) == pytest.approx((r_T - 0.3) / 0.05)

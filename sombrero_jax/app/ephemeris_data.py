@@ -12,8 +12,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..model.ephemeris import Chebyshev, Ephemeris, make_ephemeris
+from .schema import CONF_DIR
 
-DEFAULT_PATH = Path(__file__).resolve().parent.parent / "conf" / "ephemeris" / "de421_excerpt.npz"
+DEFAULT_PATH = CONF_DIR / "ephemeris" / "de421_excerpt.npz"
 SEGMENT_NAMES = ("sun", "emb", "jupiter")
 METADATA_KEYS = ("source", "segments", "date_range", "frame", "units")
 

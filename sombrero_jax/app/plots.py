@@ -15,6 +15,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
 from ..model.constants import R_JUPITER_ORBIT_AU
+from ..model.fitness import FEASIBLE_J
 
 
 def _coloured_path(ax, x, y, c, norm, cmap="viridis", lw=1.6):
@@ -300,7 +301,7 @@ def plot_history(hist: dict, path: str | Path, *, title: str = "") -> None:
     for key, label in (("best_rank", "best ranking value"), ("mean_rank", "mean ranking value")):
         if key in hist:
             ax[0].plot(g, hist[key], label=label, alpha=0.7, lw=1.0)
-    ax[0].axhline(4.0, color="k", lw=0.6, ls=":", label="feasible (J = 4)")
+    ax[0].axhline(FEASIBLE_J, color="k", lw=0.6, ls=":", label=f"feasible (J = {FEASIBLE_J:g})")
     released = np.asarray(hist.get("release", np.zeros_like(g))) > 0.0
     if released.any():  # the continuation phase: fixed launch genes still released
         for a in ax:

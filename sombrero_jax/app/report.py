@@ -84,6 +84,10 @@ TABLE = (
 )
 
 
+# rows of TABLE printed only with an array temperature limit (spacecraft.array.T_max_C)
+ARRAY_ROWS = ("r_T_max_AU", "T_array_rmin_C", "T_array_max_C")
+
+
 def summarize(
     cfg: DictConfig,
     genome: np.ndarray | jax.Array,
@@ -184,7 +188,10 @@ def format_summary(summary: dict, case: str | None, *, reference: bool = True) -
     if reference:
         head += f"{'paper':>12}{'converged':>12}{'diff %':>9}"
     lines = [head, "-" * len(head)]
+    limited = summary.get("T_max_C") is not None
     for key, label, unit, scale, f in TABLE:
+        if key in ARRAY_ROWS and not limited:  # the published table: no array temperature limit
+            continue
         v = summary.get(key)
         row = f"{label:<22}{unit:<7}{_fmt(None if v is None else v * scale, f):>14}"
         if reference:
@@ -197,7 +204,7 @@ def format_summary(summary: dict, case: str | None, *, reference: bool = True) -
     lines.append(f"{'fitness stages':<22}{'':<7}" + " ".join(f"{s:.4f}" for s in st))
     lines.append(
         f"reached 5.2 AU: {summary.get('reached_5p2AU')}   "
-        f"feasible (J >= 4): {summary.get('feasible')}   "
+        f"feasible (J >= {FEASIBLE_J:g}): {summary.get('feasible')}   "
         f"Oberth leverage: {_fmt(summary.get('oberth_leverage'), '{:.2f}')}"
     )
     if summary.get("T_max_C") is not None:

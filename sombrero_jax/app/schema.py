@@ -515,7 +515,7 @@ class EvolutionConfig:
     # share of generations spent exploring
     explore_fraction: float = bounded(0.5, 0.0, 1.0, lo_incl=True, hi_incl=True)
     reinit_failed: bool = True  # replace fitness-0 individuals with fresh random ones
-    # what tournaments compare: published (J) | shaped (fitness.ranking_fitness)
+    # what tournaments compare: published (J) | shaped (search/ranking.py ranking_fitness)
     ranking: str = choice("shaped", RANKINGS, joined=True)
     # shaped ranking: payload-equivalent bonus per year of t_200AU margin
     time_bonus_kg_per_yr: float = bounded(2.0, 0.0, 100.0, lo_incl=True, hi_incl=True)
@@ -654,9 +654,8 @@ class SweepConfig:
     # distance between sweep points = sqrt(sum((difference / scale)^2))
     scale_alpha_EPS: float = bounded(50.0, 0.0, inf)  # W/kg
     scale_mu_s: float = bounded(0.05, 0.0, inf)
-    scale_r_SOM: float = bounded(
-        0.05, 0.0, inf
-    )  # AU; also of r_limit = max(r(T_max), r_SOM) (app/sweep.py)
+    # AU; also of how far r(T_max) lies outside r_SOM (app/sweep.py limit_excess_AU)
+    scale_r_SOM: float = bounded(0.05, 0.0, inf)
     scale_t_target_yr: float = bounded(5.0, 0.0, inf)  # yr
 
 
@@ -701,6 +700,9 @@ def _refine_band_not_empty(cfg, prefix: str) -> None:
     is not empty."""
     rf = _lookup(cfg, "refine")
     if rf is _MISSING or _lookup(cfg, "mission") is _MISSING:
+        return
+    refining = _lookup(cfg, "mode") == "refine" or int(_lookup(rf, "top_k") or 0) > 0
+    if not refining:  # the band only exists while refining (mode=refine or refine.top_k > 0)
         return
     m_lo, m_hi = band_of(cfg)
     r_lo, r_hi = _lookup(rf, "r_min_lo_AU"), _lookup(rf, "r_min_hi_AU")

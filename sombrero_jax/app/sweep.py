@@ -32,11 +32,12 @@ from .schema import CASES, ConfigError, published_genome_path, resolve_genome_pa
 GENOME_FILE = "best_genome.json"
 
 
-def r_limit_AU(cfg: DictConfig) -> float:
-    """max(r(T_max), r_SOM) (AU): inside it the arrays' temperature limit acts on the trajectory
-    (r_SOM without a limit, and where r(T_max) lies inside the target perihelion)."""
+def limit_excess_AU(cfg: DictConfig) -> float:
+    """max(r(T_max) - r_SOM, 0) (AU): how far outside the target perihelion the arrays' temperature
+    limit starts to act. 0 without a limit (so the distance between points without one is the
+    distance over the other coordinates alone) and where r(T_max) lies inside r_SOM."""
     r_T, r_som = array_of(cfg).r_T_AU, r_SOM_of(cfg)
-    return r_som if math.isnan(r_T) else max(r_T, r_som)
+    return 0.0 if math.isnan(r_T) else max(r_T - r_som, 0.0)
 
 
 # sweep coordinate -> (its value in a config, sweep.* scale field); units W/kg, -, AU, yr, AU
@@ -45,7 +46,7 @@ COORDS = {
     "mu_s": (lambda cfg: OmegaConf.select(cfg, "spacecraft.mu_s"), "scale_mu_s"),
     "r_SOM": (r_SOM_of, "scale_r_SOM"),
     "t_target_yr": (lambda cfg: OmegaConf.select(cfg, "mission.t_target_yr"), "scale_t_target_yr"),
-    "r_limit": (r_limit_AU, "scale_r_SOM"),
+    "limit_excess": (limit_excess_AU, "scale_r_SOM"),
 }
 # where the published genomes were optimised, as sweep coordinates (no array temperature limit)
 PUBLISHED_POINT = {
@@ -53,7 +54,7 @@ PUBLISHED_POINT = {
     "mu_s": PUBLISHED_DESIGN.mu_s,
     "r_SOM": PUBLISHED_DESIGN.r_SOM_AU,
     "t_target_yr": PUBLISHED_DESIGN.t_target_yr,
-    "r_limit": PUBLISHED_DESIGN.r_SOM_AU,
+    "limit_excess": 0.0,
 }
 
 

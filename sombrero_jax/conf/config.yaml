@@ -1,5 +1,5 @@
 # Primary config of sombrero_jax. Pick a case with +case=direct or +case=jga.
-# Every field is typed by the structured schema in sombrero_jax/config.py.
+# Every field is typed by the structured schema in sombrero_jax/app/schema.py.
 defaults:
   - sombrero_schema
   - _self_

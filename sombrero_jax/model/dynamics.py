@@ -74,9 +74,11 @@ def make_craft(params: ModelParams, genome: jnp.ndarray) -> tuple[Craft, jnp.nda
     powered = P0 > 0.0
     capped = jnp.isfinite(params.p_cap)
     # tilted arrays hold the power at P(r(T_max)) inside r(T_max): a cap relative to P0 (inf
-    # otherwise; without a limit r(T_max) is NaN and never selected,
-    # so cap_rel is then bitwise the p_cap one)
-    tilt_rel = jnp.where(params.limit_tilt > 0.5, r_limit_AU(params) ** (-params.kappa), jnp.inf)
+    # otherwise, and without a limit, where r(T_max) is NaN: cap_rel is then bitwise the p_cap one)
+    r_T = r_limit_AU(params)
+    tilt_rel = jnp.where(
+        (params.limit_tilt > 0.5) & jnp.isfinite(r_T), r_T ** (-params.kappa), jnp.inf
+    )
     craft = Craft(
         m0=m0,
         mu_eps=mu_eps,

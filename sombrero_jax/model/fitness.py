@@ -14,7 +14,10 @@ if TYPE_CHECKING:
 # Tests at 5.2 AU use a relative tolerance: the event state sits on 5.2 AU only
 # to root-finding precision.
 REL_TOL_5P2 = 1e-9
-FEASIBLE_J = 4.0  # J >= 4: all four trajectory stages passed (reaches r_target within t_target)
+# the published feasibility test (MODEL.md section 6: "a fully feasible trajectory scores
+# J = 4 + m_payload / 1000"); strictly J = 3 + j1 + 1 + payload / 1 t with j1 <= 1, so an on-time
+# trajectory with r_min off r_SOM and a small payload can fall just below it
+FEASIBLE_J = 4.0
 
 
 def som_candidate(m: Metrics, params: ModelParams, craft: Craft) -> jnp.ndarray:

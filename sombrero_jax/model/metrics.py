@@ -6,6 +6,7 @@ solver paths (diffrax and the lane pool) produce it, so one piece of code comput
 
 from __future__ import annotations
 
+import warnings
 from typing import TYPE_CHECKING, NamedTuple
 
 import jax
@@ -151,6 +152,18 @@ class Metrics(NamedTuple):
     fitness: jnp.ndarray  # staged J (0 = failed)
     fitness_stages: jnp.ndarray  # (5,) the stage terms j1..j5
     som_candidate: jnp.ndarray  # passed the SOM filter (a)-(e)
+
+    def __getitem__(self, key: str | int | slice) -> jnp.ndarray | tuple:
+        """A field by position (as any tuple) or by name, ``m["payload_kg"]``: the string keys of
+        the dict that ``evaluate_population`` returned before (deprecated: use ``m.payload_kg``)."""
+        if isinstance(key, str):
+            warnings.warn(
+                f'Metrics["{key}"] is deprecated: use the attribute .{key}',
+                DeprecationWarning,
+                stacklevel=2,
+            )
+            return getattr(self, key)
+        return tuple.__getitem__(self, key)
 
 
 class _Perihelion(NamedTuple):

@@ -19,8 +19,8 @@ Winners keep their known fitness, so only the N/2 new genomes are evaluated:
 the population is ``[winners; offspring]``.
 
 Free launch genes are kept in bounds after every operator (C3 >= 0, mu_pp in
-(0, 1 - mu_s), the angle wrapped to [-pi, pi)); fixed ones (cfg.initial) are
-overwritten with their configured value, so genes 0-2 are always the values used.
+(0, 1 - mu_s), the angle wrapped to [-pi, pi)); fixed ones (``GenomeSpec.fixed``, from the
+config's ``initial.*``) are overwritten with their value, so genes 0-2 are always the values used.
 
 Genes are grouped into *nodes* for crossover: group 0 is the launch node (the
 three initial-condition genes C3, launch angle, mu_pp, kept together because

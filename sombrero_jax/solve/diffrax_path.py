@@ -18,7 +18,7 @@ from ..model.controller import Controller
 from ..model.dynamics import make_craft, rhs
 from ..model.metrics import Metrics, Outcome, compute_metrics
 from ..model.params import ModelParams
-from .static import Static
+from .static import DT0, Static
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -77,7 +77,7 @@ def solve_thrust_phase(
         diffrax.Dopri5(),
         t0=0.0,
         t1=t1,
-        dt0=1e-3,
+        dt0=DT0,
         y0=y0,
         args=(craft, ctrl),
         saveat=diffrax.SaveAt(ts=save_ts, t1=True),

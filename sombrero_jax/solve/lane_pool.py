@@ -36,6 +36,7 @@ import numpy as np
 from ..model.constants import TU
 from ..model.dynamics import Craft, lane_net, make_craft, rhs_lanes
 from ..model.genome import Layout
+from .static import DT0
 
 if TYPE_CHECKING:
     from ..model.params import ModelParams
@@ -46,7 +47,6 @@ _B_ERR = tuple(float(v) for v in _TABLEAU.b_error)
 _C_MID = tuple(float(v) for v in diffrax.Dopri5.interpolation_cls.c_mid)
 _PID = diffrax.PIDController(rtol=1.0, atol=1.0)
 _ERROR_ORDER = float(diffrax.Dopri5().error_order(diffrax.ODETerm(lambda t, y, args: y)))
-DT0 = 1e-3  # initial step (TU), as in diffrax_path.solve_thrust_phase
 STUCK_FRACTION = 1e-12  # of t_thrust: a smaller step means a NaN right-hand side
 N_NEWTON = 8  # event root: Newton from the secant guess (converged to rounding after ~4)
 # state components kept on the save grid: the metrics read position, velocity, mass and the

@@ -34,6 +34,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from ...model.fitness import FEASIBLE_J
+from ...model.genome import LAUNCH_GENES
 from ...model.metrics import Metrics
 from ...model.params import ModelParams
 from ...search import ga as ev
@@ -66,7 +67,6 @@ HISTORY_COLUMNS = (
 )
 # per individual, besides the ranking value the GA keeps: payload (kg) and the published J
 N_EXTRA = 2
-LAUNCH_GENES = ("C3", "launch angle", "mu_pp")  # genes 0-2
 _CHECKPOINT_VERSION = 2
 _CHECKPOINT_FIELDS = (
     *ev.GAState._fields,

@@ -1,5 +1,5 @@
 # @package _global_
-# Shared settings of the re-optimised sweeps (included by the sweep_* experiments).
+# Shared settings of the re-optimised sweeps (included by the sweep_* and thermal_limit experiments).
 mode: optimize
 evolution:
   population_size: 512
