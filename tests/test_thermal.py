@@ -92,8 +92,8 @@ def test_r_scales_as_T_to_the_minus_2_and_inverts_T_of_r():
             ["spacecraft.array.T_max_C=300", "mission.r_SOM_from_T=false"],
             "spacecraft.array.T_max_C",
         ),
-        # hard sets r_SOM = r(T_max): an r_SOM given as well would be ignored
-        (["spacecraft.array.T_max_C=400", "mission.r_SOM=0.35"], "mission.r_SOM"),
+        # hard with mission.r_SOM set explicitly: it is the target, so it must lie outside r(T_max)
+        (["spacecraft.array.T_max_C=400", "mission.r_SOM=0.2"], "spacecraft.array.T_max_C"),
     ],
 )
 def test_bad_array_inputs_name_the_field(overrides, field):
@@ -122,6 +122,10 @@ def test_hard_limit_sets_r_SOM_and_the_band_tilt_does_not():
         "spacecraft.array.T_max_C=300", "mission.r_SOM_from_T=false", "mission.r_SOM=0.4"
     )
     assert r_SOM_of(kept) == 0.4 and band_of(kept)[0] == pytest.approx(array_of(kept).r_T_AU)
+    explicit = _direct("spacecraft.array.T_max_C=400", "mission.r_SOM=0.35")  # set: the target
+    assert r_SOM_of(explicit) == 0.35 and band_of(explicit)[0] == max(
+        0.25, array_of(explicit).r_T_AU
+    )
     tilt = _direct("spacecraft.array.T_max_C=400", "spacecraft.array.limit=tilt")
     assert r_SOM_of(tilt) == 0.3 and band_of(tilt) == band_of(_direct())
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..model.genome import Layout
 from ..model.params import ModelParams, r_min_band
+from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ALPHA_NET_DEFAULT, EPS_DEFAULT, kelvin, r_of_T
 from ..search.ga import GenomeSpec, Hyper, Schedule
 from ..search.refine import (
@@ -92,9 +93,12 @@ def array_of(cfg: DictConfig) -> ArrayLimit:
 
 
 def r_SOM_follows_limit(cfg: DictConfig) -> bool:
-    """True when the target perihelion is r(T_max): limit=hard with ``mission.r_SOM_from_T``
-    (the default)."""
-    return array_of(cfg).hard and bool(getattr(cfg.mission, "r_SOM_from_T", True))
+    """True when the target perihelion is r(T_max): limit=hard, ``mission.r_SOM_from_T`` (the
+    default) and ``mission.r_SOM`` left at its default (a value set explicitly is the target;
+    to target exactly the default under a hard limit, set ``mission.r_SOM_from_T=false``)."""
+    mi = cfg.mission
+    explicit = float(mi.r_SOM) != PUBLISHED_DESIGN.r_SOM_AU  # the schema's default
+    return array_of(cfg).hard and bool(getattr(mi, "r_SOM_from_T", True)) and not explicit
 
 
 def r_SOM_of(cfg: DictConfig) -> float:

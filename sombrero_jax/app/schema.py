@@ -31,12 +31,13 @@ from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
 from ..model.genome import LAUNCH_GENE_BOUNDS
+from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, T_of_r, celsius
 from ..search.ranking import RANKINGS
 from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
 from ..solve.static import DEFAULT_LANES
-from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
+from .adapters import array_of, band_of, r_SOM_of
 
 if TYPE_CHECKING:
     import jax
@@ -304,7 +305,11 @@ def _hard(cfg) -> bool:
 
 
 def _from_T(cfg) -> bool:
-    return bool(_lookup(cfg, "mission.r_SOM_from_T") in (True, _MISSING))
+    """r_SOM follows r(T_max) (with limit=hard): mission.r_SOM_from_T and mission.r_SOM not set
+    (left at its default; see adapters.r_SOM_follows_limit)."""
+    return bool(_lookup(cfg, "mission.r_SOM_from_T") in (True, _MISSING)) and (
+        _lookup(cfg, "mission.r_SOM") in (MissionConfig.r_SOM, _MISSING)
+    )
 
 
 def _T_max_lo_C(cfg) -> float:
@@ -330,8 +335,8 @@ def _T_max_note(cfg) -> str:
             "mission.r_sundive_AU and mission.r_jupiter_AU)"
         )
     return (
-        "(degC; limit=hard with mission.r_SOM_from_T=false: r(T_max) inside "
-        f"mission.r_SOM={cfg.mission.r_SOM})"
+        "(degC; limit=hard with mission.r_SOM set or mission.r_SOM_from_T=false: r(T_max) "
+        f"inside mission.r_SOM={cfg.mission.r_SOM})"
     )
 
 
@@ -370,8 +375,9 @@ class ArrayConfig:
 
 @dataclass
 class SpacecraftConfig:
-    alpha_EPS: float = bounded(200.0, 0.0, inf)  # W/kg, specific power of arrays + PPU at 1 AU
-    mu_s: float = bounded(0.30, 0.0, 1.0, lo_incl=True)  # structure mass fraction of m0
+    # W/kg, specific power of arrays + PPU at 1 AU (defaults: the published design point)
+    alpha_EPS: float = bounded(PUBLISHED_DESIGN.alpha_EPS_W_per_kg, 0.0, inf)
+    mu_s: float = bounded(PUBLISHED_DESIGN.mu_s, 0.0, 1.0, lo_incl=True)  # structure fraction of m0
     kappa: float = bounded(
         1.5, 0.0, 10.0, lo_incl=True
     )  # effective exponent of P(r) = P0 (1 AU / r)^kappa
@@ -408,12 +414,15 @@ R_SOM = Derived(r_SOM_of, _R_SOM_REFS)
 class MissionConfig:
     # AU, targeted perihelion of the solar Oberth manoeuvre
     # (under spacecraft.array.limit=hard: r(T_max))
-    r_SOM: float = bounded(0.30, "mission.r_sundive_AU", "mission.r_jupiter_AU")
-    # with spacecraft.array.T_max_C set and limit=hard, target r_SOM = r(T_max) (mission.r_SOM must
-    # then stay at its default); false: target mission.r_SOM, which must lie outside r(T_max)
+    r_SOM: float = bounded(
+        PUBLISHED_DESIGN.r_SOM_AU, "mission.r_sundive_AU", "mission.r_jupiter_AU"
+    )
+    # with spacecraft.array.T_max_C set and limit=hard, target r_SOM = r(T_max) unless mission.r_SOM
+    # is set; false: target mission.r_SOM (also at its default), which must lie outside r(T_max)
     r_SOM_from_T: bool = True
     t_thrust: float = bounded(141_912_000.0, 0.0, inf)  # s, length of the thrust phase (4.5 yr)
-    t_target_yr: float = bounded(25.0, 0.0, inf)  # yr, time allowed to reach r_target_AU
+    # yr, time allowed to reach r_target_AU
+    t_target_yr: float = bounded(PUBLISHED_DESIGN.t_target_yr, 0.0, inf)
     r_target_AU: float = bounded(200.0, "mission.r_jupiter_AU", inf)  # AU
     flyby: bool = False  # model the Jupiter gravity assist at 5.2 AU
     r_jupiter_AU: float = bounded(5.2, 1.0, inf)  # AU, terminal event radius and flyby radius
@@ -628,7 +637,7 @@ class SensitivityConfig:
     # table's masses of the case's published genome (coarse integration of the paper)
     reference: str = choice("trajectory", SENSITIVITY_REFERENCES)
     # mu_s at which the alpha_EPS thresholds are reported
-    threshold_mu_s: float = bounded(0.30, 0.0, 1.0, lo_incl=True)
+    threshold_mu_s: float = bounded(PUBLISHED_DESIGN.mu_s, 0.0, 1.0, lo_incl=True)
     # payloads of the thresholds, kg (each checked; the list must not be empty)
     thresholds_kg: list[float] = bounded([100.0, 1000.0], 0.0, inf, lo_incl=True, each=True)
     isoline_step_kg: float = bounded(1000.0, 0.0, inf)  # labelled isolines every this many kg
@@ -712,23 +721,6 @@ def _refine_band_not_empty(cfg, prefix: str) -> None:
         raise ConfigError(
             f"{prefix}refine.r_min_lo_AU / r_min_hi_AU: the band ({lo}, {hi}) inside the mission's "
             f"({m_lo}, {m_hi}) is empty"
-        )
-
-
-@rule(Config)
-def _r_SOM_left_at_its_default_when_it_follows_the_limit(cfg, prefix: str) -> None:
-    """Under a hard array limit r_SOM is r(T_max) (mission.r_SOM_from_T):
-    a mission.r_SOM set too would be ignored."""
-    if _lookup(cfg, "mission") is _MISSING or _lookup(cfg, "spacecraft") is _MISSING:
-        return
-    r_som, default = _lookup(cfg, "mission.r_SOM"), MissionConfig.r_SOM
-    if r_SOM_follows_limit(cfg) and r_som != default:
-        _fail(
-            f"{prefix}mission.r_SOM",
-            r_som,
-            f"only its default {default} while spacecraft.array.limit=hard sets r_SOM = r(T_max) = "
-            f"{array_of(cfg).r_T_AU:.4f} AU "
-            "(mission.r_SOM_from_T=false targets mission.r_SOM instead)",
         )
 
 
