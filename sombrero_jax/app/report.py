@@ -6,9 +6,11 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
+import jax
 import numpy as np
 
 from ..model.fitness import FEASIBLE_J
+from ..model.metrics import Metrics
 from ..model.reference import CONVERGED, PAPER
 from . import plots as P
 from .adapters import array_of, r_SOM_of
@@ -17,7 +19,6 @@ from .files import jsonable, write_csv, write_json
 from .schema import Config
 
 if TYPE_CHECKING:
-    import jax
     from omegaconf import DictConfig
 
 SUMMARY_KEYS = (
@@ -112,39 +113,39 @@ def summarize(
     out["infeasible_reason"] = (
         None
         if out["feasible"]
-        else infeasible_reason({k: getattr(res, k)[0] for k in res._fields}, ar.T_max_C)
+        else infeasible_reason(jax.tree.map(lambda a: a[0], res), ar.T_max_C)
     )
     return jsonable(out)
 
 
-def infeasible_reason(m: dict, T_max_C: float | None = None) -> str:
-    """Why a genome's metrics (one genome's Metrics fields) are not feasible (J < 4), in words."""
-    if bool(m["below_thermal_limit"]):
+def infeasible_reason(m: Metrics, T_max_C: float | None = None) -> str:
+    """Why one genome's metrics (a Metrics of scalars) are not feasible (J < 4), in words."""
+    if bool(m.below_thermal_limit):
         return (
-            f"perihelion {float(m['r_closest_AU']):.4f} AU below the array temperature limit "
-            f"r(T_max = {T_max_C:g} degC) = {float(m['r_T_max_AU']):.4f} AU "
+            f"perihelion {float(m.r_closest_AU):.4f} AU below the array temperature limit "
+            f"r(T_max = {T_max_C:g} degC) = {float(m.r_T_max_AU):.4f} AU "
             "(spacecraft.array.limit=hard)"
         )
-    if bool(m["sun_dive"]):
+    if bool(m.sun_dive):
         return "sun dive (inside mission.r_sundive_AU)"
-    if not bool(m["solver_ok"]):
+    if not bool(m.solver_ok):
         return "the solver did not finish (solver.max_steps)"
-    if not bool(m["som_candidate"]):
+    if not bool(m.som_candidate):
         return (
             "not a solar Oberth candidate "
             "(one aphelion >= 2 AU before one solar pass, ending beyond 1 AU)"
         )
-    stages = np.asarray(m["fitness_stages"], dtype=float)
+    stages = np.asarray(m.fitness_stages, dtype=float)
     for k, why in (
-        (1, f"r_min = {float(m['r_min_AU']):.4f} AU outside the stage-1 window"),
+        (1, f"r_min = {float(m.r_min_AU):.4f} AU outside the stage-1 window"),
         (2, "does not reach mission.r_jupiter_AU"),
         (3, "not hyperbolic after the thrust phase"),
     ):
         if stages[k] == 0.0:
             return why
     if stages[3] < 1.0:
-        return f"late: t_200AU = {float(m['t_200AU_yr']):.3f} yr > mission.t_target_yr"
-    return f"fitness J = {float(m['fitness']):.4f} < {FEASIBLE_J:g}"
+        return f"late: t_200AU = {float(m.t_200AU_yr):.3f} yr > mission.t_target_yr"
+    return f"fitness J = {float(m.fitness):.4f} < {FEASIBLE_J:g}"
 
 
 def write_report(
