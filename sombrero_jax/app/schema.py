@@ -37,7 +37,7 @@ from ..search.ranking import RANKINGS
 from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
 from ..solve.static import DEFAULT_LANES
-from .adapters import array_of, band_of, r_SOM_of
+from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
 
 if TYPE_CHECKING:
     import jax
@@ -305,11 +305,9 @@ def _hard(cfg) -> bool:
 
 
 def _from_T(cfg) -> bool:
-    """r_SOM follows r(T_max) (with limit=hard): mission.r_SOM_from_T and mission.r_SOM not set
-    (left at its default; see adapters.r_SOM_follows_limit)."""
-    return bool(_lookup(cfg, "mission.r_SOM_from_T") in (True, _MISSING)) and (
-        _lookup(cfg, "mission.r_SOM") in (MissionConfig.r_SOM, _MISSING)
-    )
+    """r_SOM follows r(T_max): the one rule, adapters.r_SOM_follows_limit (only asked while
+    spacecraft.array.T_max_C is being checked, so set)."""
+    return r_SOM_follows_limit(cfg)
 
 
 def _T_max_lo_C(cfg) -> float:
