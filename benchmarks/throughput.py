@@ -4,13 +4,16 @@
     python benchmarks/throughput.py --sizes 1024,4096 --json throughput.json
     python benchmarks/throughput.py --published-settings --sizes 256  # MODEL.md's vmap(diffeqsolve)
     python benchmarks/throughput.py --devices 1          # one CPU device (one core)
+    python benchmarks/throughput.py --bucket 2048 --sizes 256,4096  # another solver.bucket
 
 Each size runs in a fresh worker process (its own compile, its own peak memory):
-compile, one warm-up call, then ``--repeats`` timed calls of ``evaluate_batch``
-at the optimiser's screening tolerance (evolution.screen_rtol). The population is
-fixed and seeded: half random genomes (the GA's initialisation), a quarter mutants
-of the published direct genome and a quarter of the JGA one (exploration
-mutation, p_m = sigma_m = 0.1), evaluated under the direct case. The baseline is
+compile (the one bucket program of ``solve.batch.evaluate_core``, shape (solver.bucket, L),
+whatever the size), one warm-up call, then ``--repeats`` timed calls of ``evaluate_batch``
+(the population padded to a multiple of the bucket, evaluated bucket by bucket) at the
+optimiser's screening tolerance (evolution.screen_rtol). The population is fixed and
+seeded: half random genomes (the GA's initialisation), a quarter mutants of the published
+direct genome and a quarter of the JGA one (exploration mutation, p_m = sigma_m = 0.1),
+evaluated under the direct case. The baseline is
 benchmarks/scipy_baseline.py (numpy right-hand side, scipy RK45, one genome at a
 time) timed in the same run on an evenly spaced subset of the same population.
 """
@@ -66,14 +69,20 @@ def _worker(args) -> dict:
     from sombrero_jax import configure_cpu_devices, load_config
     from sombrero_jax.app.adapters import make_params, static_of
     from sombrero_jax.model.fitness import FEASIBLE_J
-    from sombrero_jax.solve.batch import evaluate_batch_stats, host_devices
+    from sombrero_jax.solve.batch import (
+        bucket_rows,
+        evaluate_batch_stats,
+        evaluate_core,
+        host_devices,
+    )
 
     configure_cpu_devices()  # SOMBRERO_CPU_DEVICES (set from --devices), else one device per core
     n = args.worker
     cfg = load_config(
         args.case,
         [f"solver.fast={'false' if args.published_settings else 'true'}"]
-        + ([f"solver.lanes={args.lanes}"] if args.lanes else []),
+        + ([f"solver.lanes={args.lanes}"] if args.lanes else [])
+        + ([f"solver.bucket={args.bucket}"] if args.bucket else []),
     )
     static = static_of(cfg)
     rtol = cfg.evolution.screen_rtol if args.rtol is None else args.rtol
@@ -94,10 +103,15 @@ def _worker(args) -> dict:
         kernel = jax.jit(
             lambda p, g: (jax.vmap(one, in_axes=(None, 0))(p, g), jax.numpy.zeros(1, "int32"))
         )
-        lowered = kernel.lower(params, genomes)
-    else:
-        lowered = evaluate_batch_stats.lower(static, params, genomes)
-    compiled = lowered.compile()
+        compiled = kernel.lower(params, genomes).compile()
+        run = compiled
+    else:  # the bucket program, then the population through it (padding and buckets in Python)
+        one_bucket = jax.numpy.zeros((bucket_rows(static), genomes.shape[1]))
+        compiled = evaluate_core.lower(static, params, one_bucket, np.int32(0)).compile()
+
+        def run(p, g):
+            return evaluate_batch_stats(static, p, g, core=lambda _s, p, c, v: compiled(p, c, v))
+
     compile_s = time.perf_counter() - t0
     mem = compiled.memory_analysis()
     xla_bytes = None
@@ -106,12 +120,12 @@ def _worker(args) -> dict:
             int(getattr(mem, f, 0) or 0)
             for f in ("argument_size_in_bytes", "output_size_in_bytes", "temp_size_in_bytes")
         )
-    m, lane_steps = compiled(params, genomes)  # warm-up
+    m, lane_steps = run(params, genomes)  # warm-up
     jax.block_until_ready(m)
     walls, cpus = [], []
     for _ in range(args.repeats):
         c0, t0 = time.process_time(), time.perf_counter()
-        m, lane_steps = compiled(params, genomes)
+        m, lane_steps = run(params, genomes)
         jax.block_until_ready(m)
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
@@ -128,7 +142,10 @@ def _worker(args) -> dict:
         path="vmap + fast RHS"
         if args.fast_rhs
         else ("published" if args.published_settings else "fast"),
-        devices=len(host_devices(static, n)) if static.fast and not args.fast_rhs else 1,
+        devices=len(host_devices(static, static.bucket))
+        if static.fast and not args.fast_rhs
+        else 1,
+        bucket=None if args.fast_rhs else bucket_rows(static),
         rtol=rtol,
         trajectories_per_s=statistics.median(rates),
         trajectories_per_s_min=rates[0],
@@ -164,6 +181,8 @@ def _run_worker(args, n: int) -> dict:
         cmd += ["--rtol", repr(args.rtol)]
     if args.lanes:
         cmd += ["--lanes", str(args.lanes)]
+    if args.bucket:
+        cmd += ["--bucket", str(args.bucket)]
     if args.fast_rhs:
         cmd.append("--fast-rhs")
     env = dict(os.environ)
@@ -235,6 +254,7 @@ def main(argv=None) -> list[dict]:
         help="CPU devices (SOMBRERO_CPU_DEVICES); 0 = one per core",
     )
     p.add_argument("--lanes", type=int, default=0, help="solver.lanes (0 = config default)")
+    p.add_argument("--bucket", type=int, default=0, help="solver.bucket (0 = config default)")
     p.add_argument(
         "--fast-rhs",
         action="store_true",
@@ -270,7 +290,7 @@ def main(argv=None) -> list[dict]:
         r = rows[-1]
         print(
             f"N={n}: {r['trajectories_per_s']:.0f} trajectories/s "
-            f"({r['path']}, {r['devices']} devices, "
+            f"({r['path']}, {r['devices']} devices, bucket {r.get('bucket')}, "
             f"compile {r['compile_s']:.1f} s)",
             flush=True,
         )

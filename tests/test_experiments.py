@@ -164,17 +164,19 @@ def test_documented_mode_case_and_budget_match_the_composed_config(name):
     else:
         assert case == "command line", f"case column of {name}: {case!r}"
         assert cfg.case is None and "+case" not in swept
-    pop, gens = _strip(row["population"]), _strip(row["generations"])
+    strategy, budget = _strip(row["strategy"]), _strip(row["budget"])
     if cfg.mode == "optimize":
-        assert (int(pop), int(gens)) == (
-            cfg.evolution.population_size,
-            cfg.evolution.generations,
-        ), (
-            f"{name}: README says {pop} x {gens}, the config composes "
-            f"{cfg.evolution.population_size} x {cfg.evolution.generations}"
+        evo = cfg.evolution
+        assert strategy == evo.strategy, f"{name}: README says {strategy}, config {evo.strategy}"
+        if evo.strategy == "cmaes":
+            composed = f"{evo.budget_evals} evaluations"
+        else:
+            composed = f"{evo.population_size} x {evo.generations}"
+        assert budget == composed, (
+            f"{name}: README says {budget!r}, the config composes {composed!r}"
         )
     else:
-        assert (pop, gens) == ("-", "-"), f"{name} does not optimise: its budget should read '-'"
+        assert (strategy, budget) == ("-", "-"), f"{name} does not optimise: its budget reads '-'"
 
 
 @pytest.mark.parametrize("name", _experiment_files())
@@ -208,8 +210,19 @@ def test_documented_fixed_values_are_what_the_config_sets(name):
     assert not undocumented, f"{name} sets {sorted(undocumented)}, not in experiments/README.md"
 
 
+def _group_overrides(name: str) -> dict:
+    """``override /group: option`` entries of a config's defaults list, as {group: option}."""
+    out = {}
+    for entry in _yaml(name).get("defaults", []):
+        if isinstance(entry, dict):
+            for k, v in entry.items():
+                if k.startswith("override /"):
+                    out[k.removeprefix("override /")] = v
+    return out
+
+
 def test_shared_sweep_settings_table_matches_reoptimise_yaml():
-    own = _own_settings(SHARED)
+    own = _own_settings(SHARED) | _group_overrides(SHARED)
     assert set(SHARED_ROWS) == set(own)
     for key, row in SHARED_ROWS.items():
         assert _same(_strip(row["value"]), own[key]), f"{SHARED}.yaml: {key} = {own[key]}"
@@ -219,7 +232,9 @@ def test_shared_sweep_settings_table_matches_reoptimise_yaml():
 def test_shared_sweep_settings_reach_every_sweep(name):
     cfg = _composed(name)
     for key, row in SHARED_ROWS.items():
-        assert _same(_strip(row["value"]), OmegaConf.select(cfg, key)), f"{name}: {key}"
+        # a group choice (`evolution/strategy`) shows in the composed config as the field it sets
+        value = OmegaConf.select(cfg, key.replace("/", "."))
+        assert _same(_strip(row["value"]), value), f"{name}: {key}"
 
 
 def test_every_sweep_experiment_includes_the_shared_settings():

@@ -24,6 +24,7 @@ from sombrero_jax.solve.batch import evaluate_batch
 
 # one small run shared by the in-process tests and the subprocess (kill / resume) test
 RUN = [
+    "evolution/strategy=ga",
     "evolution.population_size=16",
     "evolution.generations=12",
     "checkpoint_every=2",
@@ -159,6 +160,7 @@ def test_warm_start_from_published_genome_is_feasible_and_converged(tmp_path, pu
     cfg = load_config(
         "direct",
         [
+            "evolution/strategy=ga",
             "evolution.population_size=16",
             "evolution.generations=0",
             "init.copy_fraction=0",
@@ -205,11 +207,11 @@ def test_old_or_foreign_checkpoint_is_refused_before_compiling(small_run, tmp_pa
     cases = {
         "v1": (
             lambda p: np.savez(p, **v1),
-            "checkpoint format version 1; this sombrero_jax reads version 2",
+            "checkpoint format version 1; this sombrero_jax reads version 3",
         ),
         "lacks": (
             lambda p: np.savez(p, **no_continuation),
-            "(version 2) lacks continuation: a damaged or foreign",
+            "(version 3) lacks continuation: a damaged or foreign",
         ),
         "foreign": (
             lambda p: np.savez(p, x=np.zeros(3)),
@@ -238,6 +240,7 @@ def test_old_or_foreign_checkpoint_is_refused_before_compiling(small_run, tmp_pa
 
 
 CONT = [
+    "evolution/strategy=ga",
     "evolution.population_size=16",
     "evolution.generations=12",
     "checkpoint_every=3",

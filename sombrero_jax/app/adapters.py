@@ -6,6 +6,8 @@ layout, :class:`ModelParams`, a :class:`GenomeSpec`, ...), never the config itse
 
 from __future__ import annotations
 
+import dataclasses
+import importlib
 import math
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -16,7 +18,8 @@ from ..model.genome import Layout
 from ..model.params import ModelParams, r_min_band
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ALPHA_NET_DEFAULT, EPS_DEFAULT, kelvin, r_of_T
-from ..search.ga import GenomeSpec, Hyper, Schedule
+from ..search.ga import GA, GenomeSpec, Hyper, Schedule
+from ..search.islands import Islands
 from ..search.refine import (
     RefineProblem,
     Smoothing,
@@ -186,6 +189,7 @@ def static_of(cfg: DictConfig, *, n_save: int | None = None) -> Static:
         fast=bool(so.fast),
         lanes=int(so.lanes),
         devices=int(so.devices),
+        bucket=int(so.bucket),
     )
 
 
@@ -213,6 +217,65 @@ def schedule_of(evo: DictConfig, *, continuation: bool = True) -> Schedule:
         switch=i(round(evo.explore_fraction * evo.generations)),
         release_until=i(round(evo.continuation_fraction * evo.generations) if continuation else 0),
         release_steps=i(max(int(evo.continuation_steps), 1)),
+    )
+
+
+def budget_of(evo: DictConfig) -> int:
+    """Evaluations a run may spend: evolution.budget_evals, or the GA's population_size +
+    generations * population_size / 2."""
+    n, G = int(evo.population_size), int(evo.generations)
+    return int(evo.budget_evals) or n + G * (n // 2)
+
+
+def hold_spec_of(cfg: DictConfig, spec: GenomeSpec) -> GenomeSpec | None:
+    """The chromosome during the launch hold (evolution.launch_hold_fraction > 0): free C3 and
+    launch angle fixed at 0, the published launch; None when there is nothing to hold."""
+    hold = (not spec.fixed[0], not spec.fixed[1])
+    if float(cfg.evolution.launch_hold_fraction) <= 0.0 or not any(hold):
+        return None
+    return dataclasses.replace(
+        spec,
+        fixed=(True, True, spec.fixed[2]),
+        fixed_value=(
+            0.0 if hold[0] else spec.fixed_value[0],
+            0.0 if hold[1] else spec.fixed_value[1],
+            spec.fixed_value[2],
+        ),
+    )
+
+
+def strategy_of(cfg: DictConfig, spec: GenomeSpec):
+    """The optimiser of a validated config (evolution.strategy and its section)."""
+    evo, ini = cfg.evolution, cfg.init
+    warm = dict(copy_fraction=float(ini.copy_fraction), jitter_sigma=float(ini.jitter_sigma))
+    n = int(evo.population_size)
+    if evo.strategy == "ga":
+        return GA(spec, n, **warm)
+    if evo.strategy == "islands":
+        isl = evo.islands
+        k = int(isl.n_islands)
+        return Islands(
+            spec,
+            n_islands=k,
+            island_size=n // k,
+            migrate_every=int(isl.migrate_every),
+            migrants=int(isl.migrants),
+            **warm,
+        )
+    # evosax (the optional `cmaes` extra, ~3 s to import) is imported only when it is chosen
+    cmaes = importlib.import_module("sombrero_jax.search.cmaes")
+    c = evo.cmaes
+    return cmaes.CMAES(
+        spec,
+        popsize=int(c.popsize),
+        sigma0=float(c.sigma0),
+        restarts=str(c.restarts),
+        separable=bool(c.separable),
+        max_popsize=int(c.max_popsize),
+        stall_generations=int(c.stall_generations),
+        stall_tol=float(c.stall_tol),
+        penalty_weight=float(c.penalty_weight),
+        min_generations=int(c.min_generations),
     )
 
 

@@ -18,6 +18,7 @@ The few checks that are not a range of one field are small rules registered with
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import typing
 from collections.abc import Callable
@@ -36,7 +37,8 @@ from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, 
 from ..search.ranking import RANKINGS
 from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
-from ..solve.static import DEFAULT_LANES
+from ..search.strategy import RESTARTS, STRATEGIES
+from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES
 from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
 
 if TYPE_CHECKING:
@@ -495,10 +497,64 @@ class SolverConfig:
     dense_points: int = integer(4000, 16)  # save points of the reported trajectory
     # lane-pool Dopri5 + vectorised RHS (same method); false = MODEL.md's vmap(diffeqsolve)
     fast: bool = True
-    # fast path: most trajectories integrated at once per CPU device (64 for small shares)
+    # fast path: most trajectories integrated at once per CPU device (the default bucket's
+    # share of a device uses 64; solve/batch.py pool_width)
     lanes: int = integer(DEFAULT_LANES, 1)
     # fast path: CPU devices a population is split over (0 = all; see README Performance)
     devices: int = integer(0, 0, note="(0 = all CPU devices)")
+    # genomes per compiled evaluator call: a population of any size is padded to a multiple of
+    # it and evaluated bucket by bucket, one compile per process (padding costs no integration
+    # on the fast path; a call still pays ~10 ms for the bucket's buffers: 14 ms instead of
+    # 1.4 ms for one genome, 64 instead of 55 ms for 128). 1024, measured against 512 and 2048
+    # (docs/results.md 7), has the smallest worst case: 2048 is 4-9 % faster at N = 4096 (fewer
+    # lane-pool tails) but 3-4 % slower at N = 256-512, 512 is 3-5 % faster at N <= 512 but 9 %
+    # slower at N = 4096. The published path (solver.fast=false) evaluates chunks of at most 32
+    bucket: int = integer(DEFAULT_BUCKET, 1)
+
+
+@dataclass
+class IslandsConfig:
+    """evolution.strategy=islands: the published GA on n_islands populations of
+    population_size / n_islands each, ring migration (search/islands.py)."""
+
+    n_islands: int = integer(4, 2)
+    migrate_every: int = integer(50, 0, note="(generations; 0 = never)")
+    migrants: int = integer(1, 1)
+
+
+@dataclass
+class CMAESConfig:
+    """evolution.strategy=cmaes: evosax CMA-ES with restarts in normalised coordinates
+    (search/cmaes.py; needs the optional dependency evosax, ``pip install sombrero_jax[cmaes]``)."""
+
+    popsize: int = integer(128, 4)  # initial lambda
+    sigma0: float = bounded(0.5, 0.0, 10.0)  # initial step, in units of the init box half-width
+    restarts: str = choice("ipop", RESTARTS)
+    separable: bool = False  # Sep-CMA-ES: a diagonal covariance
+    max_popsize: int = integer(4096, 4)  # restarts stop growing lambda here
+    stall_generations: int = integer(300, 1)  # restart when the best J of a restart ...
+    stall_tol: float = bounded(1e-4, 0.0, 1.0, lo_incl=True)  # ... gained less than this
+    penalty_weight: float = bounded(1e-2, 0.0, inf, lo_incl=True)  # J per squared repair distance
+    min_generations: int = integer(50, 0)  # evosax restart criteria wait this long
+
+
+@dataclass
+class MemeticConfig:
+    """A gradient polish of the elite inside the loop (any strategy): every ``every_evals``
+    evaluations the best ``top_k`` distinct feasible genomes get ``steps`` L-BFGS steps of the
+    refinement objective (``refine.*``); the best result replaces the population's worst (ga,
+    islands) or the best so far (cmaes). Its cost enters the budget: ``step_cost_evals``
+    evaluations per genome and step (a value-and-gradient step through diffeqsolve measured
+    against one lane-pool evaluation), plus its exact re-evaluations."""
+
+    every_evals: int = integer(0, 0, note="(0 = off)")
+    top_k: int = integer(1, 1)
+    steps: int = integer(10, 1)
+    # one L-BFGS step of one genome (value and gradient through diffeqsolve, plus its exact
+    # check) costs ~0.1 s on 2 cores (docs/results.md section 6: 150 steps x 4 starts in ~1 min)
+    # against ~6,600 evaluations/s: ~660 evaluations at rtol 1e-9; the polish runs at the
+    # screening tolerance, so less (an estimate, not a measurement)
+    step_cost_evals: int = integer(500, 1)
 
 
 @dataclass
@@ -507,10 +563,22 @@ class EvolutionConfig:
 
     # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well
     # inside 15 minutes on 2 CPU cores (N/2 new genomes per generation)
+    # ga | islands | cmaes (search/strategy.py); the groups conf/evolution/strategy/*.yaml set a
+    # strategy together with its measured budget (`evolution/strategy=cmaes`)
+    strategy: str = choice("ga", STRATEGIES)
     population_size: int = integer(
         512, 4, even=True, note="(binary tournaments pair the population)"
     )
     generations: int = integer(5000, 0)
+    # evaluations the run may spend (every strategy stops there; ga / islands also after
+    # `generations`); 0 = population_size + generations * population_size / 2, the GA's
+    budget_evals: int = integer(0, 0, note="(0 = population_size * (1 + generations / 2))")
+    # free C3 and launch angle are held at 0 (the published launch) for this share of the
+    # budget, then evolved: the constrained problem's basin first (0 = off)
+    launch_hold_fraction: float = bounded(0.0, 0.0, 1.0, lo_incl=True)
+    islands: IslandsConfig = field(default_factory=IslandsConfig)
+    cmaes: CMAESConfig = field(default_factory=CMAESConfig)
+    memetic: MemeticConfig = field(default_factory=MemeticConfig)
     p_m: float = bounded(
         0.1, 0.0, 1.0, lo_incl=True, hi_incl=True
     )  # exploration: per-gene mutation probability
@@ -541,6 +609,18 @@ class EvolutionConfig:
     report: bool = (
         True  # at the end: re-simulate the best genome at solver.rtol and write the report files
     )
+
+
+@rule(EvolutionConfig)
+def _strategy_is_runnable(evo, prefix: str) -> None:
+    if evo.strategy == "islands":
+        k = int(evo.islands.n_islands)
+        if int(evo.population_size) % (2 * k):
+            _fail(
+                f"{prefix}population_size",
+                evo.population_size,
+                f"a multiple of 2 * {prefix}islands.n_islands = {2 * k} (even islands)",
+            )
 
 
 @dataclass
@@ -699,6 +779,21 @@ class Config:
     refine: RefineConfig = field(default_factory=RefineConfig)
     sensitivity: SensitivityConfig = field(default_factory=SensitivityConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
+
+
+@rule(Config)
+def _cmaes_is_installed(cfg, prefix: str) -> None:
+    """optimize mode with the cmaes strategy needs the optional dependency evosax."""
+    evo = cfg.evolution
+    missing = importlib.util.find_spec("evosax") is None
+    if cfg.mode == "optimize" and evo.strategy == "cmaes" and missing:
+        _fail(
+            f"{prefix}evolution.strategy",
+            evo.strategy,
+            f"one of {', '.join(s for s in STRATEGIES if s != 'cmaes')} (cmaes, the default, needs "
+            "the optional dependency evosax: pip install 'sombrero_jax[cmaes]'; or choose "
+            "another with evolution/strategy=ga)",
+        )
 
 
 @rule(Config)

@@ -415,6 +415,26 @@ def tell(state: GAState, genomes: Float[Array, "M L"], fitness: Float[Array, " M
     )
 
 
+@jax.jit
+def inject(state: GAState, genomes: Float[Array, "M L"], fitness: Float[Array, " M"]) -> GAState:
+    """Replace the M worst individuals by evaluated genomes (M, L) with their fitness; keep the
+    best ever."""
+    m = genomes.shape[0]
+    fitness = jnp.asarray(fitness, dtype=jnp.float64)
+    fitness = jnp.where(jnp.isfinite(fitness), fitness, jnp.zeros_like(fitness))
+    worst = jnp.argsort(jnp.where(jnp.isnan(state.fitness), -jnp.inf, state.fitness))[:m]
+    pop = state.population.at[worst].set(genomes)
+    fit = state.fitness.at[worst].set(fitness)
+    i = jnp.argmax(fitness)
+    better = fitness[i] > state.best_fitness
+    return state._replace(
+        population=pop,
+        fitness=fit,
+        best_genome=jnp.where(better, genomes[i], state.best_genome),
+        best_fitness=jnp.where(better, fitness[i], state.best_fitness),
+    )
+
+
 def step(state: GAState, spec: GenomeSpec, hyper: Hyper, fitness_fn: Callable) -> GAState:
     """One generation with a pure-JAX ``fitness_fn((M, L)) -> (M,)``."""
     genomes, state = ask(state, spec, hyper)
@@ -446,7 +466,65 @@ def run(
     return jax.lax.scan(body, state, None, length=n_generations)
 
 
+# --- the strategy interface (shared with search/islands.py and search/cmaes.py) ----------------
+
+
+@dataclass(frozen=True)
+class GA:
+    """The published GA as a strategy: population ``n``, warm start settings of :func:`init`."""
+
+    spec: GenomeSpec
+    n: int
+    copy_fraction: float = 0.5
+    jitter_sigma: float = 0.05
+
+    generational = True  # the schedule runs on generations
+
+    def init(
+        self,
+        key: jax.Array,
+        warm: jax.Array | None = None,
+        release: float | jax.Array = 0.0,
+        spec: GenomeSpec | None = None,
+    ) -> GAState:
+        """Generation 0 (:func:`init`) in the bounds of ``spec`` (default: the strategy's)."""
+        spec = spec or self.spec
+        return init(key, spec, self.n, warm, self.copy_fraction, self.jitter_sigma, release)
+
+    def initial(self, state: GAState) -> jax.Array:
+        """Genomes to evaluate before the first generation: the whole population."""
+        return state.population
+
+    def ask(self, state: GAState, spec: GenomeSpec, hyper: Hyper) -> tuple[jax.Array, GAState]:
+        return ask(state, spec, hyper)
+
+    def tell(self, state: GAState, genomes: jax.Array, fitness: jax.Array) -> GAState:
+        return tell(state, genomes, jnp.asarray(fitness))
+
+    def rebase(self, state: GAState, spec: GenomeSpec, release: float | jax.Array) -> GAState:
+        return rebase(state, spec, release)
+
+    def population(self, state: GAState) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(state.population), np.asarray(state.fitness)
+
+    def inject(self, state: GAState, genomes: jax.Array, fitness: jax.Array) -> GAState:
+        """Put evaluated genomes (a memetic polish) in place of the worst individuals."""
+        return inject(state, genomes, fitness)
+
+    def to_arrays(self, state: GAState) -> dict[str, np.ndarray]:
+        return {f: np.asarray(getattr(state, f)) for f in GAState._fields}
+
+    def from_arrays(self, arrays: dict[str, np.ndarray]) -> GAState:
+        state = GAState(**{f: jnp.asarray(arrays[f]) for f in GAState._fields})
+        if state.population.shape != (self.n, self.spec.length):
+            raise ValueError(
+                f"population {state.population.shape} is not ({self.n}, {self.spec.length})"
+            )
+        return state
+
+
 __all__ = [
+    "GA",
     "GAState",
     "GenomeSpec",
     "Hyper",
@@ -457,6 +535,7 @@ __all__ = [
     "crossover_weights",
     "hyper_at",
     "init",
+    "inject",
     "mutate",
     "narrows_at",
     "random_genomes",

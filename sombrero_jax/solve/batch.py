@@ -1,9 +1,14 @@
 """Batched evaluation of a population: thrust phases, then :func:`model.metrics.compute_metrics`.
 
-One call of :func:`evaluate_batch` evaluates the whole population in one jitted
-call. The static shape (controller layout, number of save points, step budget,
-solver path) is the jit cache key; every model number is a traced parameter, so
-sweeps and GA generations reuse the compiled evaluator.
+:func:`evaluate_batch` evaluates a population of any size N with one compiled program,
+:func:`evaluate_core`, of fixed shape (``Static.bucket``, L): the genomes are padded to a
+multiple of the bucket (copies of the last genome) and evaluated bucket by bucket; a traced
+``n_valid`` tells the core how many rows of a bucket are real, and on the fast path the padding
+rows cost no integration and no metrics (the published path runs every row of its smaller
+chunks, see ``PUBLISHED_BUCKET``). The static layout (controller layout, number of save
+points, step budget, solver path, bucket) is the jit cache key; every model number and the
+population size are traced or handled outside the compiled program, so sweeps, GA generations
+and optimisers that change their population size reuse the compiled evaluator.
 
 Two solver paths give the same numbers (``Static.fast``, config ``solver.fast``):
 
@@ -20,6 +25,7 @@ Two solver paths give the same numbers (``Static.fast``, config ``solver.fast``)
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import partial
 
 import jax
@@ -38,18 +44,42 @@ from .diffrax_path import evaluate_one
 from .lane_pool import GRID_COMPONENTS, integrate_population
 from .static import Static
 
-METRICS_BATCH = 256  # genomes per vectorised metrics block (bounds the memory of big populations)
-MIN_LANES = 64  # lane-pool width for shares below 16 x 64 genomes per device (measured best)
+# genomes per vectorised metrics block: 32 took half the CPU time of 256 (512 genomes on one
+# device: 38 vs 80 ms; 16: 43, 64: 49 ms), and a small population computes at most 31 padding rows
+METRICS_BATCH = 32
+MIN_LANES = 64  # narrowest lane pool (x1.1-1.5 faster than 128 for 256-512 genomes per device)
+# a device's share of a bucket is at least this many times its pool width: 64 lanes for the
+# default bucket on 1 or 2 devices (one device, bucket 2048: 64 lanes 9 % faster than 128 at
+# N = 256, 3.5 % slower at N = 4096)
+LANE_SHARE = 32
 
 
-def _evaluate_pool(static: Static, params: ModelParams, genomes):
-    """Fast path on one device: lane-pool thrust phases, then the metrics of every genome."""
-    # narrower pools for smaller shares: the tail (the last, slowest trajectories) then costs less
-    width = min(static.lanes, max(MIN_LANES, genomes.shape[0] // 16))
-    out, stats = integrate_population(
-        static.layout, static.n_save, static.max_steps, params, genomes, width=width
-    )
-    n_save = static.n_save
+# the published path (a vmap: every row, padding included, runs as long as the slowest one)
+# evaluates chunks of min(bucket, PUBLISHED_BUCKET) rows. Measured (2 cores, shared): N = 21,
+# chunks of 32 / 64 / 256: 188 / 308 / 1005 ms per call; N = 256: 169 / 183 / 201 traj/s; and a
+# NaN genome runs it to max_steps, which with 2048 rows took minutes
+PUBLISHED_BUCKET = 32
+
+
+def bucket_rows(static: Static) -> int:
+    """Rows of one compiled call: static.bucket (fast path), min(bucket, PUBLISHED_BUCKET)."""
+    return static.bucket if static.fast else min(static.bucket, PUBLISHED_BUCKET)
+
+
+def pool_width(static: Static, share: int) -> int:
+    """Lane-pool width for a device holding ``share`` rows of a bucket (a compile-time number).
+
+    min(lanes, max(MIN_LANES, share // LANE_SHARE)). A population smaller than the bucket
+    leaves the rows from n_valid on idle; once its queue is empty the last live lanes run in
+    the compacted pool (a quarter of the width, solve/lane_pool.py), so a small population
+    pays little for the wide pool.
+    """
+    return min(static.lanes, max(MIN_LANES, share // LANE_SHARE))
+
+
+def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid):
+    """compute_metrics of rows 0 ... n_valid - 1 (blocks of METRICS_BATCH; the rest stay 0)."""
+    n, n_save = genomes.shape[0], static.n_save
     grid_ts = jnp.linspace(0.0, params.t_thrust / TU, n_save + 1)[:-1]
     idx = jnp.arange(n_save + 1)
 
@@ -70,25 +100,49 @@ def _evaluate_pool(static: Static, params: ModelParams, genomes):
         outcome = Outcome(ev[0], ev[1], ok, n_steps, n_acc, n_steps - n_acc)
         return compute_metrics(params, genome, craft, ctrl, ts, ys, outcome, fast=True)
 
-    m = jax.lax.map(
-        one,
-        (
-            genomes,
-            out.grid,
-            out.n_grid,
-            out.t_final,
-            out.y_final,
-            out.event_mask,
-            out.ok,
-            out.n_steps,
-            out.n_accepted,
-        ),
-        batch_size=min(METRICS_BATCH, genomes.shape[0]),
+    rows = (
+        genomes,
+        out.grid,
+        out.n_grid,
+        out.t_final,
+        out.y_final,
+        out.event_mask,
+        out.ok,
+        out.n_steps,
+        out.n_accepted,
     )
-    return m, stats.lane_steps[None]
+    blk = min(METRICS_BATCH, n)
+
+    def block(start):
+        # a start past n - blk is clamped by dynamic_slice (and the same by the update below):
+        # the last block then recomputes some rows of the one before, with the same numbers
+        return jax.tree.map(lambda a: jax.lax.dynamic_slice_in_dim(a, start, blk), rows)
+
+    shapes = jax.eval_shape(jax.vmap(one), block(0))
+    init = jax.tree.map(lambda s: jnp.zeros((n,) + s.shape[1:], s.dtype), shapes)
+
+    def body(i, m):
+        start = i * blk
+        new = jax.vmap(one)(block(start))
+        return jax.tree.map(
+            lambda a, v: jax.lax.dynamic_update_slice_in_dim(a, v, start, 0), m, new
+        )
+
+    n_blocks = (jnp.minimum(n_valid, n) + blk - 1) // blk
+    return jax.lax.fori_loop(0, n_blocks, body, init)
+
+
+def _evaluate_pool(static: Static, params: ModelParams, genomes, n_valid):
+    """Fast path on one device: lane-pool thrust phases of rows 0 ... n_valid - 1, their metrics."""
+    width = pool_width(static, genomes.shape[0])
+    out, stats = integrate_population(
+        static.layout, static.n_save, static.max_steps, params, genomes, n_valid, width=width
+    )
+    return _metrics_rows(static, params, genomes, out, n_valid), stats.lane_steps[None]
 
 
 def host_devices(static: Static, n: int) -> list[jax.Device]:
+    """The CPU devices a batch of n rows is split over (one device off the CPU)."""
     devs = jax.devices()
     if devs[0].platform != "cpu":
         return devs[:1]
@@ -96,15 +150,16 @@ def host_devices(static: Static, n: int) -> list[jax.Device]:
     return devs[: max(1, min(k, n))]
 
 
-def _evaluate(static: Static, params: ModelParams, genomes):
+def _evaluate(static: Static, params: ModelParams, genomes, n_valid):
     """(metrics, lane-steps paid per device; zeros on the published path)."""
     if not static.fast:
+        # every row is integrated (a vmap runs all rows for the slowest one's steps anyway)
         m = jax.vmap(evaluate_one, in_axes=(None, None, 0))(static, params, genomes)
         return m, jnp.zeros(1, jnp.int32)
     n = genomes.shape[0]
     devs = host_devices(static, n)
     if len(devs) == 1:
-        return _evaluate_pool(static, params, genomes)
+        return _evaluate_pool(static, params, genomes, n_valid)
     # one lane pool per device, each on an equal share (padded with copies of the last genome);
     # device d takes genomes d, d + k, ... so that a population ordered by cost still balances
     k = len(devs)
@@ -113,15 +168,17 @@ def _evaluate(static: Static, params: ModelParams, genomes):
         [genomes, jnp.broadcast_to(genomes[-1:], (per * k - n, genomes.shape[1]))]
     )
     dealt = padded.reshape(per, k, -1).swapaxes(0, 1).reshape(per * k, -1)
+    # device d holds rows d, d + k, ... < n_valid: the first ceil((n_valid - d) / k) of its share
+    valid_d = jnp.clip(-((jnp.arange(k, dtype=jnp.int32) - n_valid) // k), 0, per)
     mesh = Mesh(np.asarray(devs), ("pop",))
     sharded = jax.shard_map(
-        partial(_evaluate_pool, static),
+        lambda p, g, v: _evaluate_pool(static, p, g, v[0]),
         mesh=mesh,
-        in_specs=(P(), P("pop")),
+        in_specs=(P(), P("pop"), P("pop")),
         out_specs=(P("pop"), P("pop")),
         check_vma=False,
     )
-    m, lane_steps = sharded(params, dealt)
+    m, lane_steps = sharded(params, dealt, valid_d)
 
     def undeal(v):
         return (
@@ -136,17 +193,85 @@ _CPU_OPTIONS = {"xla_cpu_prefer_vector_width": 512}
 
 
 @partial(jax.jit, static_argnums=0, compiler_options=_CPU_OPTIONS)
-def evaluate_batch(static: Static, params: ModelParams, genomes: jax.Array) -> Metrics:
-    """The whole population (N, L) in one compiled call; returns Metrics of (N,) arrays."""
-    return _evaluate(static, params, genomes)[0]
-
-
-@partial(jax.jit, static_argnums=0, compiler_options=_CPU_OPTIONS)
-def evaluate_batch_stats(
-    static: Static, params: ModelParams, genomes: jax.Array
+def evaluate_core(
+    static: Static, params: ModelParams, genomes: jax.Array, n_valid: jax.Array
 ) -> tuple[Metrics, jax.Array]:
-    """:func:`evaluate_batch` plus the lane-steps each device's pool paid (for benchmarks)."""
-    return _evaluate(static, params, genomes)
+    """One compiled bucket: genomes (B, L) (B = bucket_rows(static) from evaluate_batch), of which
+    rows 0 ... n_valid - 1 (int32 scalar, traced) are real; returns (Metrics of (B,) arrays,
+    lane-steps paid per device).
+
+    On the fast path the rows from n_valid on are not integrated and their metrics are zeros;
+    on the published path every row is evaluated. Pass n_valid as an int32 array (np.int32 /
+    jnp.int32): a Python int is weakly typed and would compile a second program.
+    """
+    return _evaluate(static, params, genomes, jnp.asarray(n_valid, jnp.int32))
+
+
+def _evaluate_traced(
+    static: Static, params: ModelParams, genomes: jax.Array, n_valid: jax.Array
+) -> tuple[Metrics, jax.Array]:
+    """evaluate_core's body, for a caller that traces evaluate_batch into its own program."""
+    return _evaluate(static, params, genomes, jnp.asarray(n_valid, jnp.int32))
+
+
+Core = Callable[[Static, ModelParams, jax.Array, jax.Array], tuple[Metrics, jax.Array]]
+
+
+def evaluate_batch_stats(
+    static: Static, params: ModelParams, genomes: jax.Array, *, core: Core | None = None
+) -> tuple[Metrics, jax.Array]:
+    """:func:`evaluate_batch` plus the lane-steps each device's pool paid, summed over buckets
+    (for benchmarks). core: the bucket evaluator (default :func:`evaluate_core`; e.g. an AOT
+    compiled one wrapped as ``lambda s, p, g, v: compiled(p, g, v)``).
+
+    Concrete genomes are padded and the rows put back together in numpy (nothing compiles per
+    population size); tracers (a caller's jit / vmap) take the same steps in jax.numpy, with the
+    core's body inlined into the caller's program (a nested jit may not carry compiler options).
+    """
+    traced = isinstance(genomes, jax.core.Tracer)
+    if core is None:
+        core = _evaluate_traced if traced else evaluate_core
+    xp = jnp if traced else np
+    g = xp.asarray(genomes)
+    n, length = g.shape
+    b = bucket_rows(static)
+    n_chunks = max(1, -(-n // b))
+    if n_chunks * b > n:
+        fill = g[-1:] if n else xp.zeros((1, length), g.dtype)
+        g = xp.concatenate([g, xp.broadcast_to(fill, (n_chunks * b - n, length))])
+    # every bucket is dispatched before any result is read (they queue on the devices)
+    parts = [
+        core(static, params, g[c * b : (c + 1) * b], np.int32(min(b, n - c * b)))
+        for c in range(n_chunks)
+    ]
+    lane_steps = parts[0][1]
+    for _, s in parts[1:]:
+        lane_steps = lane_steps + s
+    if n_chunks * b == n and n_chunks == 1:
+        return parts[0][0], lane_steps
+    if traced:
+        m = jax.tree.map(lambda *v: jnp.concatenate(v)[:n], *(m for m, _ in parts))
+    else:
+        m = jax.tree.map(
+            lambda *v: jnp.asarray(np.concatenate([np.asarray(x) for x in v])[:n]),
+            *(m for m, _ in parts),
+        )
+    return m, lane_steps
+
+
+def evaluate_batch(static: Static, params: ModelParams, genomes: jax.Array) -> Metrics:
+    """The population (N, L), any N, through one compiled program per Static (see
+    :func:`evaluate_core`); returns Metrics of (N,) arrays."""
+    return evaluate_batch_stats(static, params, genomes)[0]
+
+
+def _cache_size() -> int:
+    """Programs compiled so far for :func:`evaluate_batch` (one per Static), as jax.jit's."""
+    return evaluate_core._cache_size()
+
+
+# callers (tests) count compiles as with the jitted function evaluate_batch used to be
+evaluate_batch._cache_size = _cache_size  # type: ignore[attr-defined]
 
 
 def check_genomes(layout: Layout, genomes: np.ndarray | jax.Array) -> np.ndarray:

@@ -178,6 +178,7 @@ def integrate_population(
     max_steps: int,
     params: ModelParams,
     genomes: jax.Array,
+    n_valid: jax.Array | int | None = None,
     *,
     width: int = 128,
     tail_widths: tuple[int, ...] | None = None,
@@ -185,12 +186,15 @@ def integrate_population(
 ) -> tuple[PoolOut, PoolStats]:
     """Thrust phases of genomes (N, L); returns (PoolOut, PoolStats).
 
-    width: lanes integrated at once; once the queue is empty and fewer than
-    tail_widths[0] lanes are live, they are compacted into a pool of that width,
-    and so on. Each width compiles one more copy of the step (~5 s); the default
+    n_valid: (traced int32 scalar, default N) only genomes 0 ... n_valid - 1 are integrated;
+    the rows from n_valid on are padding: they cost no lane-steps and keep the initial
+    PoolOut values (n_grid 0, ok false). width: lanes integrated at once; once the queue
+    is empty and fewer than tail_widths[0] lanes are live, they are compacted into a pool
+    of that width, and so on. Each width compiles one more copy of the step (~5 s); the default
     is one tail pool of width / 4.
     """
     n = genomes.shape[0]
+    n_valid = jnp.int32(n) if n_valid is None else jnp.minimum(jnp.asarray(n_valid, jnp.int32), n)
     width = int(max(1, min(width, n)))
     t_end = params.t_thrust / TU
     t_floor = _prev_floats(t_end)
@@ -207,11 +211,11 @@ def integrate_population(
     queue = dict(y=y0s, f=f0s, ev=jnp.stack([r0 - r_out, r0 - r_in]), genes=genes_all, craft=crafts)
 
     def load(q):
-        """Fresh lanes for genome ids q (W,) (ids >= N give idle lanes)."""
+        """Fresh lanes for genome ids q (W,) (ids >= n_valid give idle lanes, gid N)."""
         src = _take(queue, q)
         zero_i = jnp.zeros(q.shape, jnp.int32)
         return Lanes(
-            gid=jnp.where(q < n, q, n).astype(jnp.int32),
+            gid=jnp.where(q < n_valid, q, n).astype(jnp.int32),
             t0=jnp.zeros(q.shape),
             t1=jnp.full(q.shape, jnp.minimum(DT0, t_end)),
             y=src["y"],
@@ -352,7 +356,7 @@ def integrate_population(
         def cond(c):
             lanes, _, next_q, _ = c
             live = jnp.sum(lanes.gid < n, dtype=jnp.int32)
-            return (live > 0) & ((next_q < n) | (live >= stop_live))
+            return (live > 0) & ((next_q < n_valid) | (live >= stop_live))
 
         def body(c):
             lanes, out, next_q, it = c

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from ..model.genome import Layout
 
 DEFAULT_LANES = 128  # lane-pool width per CPU device (solver.lanes)
+DEFAULT_BUCKET = 1024  # genomes per compiled evaluator call (solver.bucket; docs/results.md 7)
 DT0 = 1e-3  # TU, the first step both solver paths try
 
 
@@ -16,9 +17,11 @@ class Static:
     """Everything that fixes array shapes / the compiled program.
 
     fast: solve with the lane pool (solve/batch.py; false: vmap of diffeqsolve,
-    solve/diffrax_path.py); lanes: its largest width per device (a share of n genomes uses
-    min(lanes, max(MIN_LANES, n // 16)), solve/batch.py); devices: CPU devices to split a
-    population over (0 = all).
+    solve/diffrax_path.py); lanes: its largest width per device (solve/batch.py:pool_width);
+    devices: CPU devices to split a population over (0 = all); bucket: genomes per compiled
+    call (a population of any size is padded to a multiple of it and evaluated bucket by
+    bucket, so that one compile serves every population size; the published path uses
+    chunks of at most solve/batch.py:PUBLISHED_BUCKET).
     """
 
     layout: Layout = Layout()
@@ -27,3 +30,4 @@ class Static:
     fast: bool = True
     lanes: int = DEFAULT_LANES
     devices: int = 0
+    bucket: int = DEFAULT_BUCKET

@@ -1,4 +1,5 @@
-"""optimize mode: the GA of search/ga.py driving the batched evaluator, with checkpoints and resume.
+"""optimize mode: a strategy of search/ (evolution.strategy: ga, islands, cmaes) driving the
+batched evaluator, with checkpoints and resume.
 
 Writes into the run directory: best_genome.json (conf/genomes format; genes 0-2 are the
 C3 / launch angle / mu_pp actually used, so ``mode=simulate genome=.../best_genome.json``
@@ -10,7 +11,7 @@ optimize_config.yaml (the config ``resume=RUN_DIR`` continues with).
 The driver is three steps over an explicit, immutable run state::
 
     ctx, rs = setup(cfg, run_dir, evaluate)      # fresh start (generation 0 evaluated) or resume
-    while rs.ga.generation < ctx.G:
+    while not done(ctx, rs):
         rs = generation(ctx, rs)                 # one generation (+ its continuation step)
     out = finish(ctx, rs, interrupted=False)     # best_genome.json, history, report, refine
 
@@ -20,13 +21,14 @@ The driver is three steps over an explicit, immutable run state::
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 import time
 import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -39,9 +41,20 @@ from ...model.metrics import Metrics
 from ...model.params import ModelParams
 from ...search import ga as ev
 from ...search.ranking import ranking_fitness
+from ...search.refine import refine_top_k
+from ...search.strategy import STRATEGIES
 from ...solve.batch import evaluate_batch
 from ...solve.static import Static
-from ..adapters import make_params, schedule_of, spec_of, static_of
+from ..adapters import (
+    budget_of,
+    hold_spec_of,
+    make_params,
+    refine_problem_of,
+    schedule_of,
+    spec_of,
+    static_of,
+    strategy_of,
+)
 from ..files import atomic_write, atomic_write_text, load_genome, save_genome, write_csv
 from ..plots import plot_history
 from ..report import print_summary, write_report
@@ -64,16 +77,22 @@ HISTORY_COLUMNS = (
     "sigma_m",
     "release",
     "elapsed_s",
+    "evaluations",
 )
 # per individual, besides the ranking value the GA keeps: payload (kg) and the published J
 N_EXTRA = 2
-_CHECKPOINT_VERSION = 2
+_CHECKPOINT_VERSION = 3
+# besides the strategy's own arrays (Strategy.to_arrays)
 _CHECKPOINT_FIELDS = (
-    *ev.GAState._fields,
+    "strategy",
+    "generation",
     "best",
     "history",
     "elapsed_s",
     "continuation",
+    "evaluations",
+    "release",
+    "polished_at",
     "version",
 )
 # what np.load / NpzFile raise on a file that is not (or no longer) a readable .npz
@@ -108,16 +127,24 @@ class RunContext(NamedTuple):
     progress: bool
     evaluate: Evaluator
     t0: float  # time.perf_counter() when this process started the run
+    strategy: Any  # search/strategy.py: ga.GA | islands.Islands | cmaes.CMAES
+    budget: int  # evaluations the run may spend
+    hold_spec: ev.GenomeSpec | None  # the chromosome while free C3 / angle are held at 0
+    hold_until: int  # schedule generation from which they are free
+    memetic: Any = None  # (refine problem, params refine, params final) when the polish is on
 
 
 class RunState(NamedTuple):
     """Everything a generation changes (immutable; a checkpoint stores all of it but gen_time)."""
 
-    ga: ev.GAState
+    search: Any  # the strategy's state (all of them have best_genome, best_fitness, generation)
     best: np.ndarray  # (N_EXTRA,) payload (kg) and published J of the best individual
     history: tuple[tuple[float, ...], ...]  # one row of HISTORY_COLUMNS per generation
     elapsed0: float  # seconds spent by earlier processes of this run (resume)
     continuation: bool  # released launch genes, narrowed back by the schedule
+    evals: int = 0  # genomes evaluated so far (continuation re-evaluations included)
+    release: float = 0.0  # continuation band w of the current population
+    polished_at: int = 0  # evaluation count at the last memetic polish
     gen_time: float = math.nan  # smoothed seconds per generation of this process (for the ETA)
 
 
@@ -126,26 +153,48 @@ def elapsed(ctx: RunContext, rs: RunState) -> float:
     return rs.elapsed0 + time.perf_counter() - ctx.t0
 
 
+def schedule_generation(ctx: RunContext, rs: RunState) -> int:
+    """Where the next generation sits on the schedule (explore / exploit, continuation, launch
+    hold): its generation for ga / islands, the share of the budget spent times
+    ``generations`` for cmaes."""
+    if ctx.strategy.generational:
+        return int(rs.search.generation) + 1
+    return min(ctx.G, rs.evals * ctx.G // max(ctx.budget, 1)) + 1
+
+
+def spec_at(ctx: RunContext, g: int) -> ev.GenomeSpec:
+    """The chromosome's bounds at schedule generation g (the launch hold fixes C3 and angle)."""
+    return ctx.hold_spec if ctx.hold_spec is not None and g < ctx.hold_until else ctx.spec
+
+
+def done(ctx: RunContext, rs: RunState) -> bool:
+    """The budget is spent: ga / islands run all generations, and stop earlier only at an
+    explicit evolution.budget_evals (their continuation steps re-evaluate beyond the nominal
+    budget); cmaes stops at the budget."""
+    out_of_evals = rs.evals >= ctx.budget
+    if ctx.strategy.generational:
+        explicit = int(ctx.cfg.evolution.budget_evals) > 0
+        return (explicit and out_of_evals) or int(rs.search.generation) >= ctx.G
+    return out_of_evals
+
+
 # --- checkpoints -------------------------------------------------------------
 
 
-def save_checkpoint(
-    path: Path,
-    state: ev.GAState,
-    *,
-    best: np.ndarray,
-    history: Sequence[Sequence[float]],
-    elapsed_s: float,
-    continuation: bool = False,
-) -> None:
-    """The whole GA state (incl. the base PRNG key), the best individual's (payload, J) and the
-    history so far, replaced atomically."""
-    arrays = {f: np.asarray(getattr(state, f)) for f in ev.GAState._fields}
+def save_checkpoint(path: Path, ctx: RunContext, rs: RunState, elapsed_s: float) -> None:
+    """The whole strategy state (incl. its base PRNG key), the best individual's (payload, J),
+    the history and the evaluation count, replaced atomically."""
+    arrays = dict(ctx.strategy.to_arrays(rs.search))
     arrays.update(
-        best=np.asarray(best, dtype=np.float64).reshape(N_EXTRA),
-        history=np.asarray(history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS)),
+        strategy=np.str_(ctx.cfg.evolution.strategy),
+        generation=np.asarray(rs.search.generation),
+        best=np.asarray(rs.best, dtype=np.float64).reshape(N_EXTRA),
+        history=np.asarray(rs.history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS)),
         elapsed_s=np.float64(elapsed_s),
-        continuation=np.bool_(continuation),
+        continuation=np.bool_(rs.continuation),
+        evaluations=np.int64(rs.evals),
+        release=np.float64(rs.release),
+        polished_at=np.int64(rs.polished_at),
         version=np.int64(_CHECKPOINT_VERSION),
     )
     buf = io.BytesIO()
@@ -153,9 +202,9 @@ def save_checkpoint(
     atomic_write(path, buf.getvalue())
 
 
-def load_checkpoint(path: Path) -> tuple[ev.GAState, np.ndarray, list, float, bool]:
-    """(state, best (payload, J), history rows, elapsed seconds, continuation on) of a checkpoint
-    written by save_checkpoint; ConfigError (naming ``resume=``) for any other file."""
+def load_checkpoint(path: Path, strategy: Any) -> RunState:
+    """The run state save_checkpoint wrote (gen_time unset); ConfigError (naming ``resume=``)
+    for any other file or one of another strategy."""
     where = f"resume={str(path.parent)!r}: {path.name}"
     try:
         with open(path, "rb") as fh:
@@ -194,9 +243,11 @@ def load_checkpoint(path: Path) -> tuple[ev.GAState, np.ndarray, list, float, bo
                 "checkpoint"
             )
         try:
-            a = {f: np.asarray(z[f]) for f in _CHECKPOINT_FIELDS}
+            a = {f: np.asarray(z[f]) for f in z.files}
         except _NPZ_ERRORS as exc:
             raise ConfigError(f"{where} is damaged ({exc})") from exc
+    if str(a["strategy"]) not in STRATEGIES:
+        raise ConfigError(f"{where} names an unknown strategy {str(a['strategy'])!r}")
     if (
         a["best"].shape != (N_EXTRA,)
         or a["history"].ndim != 2
@@ -206,26 +257,27 @@ def load_checkpoint(path: Path) -> tuple[ev.GAState, np.ndarray, list, float, bo
             f"{where}: best {a['best'].shape} / history {a['history'].shape} are not "
             f"({N_EXTRA},) / (G, {len(HISTORY_COLUMNS)})"
         )
-    state = ev.GAState(**{f: jnp.asarray(a[f]) for f in ev.GAState._fields})
-    return (
-        state,
-        np.array(a["best"]),
-        [list(r) for r in a["history"]],
-        float(a["elapsed_s"]),
-        bool(a["continuation"]),
+    try:
+        search = strategy.from_arrays(a)
+    except (KeyError, ValueError) as exc:
+        raise ConfigError(
+            f"{where} does not hold a {a['strategy']} state of this run's settings ({exc})"
+        ) from exc
+    return RunState(
+        search=search,
+        best=np.array(a["best"]),
+        history=tuple(tuple(r) for r in a["history"]),
+        elapsed0=float(a["elapsed_s"]),
+        continuation=bool(a["continuation"]),
+        evals=int(a["evaluations"]),
+        release=float(a["release"]),
+        polished_at=int(a["polished_at"]),
     )
 
 
 def checkpoint(ctx: RunContext, rs: RunState) -> None:
     """Save the run state to checkpoint.npz and history.csv (to follow a long run)."""
-    save_checkpoint(
-        ctx.run_dir / CHECKPOINT,
-        rs.ga,
-        best=rs.best,
-        history=rs.history,
-        elapsed_s=elapsed(ctx, rs),
-        continuation=rs.continuation,
-    )
+    save_checkpoint(ctx.run_dir / CHECKPOINT, ctx, rs, elapsed(ctx, rs))
     write_csv(ctx.run_dir / "history.csv", _history_dict(rs.history))
 
 
@@ -266,12 +318,17 @@ def _fmt_J(J: float) -> str:
     return f"{J:.4f}" if J == 0.0 or abs(J) >= 1e-3 else f"{J:.2e}"
 
 
-def _progress_line(row: dict, generations: int, eta_s: float) -> str:
+def _count(n: float) -> str:
+    return f"{n / 1e6:.2f}M" if n >= 1e6 else f"{n / 1e3:.0f}k" if n >= 1e4 else f"{int(n)}"
+
+
+def _progress_line(row: dict, ctx: RunContext, eta_s: float) -> str:
     pay = row["best_payload_kg"]
     pay = f"{pay:7.1f}" if math.isfinite(pay) else "      -"
+    gen = f"{int(row['generation']):>5d}" + (f"/{ctx.G}" if ctx.strategy.generational else "")
     return (
-        f"gen {int(row['generation']):>5d}/{generations}  best J {_fmt_J(row['best_J'])}  "
-        f"payload {pay} kg  "
+        f"gen {gen}  evals {_count(row['evaluations'])}/{_count(ctx.budget)}  "
+        f"best J {_fmt_J(row['best_J'])}  payload {pay} kg  "
         f"feasible {100 * row['feasible_fraction']:5.1f} %  mean rank {_fmt_J(row['mean_rank'])}  "
         f"{row['evals_per_s']:6.0f} eval/s  ETA {_duration(eta_s)}"
     )
@@ -288,18 +345,16 @@ def _write_history(run_dir: Path, history, case) -> None:
     plot_history(hist, run_dir / "history.png", title=f"{case or ''} optimisation")
 
 
-def _refine_stage(cfg, run_dir: Path, state: ev.GAState, spec) -> dict | None:
-    """refine.top_k > 0: polish the best distinct feasible genomes by gradient ascent
-    (mode=refine's core)."""
+def _refine_stage(cfg, run_dir: Path, population: tuple, spec) -> dict | None:
+    """refine.top_k > 0: polish the best distinct feasible genomes of ``population`` = (genomes,
+    ranking values) by gradient ascent (mode=refine's core)."""
     k = int(cfg.refine.top_k)
     print(
         f"refining the top {k} feasible genomes "
         f"({cfg.refine.steps} {cfg.refine.optimizer} steps each)",
         flush=True,
     )
-    genome, _payload, _ = refine_stage(
-        cfg, np.asarray(state.population), np.asarray(state.fitness), run_dir
-    )
+    genome, _payload, _ = refine_stage(cfg, *population, run_dir)
     if genome is None:
         print("no feasible genome to refine", flush=True)
         return None
@@ -332,8 +387,10 @@ def _evaluate(ctx: RunContext, genomes) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _evaluate_all(ctx: RunContext, pop) -> tuple[np.ndarray, np.ndarray]:
-    """The whole population in two calls of N/2 (the shape every generation uses: one compile)."""
-    m = ctx.n // 2
+    """A whole population in two calls of N/2 (as the GA's generations)."""
+    if len(pop) == 0:
+        return np.zeros(0), np.zeros((0, N_EXTRA))
+    m = (len(pop) + 1) // 2
     return tuple(
         np.concatenate(x)
         for x in zip(*(_evaluate(ctx, pop[k * m : (k + 1) * m]) for k in range(2)))
@@ -341,72 +398,80 @@ def _evaluate_all(ctx: RunContext, pop) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _best_extra(
-    prev_best: float, state: ev.GAState, extra_new: np.ndarray, best: np.ndarray
+    prev_best: float, state: Any, fit_new: np.ndarray, extra_new: np.ndarray, best: np.ndarray
 ) -> np.ndarray:
-    """(payload, J) of the best individual: taken from the just-evaluated rows (the last
-    len(extra_new)) when one of them became the best."""
-    fit = np.asarray(state.fitness)
-    i, n, m = int(np.argmax(fit)), fit.size, extra_new.shape[0]
-    return np.array(extra_new[i - (n - m)]) if fit[i] > prev_best and i >= n - m else best
+    """(payload, J) of the best individual: the just-evaluated row with the highest ranking value
+    when the strategy's best improved (the new best is one of them)."""
+    if len(fit_new) and float(state.best_fitness) > prev_best:
+        fit = np.where(np.isfinite(fit_new), fit_new, 0.0)
+        return np.array(extra_new[int(np.argmax(fit))])
+    return best
 
 
 def _history_row(
-    state: ev.GAState, hyper: ev.Hyper, best: np.ndarray, evals_per_s: float, elapsed_s: float
+    ctx: RunContext,
+    rs: RunState,
+    fit_new: np.ndarray,
+    hyper: ev.Hyper,
+    evals_per_s: float,
 ) -> dict:
     """One history row: ``best_J`` is the published J of the best individual, ``*_rank`` the value
-    the GA ranks by (evolution.ranking; equal to J for ``published``, and J >= 4 iff rank >= 4 for
-    ``shaped``)."""
-    fit = np.asarray(state.fitness)
-    best_payload, best_J = (float(x) for x in best)
+    the strategy ranks by (evolution.ranking; equal to J for ``published``, and J >= 4 iff rank >=
+    4 for ``shaped``), over the population (ga, islands) or the last generation (cmaes)."""
+    fit = ctx.strategy.population(rs.search)[1] if ctx.strategy.generational else fit_new
+    fit = np.asarray(fit, dtype=np.float64)
+    fit = np.where(np.isfinite(fit), fit, 0.0)
+    best_payload, best_J = (float(x) for x in rs.best)
     return dict(
-        generation=int(state.generation),
+        generation=int(rs.search.generation),
         best_J=best_J,
-        best_rank=float(state.best_fitness),
-        mean_rank=float(fit.mean()),
+        best_rank=float(rs.search.best_fitness),
+        mean_rank=float(fit.mean()) if fit.size else math.nan,
         best_payload_kg=best_payload if best_J >= FEASIBLE_J else math.nan,
-        feasible_fraction=float(np.mean(fit >= FEASIBLE_J)),
+        feasible_fraction=float(np.mean(fit >= FEASIBLE_J)) if fit.size else math.nan,
         evals_per_s=evals_per_s,
         p_m=float(hyper.p_m),
         sigma_m=float(hyper.sigma_m),
         release=float(hyper.release),
-        elapsed_s=elapsed_s,
+        elapsed_s=elapsed(ctx, rs),
+        evaluations=float(rs.evals),
     )
 
 
 def _advance(
     ctx: RunContext,
     rs: RunState,
-    pending: ev.GAState,
+    pending: Any,
     genomes,
     fit: np.ndarray,
     extra: np.ndarray,
     dt: float,
+    hyper: ev.Hyper,
 ) -> RunState:
     """tell ``pending`` the fitness of ``genomes``; the new best, history row and progress line."""
-    told = ev.tell(pending, genomes, jnp.asarray(fit))
-    best = _best_extra(float(pending.best_fitness), told, extra, rs.best)
-    row = _history_row(
-        told,
-        ev.hyper_at(ctx.schedule, int(told.generation)),
-        best,
-        len(fit) / max(dt, 1e-9),
-        elapsed(ctx, rs),
-    )
+    told = ctx.strategy.tell(pending, genomes, fit) if len(fit) else pending
+    best = _best_extra(float(pending.best_fitness), told, fit, extra, rs.best)
+    rs = rs._replace(search=told, best=best, evals=rs.evals + len(fit))
+    row = _history_row(ctx, rs, fit, hyper, len(fit) / max(dt, 1e-9))
     if ctx.progress:
-        eta = rs.gen_time * (ctx.G - row["generation"]) if row["generation"] else math.nan
-        print(_progress_line(row, ctx.G, eta), flush=True)
-    return rs._replace(
-        ga=told, best=best, history=rs.history + (tuple(row[c] for c in HISTORY_COLUMNS),)
-    )
+        left = max(ctx.budget - rs.evals, 0) / max(len(fit), 1)
+        if ctx.strategy.generational:
+            left = ctx.G - row["generation"]
+        eta = rs.gen_time * left if row["generation"] else math.nan
+        print(_progress_line(row, ctx, eta), flush=True)
+    return rs._replace(history=rs.history + (tuple(row[c] for c in HISTORY_COLUMNS),))
 
 
-def _continuation_step(ctx: RunContext, rs: RunState, g: int) -> RunState:
-    """Narrow the band of the released launch genes before generation g; re-evaluate everyone
-    (the best so far belongs to the wider band and is forgotten)."""
-    w = ev.release_at(ctx.schedule, g)
-    state = ev.rebase(rs.ga, ctx.spec, w)
-    fit, extra = _evaluate_all(ctx, state.population)
-    state = ev.tell(state, state.population, jnp.asarray(fit))
+def _continuation_step(ctx: RunContext, rs: RunState, g: int, w: float) -> RunState:
+    """Narrow the band of the released launch genes to w before schedule generation g;
+    re-evaluate the population (ga, islands; the best so far belongs to the wider band and is
+    forgotten)."""
+    spec = spec_at(ctx, g)
+    state = ctx.strategy.rebase(rs.search, spec, w)
+    pop = ctx.strategy.initial(state)
+    fit, extra = _evaluate_all(ctx, pop)
+    if len(fit):
+        state = ctx.strategy.tell(state, pop, fit)
     if ctx.progress:
         lo, hi = (np.asarray(x) for x in ev.release_band(ctx.spec, w))
         band = ", ".join(
@@ -414,37 +479,87 @@ def _continuation_step(ctx: RunContext, rs: RunState, g: int) -> RunState:
             for nm, a, b, f in zip(("C3", "angle", "mu_pp"), lo, hi, ctx.spec.fixed)
             if f
         )
+        now = f", best J now {_fmt_J(float(extra[int(np.argmax(fit)), 1]))}" if len(fit) else ""
         print(
             f"continuation before generation {g}: band w = {float(w):.3f} ({band}); population "
-            f"re-evaluated, best J now {_fmt_J(float(extra[int(np.argmax(fit)), 1]))}",
+            f"re-evaluated{now}",
             flush=True,
         )
     return rs._replace(
-        ga=state, best=_best_extra(-math.inf, state, extra, np.full(N_EXTRA, math.nan))
+        search=state,
+        best=_best_extra(-math.inf, state, fit, extra, np.full(N_EXTRA, math.nan)),
+        evals=rs.evals + len(fit),
+        release=float(w),
     )
+
+
+def _polish(ctx: RunContext, rs: RunState) -> RunState:
+    """The memetic step: refine the top-k of the population (the refinement objective, a few
+    L-BFGS steps), evaluate the best result at the screening tolerance and inject it; its cost
+    (evolution.memetic.step_cost_evals per genome and step, plus the re-evaluations) is counted."""
+    mem = ctx.cfg.evolution.memetic
+    problem, p_refine, p_final = ctx.memetic
+    pop, fit = ctx.strategy.population(rs.search)
+    k = int(mem.top_k)
+    genome, _payload, _ = refine_top_k(problem, pop, fit, p_refine, p_final, k=k)
+    cost = k * int(mem.steps) * int(mem.step_cost_evals) + 2 * k
+    if genome is None:  # nothing feasible to polish yet: nothing spent
+        return rs._replace(polished_at=rs.evals)
+    f, e = _evaluate(ctx, np.asarray(genome)[None])
+    prev = float(rs.search.best_fitness)
+    state = ctx.strategy.inject(rs.search, np.asarray(genome)[None], f)
+    best = _best_extra(prev, state, f, e, rs.best)
+    evals = rs.evals + cost + 1
+    if ctx.progress:
+        print(
+            f"memetic polish of the top {k} ({mem.steps} steps, {cost + 1} evaluations "
+            f"charged): {_fmt_J(float(e[0, 1]))} (best J {_fmt_J(float(best[1]))})",
+            flush=True,
+        )
+    return rs._replace(search=state, best=best, evals=evals, polished_at=evals)
 
 
 def generation(ctx: RunContext, rs: RunState) -> RunState:
     """The next generation: its continuation step (when the band narrows there), ask, evaluate the
-    N/2 offspring, tell; prints the progress line, adds the history row, checkpoints every
-    checkpoint_every generations and at the last one."""
+    genomes asked for, tell; prints the progress line, adds the history row, checkpoints every
+    checkpoint_every generations and when the budget is spent."""
     t = time.perf_counter()
-    g = int(rs.ga.generation) + 1
-    if rs.continuation and bool(ev.narrows_at(ctx.schedule, g)):
-        rs = _continuation_step(ctx, rs, g)
-    offspring, pending = ev.ask(rs.ga, ctx.spec, ev.hyper_at(ctx.schedule, g))
+    g = schedule_generation(ctx, rs)
+    if rs.continuation:
+        w = float(ev.release_at(ctx.schedule, g))
+        if w < rs.release:
+            rs = _continuation_step(ctx, rs, g, w)
+    hyper = ev.hyper_at(ctx.schedule, g)
+    offspring, pending = ctx.strategy.ask(rs.search, spec_at(ctx, g), hyper)
     fit, extra = _evaluate(ctx, offspring)
     dt = time.perf_counter() - t
     rs = rs._replace(
         gen_time=dt if not math.isfinite(rs.gen_time) else 0.8 * rs.gen_time + 0.2 * dt
     )
-    rs = _advance(ctx, rs, pending, offspring, fit, extra, dt)
-    if g % ctx.checkpoint_every == 0 or g == ctx.G:
+    rs = _advance(ctx, rs, pending, offspring, fit, extra, dt, hyper)
+    mem = ctx.cfg.evolution.memetic
+    if ctx.memetic is not None and rs.evals - rs.polished_at >= int(mem.every_evals):
+        rs = _polish(ctx, rs)
+    if int(rs.search.generation) % ctx.checkpoint_every == 0 or done(ctx, rs):
         checkpoint(ctx, rs)
     return rs
 
 
 # --- setup and finish --------------------------------------------------------------
+
+
+def _memetic_problem(cfg: DictConfig) -> tuple:
+    """The refinement problem of the memetic polish: evolution.memetic.steps L-BFGS steps from
+    each genome itself (one start) at the screening tolerance, quiet."""
+    evo = cfg.evolution
+    problem, p_refine, p_final = refine_problem_of(
+        cfg,
+        steps=int(evo.memetic.steps),
+        n_starts=1,
+        rtol=float(evo.screen_rtol),
+        atol=float(evo.screen_atol),
+    )
+    return dataclasses.replace(problem, progress_every=0), p_refine, p_final
 
 
 def setup(
@@ -468,14 +583,18 @@ def setup(
     t_rank = float(cfg.mission.t_target_yr) - float(evo.screen_t_margin_yr)
     params = params._replace(t_target_yr=jnp.asarray(t_rank, dtype=jnp.float64))
     n, G = int(evo.population_size), int(evo.generations)
-    # continuation (fixed launch genes released, then narrowed back): cold starts only; a warm start
-    # already solves the constrained problem. A resumed run keeps what it started with.
+    strategy = strategy_of(cfg, spec)
+    # continuation (fixed launch genes released, then narrowed back) and the launch hold (free C3 /
+    # angle held at 0 first): cold starts only; a warm start already solves the constrained
+    # problem. A resumed run keeps what it started with.
     if resuming:
-        state, best, history, elapsed0, continuation = load_checkpoint(run_dir / CHECKPOINT)
+        rs = load_checkpoint(run_dir / CHECKPOINT, strategy)
+        continuation = rs.continuation
     else:
         continuation = any(spec.fixed) and evo.continuation_fraction > 0 and warm is None
     schedule = schedule_of(evo, continuation=continuation)
-    if continuation:  # the genomes carry the launch genes (constrain keeps them in the band)
+    hold_spec = hold_spec_of(cfg, spec) if warm is None else None
+    if continuation or hold_spec is not None:  # the genomes carry the launch genes
         params = params._replace(ic_fixed=jnp.zeros_like(params.ic_fixed))
     ctx = RunContext(
         cfg=cfg,
@@ -493,6 +612,11 @@ def setup(
         progress=bool(evo.progress),
         evaluate=evaluate,
         t0=time.perf_counter(),
+        strategy=strategy,
+        budget=budget_of(evo),
+        hold_spec=hold_spec,
+        hold_until=round(float(evo.launch_hold_fraction) * G) + 1 if hold_spec else 0,
+        memetic=_memetic_problem(cfg) if int(evo.memetic.every_evals) > 0 else None,
     )
 
     free = [name for name, f in zip(LAUNCH_GENES, spec.fixed) if not f]
@@ -503,51 +627,53 @@ def setup(
             f" with continuation ({held} released, back to the configured value by generation "
             f"{int(schedule.release_until)} in {int(schedule.release_steps)} steps)"
         )
+    if hold_spec is not None:
+        held = ", ".join(
+            nm for nm, f, h in zip(LAUNCH_GENES, spec.fixed, hold_spec.fixed) if h and not f
+        )
+        start += f", {held} held at 0 for the first {evo.launch_hold_fraction:g} of the budget"
+    what = (
+        f"population {n}, {G} generations ({n // 2} new genomes each)"
+        if strategy.generational
+        else f"lambda {strategy.popsize} ({evo.cmaes.restarts} restarts)"
+    )
     print(
-        f"optimize {cfg.case}: population {n}, {G} generations ({n // 2} new genomes each), "
+        f"optimize {cfg.case} ({evo.strategy}): {what}, budget {ctx.budget} evaluations, "
         f"seed {cfg.seed}, "
         f"screening rtol {evo.screen_rtol:g} atol {evo.screen_atol:g}, evolved launch genes: "
         f"{', '.join(free) or 'none'}, {'resuming' if resuming else start}; run dir {run_dir}",
         flush=True,
     )
     if resuming:
-        if state.population.shape != (n, spec.length):
-            raise ConfigError(
-                f"resume={str(run_dir)!r}: checkpoint population {state.population.shape} does not "
-                f"match evolution.population_size={n} and the controller layout"
-            )
         print(
-            f"resumed at generation {int(state.generation)} (best J {_fmt_J(float(best[1]))})",
+            f"resumed at generation {int(rs.search.generation)} "
+            f"(best J {_fmt_J(float(rs.best[1]))})",
             flush=True,
         )
-        return ctx, RunState(
-            ga=state,
-            best=best,
-            history=tuple(tuple(r) for r in history),
-            elapsed0=elapsed0,
-            continuation=continuation,
-        )
+        return ctx, rs
     atomic_write_text(run_dir / CONFIG_FILE, OmegaConf.to_yaml(cfg, resolve=True))
-    state = ev.init(
+    w0 = float(ev.release_at(schedule, 0)) if continuation else 0.0
+    state = strategy.init(
         jax.random.PRNGKey(int(cfg.seed)),
-        spec,
-        n,
         None if warm is None else jnp.asarray(warm),
-        float(cfg.init.copy_fraction),
-        float(cfg.init.jitter_sigma),
-        ev.release_at(schedule, 0) if continuation else 0.0,
+        w0,
+        spec_at(ctx, 1),
     )
     rs = RunState(
-        ga=state,
+        search=state,
         best=np.full(N_EXTRA, math.nan),
         history=(),
         elapsed0=0.0,
         continuation=continuation,
+        release=w0,
     )
     print("compiling the evaluator and evaluating the initial population ...", flush=True)
-    pop = state.population
-    f0, e0 = _evaluate_all(ctx, pop)
-    rs = _advance(ctx, rs, state, pop, f0, e0, time.perf_counter() - ctx.t0)
+    pop = strategy.initial(state)
+    if len(pop):  # cmaes evaluates nothing before its first generation
+        f0, e0 = _evaluate_all(ctx, pop)
+        rs = _advance(
+            ctx, rs, state, pop, f0, e0, time.perf_counter() - ctx.t0, ev.hyper_at(schedule, 0)
+        )
     checkpoint(ctx, rs)
     return ctx, rs
 
@@ -555,10 +681,11 @@ def setup(
 def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
     """best_genome.json, history.csv/png, (evolution.report) the report at the converged tolerance
     and (refine.top_k > 0, not interrupted) the refinement; returns the run's numbers."""
-    cfg, run_dir, state = ctx.cfg, ctx.run_dir, rs.ga
+    cfg, run_dir, state = ctx.cfg, ctx.run_dir, rs.search
     wall = elapsed(ctx, rs)
     print(
-        f"best J {_fmt_J(float(rs.best[1]))} after {int(state.generation)} generations, "
+        f"best J {_fmt_J(float(rs.best[1]))} after {int(state.generation)} generations and "
+        f"{rs.evals} evaluations, "
         f"{_duration(wall)} ({wall:.1f} s)",
         flush=True,
     )
@@ -585,6 +712,8 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
             "ranking": str(evo.ranking),
             "rank_screen": float(state.best_fitness),
             "generation": gen,
+            "evaluations": int(rs.evals),
+            "strategy": str(evo.strategy),
             "seed": int(cfg.seed),
             "interrupted": bool(interrupted),
         },
@@ -593,6 +722,7 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
     out = {
         "run_dir": str(run_dir),
         "generation": gen,
+        "evaluations": int(rs.evals),
         "fitness_screen": J,
         "payload_screen_kg": best_payload,
         "interrupted": bool(interrupted),
@@ -618,7 +748,7 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
         flush=True,
     )
     if int(cfg.refine.top_k) > 0 and not interrupted:
-        out["refined"] = _refine_stage(cfg, run_dir, state, ctx.spec)
+        out["refined"] = _refine_stage(cfg, run_dir, ctx.strategy.population(state), ctx.spec)
     return out
 
 
@@ -630,12 +760,12 @@ def main(cfg: DictConfig, run_dir: str | Path, *, evaluate: Evaluator | None = N
     ctx, rs = setup(cfg, run_dir, evaluate_batch if evaluate is None else evaluate)
     interrupted = False
     try:
-        while int(rs.ga.generation) < ctx.G:
+        while not done(ctx, rs):
             rs = generation(ctx, rs)
     except KeyboardInterrupt:
         interrupted = True
         print(
-            f"\ninterrupted: checkpoint at generation {int(rs.ga.generation)}; "
+            f"\ninterrupted: checkpoint at generation {int(rs.search.generation)}; "
             "writing the best genome so far",
             flush=True,
         )

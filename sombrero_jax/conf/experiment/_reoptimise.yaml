@@ -1,5 +1,7 @@
 # @package _global_
 # Shared settings of the re-optimised sweeps (included by the sweep_* and thermal_limit experiments).
+defaults:
+  - override /evolution/strategy: ga
 mode: optimize
 evolution:
   population_size: 512

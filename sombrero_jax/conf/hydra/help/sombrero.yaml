@@ -24,8 +24,9 @@ template: |-
   == Modes (mode=...) ==
     simulate     hot-start a genome (the case's published one, or genome=PATH) and print the
                  results table next to the paper's; writes summary.json, trajectory.csv and plots
-    optimize     (default) the genetic algorithm, with continuation of the launch genes, periodic
-                 checkpoints and resume=RUN_DIR; writes best_genome.json and the report
+    optimize     (default) a strategy (evolution/strategy=cmaes|ga|islands; default cmaes) at its
+                 evaluation budget, periodic checkpoints and resume=RUN_DIR; writes
+                 best_genome.json and the report
     sensitivity  closed-form payload maps over alpha_EPS x mu_s of a reference trajectory, with the
                  alpha_EPS thresholds of given payloads
     refine       gradient refinement (optax L-BFGS / Adam) of a genome (published, or genome=PATH);
@@ -36,7 +37,8 @@ template: |-
     jga          as direct, with a Jupiter gravity assist at the 5.2 AU crossing
 
   == Main commands ==
-    python -m sombrero_jax.run +case=direct                     optimise from a cold start
+    python -m sombrero_jax.run +case=direct                     optimise from a cold start (CMA-ES)
+    python -m sombrero_jax.run +case=direct evolution/strategy=ga   the same with the published GA
     python -m sombrero_jax.run +case=jga mode=simulate          results table of the published JGA genome
     python -m sombrero_jax.run +case=direct mode=simulate genome=PATH   any genome file (e.g. best_genome.json)
     python -m sombrero_jax.run +case=direct resume=RUN_DIR      continue an interrupted optimisation

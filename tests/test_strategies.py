@@ -1,0 +1,329 @@
+"""The strategies beside the published GA (search/cmaes.py, search/islands.py), their shared
+interface, and optimize mode driving each of them: budgets, launch hold, checkpoints and resume.
+
+Synthetic fitness (no ODE) for the strategy unit tests; the optimize-mode tests use the real
+evaluator on small populations."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from sombrero_jax import load_config, load_genome
+from sombrero_jax.app import schema
+from sombrero_jax.app.adapters import hold_spec_of, spec_of, strategy_of
+from sombrero_jax.app.files import read_csv
+from sombrero_jax.app.modes import optimize
+from sombrero_jax.app.schema import ConfigError
+from sombrero_jax.model.genome import Layout
+from sombrero_jax.search import ga as ev
+from sombrero_jax.search.cmaes import CMAES, sigma_of
+from sombrero_jax.search.islands import Islands, migrate
+from sombrero_jax.solve.batch import evaluate_batch
+
+LAYOUT = Layout(hidden_width=3)
+SPEC = ev.GenomeSpec(LAYOUT, fixed=(True, True, False), fixed_value=(0.0, 0.0, 0.0))
+HYPER = ev.Hyper(jnp.float64(0.1), jnp.float64(0.1), jnp.asarray(True), jnp.float64(0.0))
+TARGET = np.random.default_rng(3).uniform(-0.3, 0.3, LAYOUT.length)
+TARGET[:3] = (0.0, 0.0, 0.55)
+
+
+def bump(genomes) -> np.ndarray:
+    """A smooth maximum at TARGET; exactly 0 (a 'failure', tied) far from it."""
+    d2 = np.sum((np.asarray(genomes) - TARGET) ** 2, axis=-1) / 0.05
+    return np.where(d2 < 40.0, 40.0 - d2, 0.0)
+
+
+def _run_cma(s: CMAES, generations: int, key=0, fitness=bump):
+    st = s.init(jax.random.PRNGKey(key))
+    best = []
+    for _ in range(generations):
+        g, st = s.ask(st, SPEC, HYPER)
+        st = s.tell(st, g, fitness(g))
+        best.append(float(st.best_fitness))
+    return st, best
+
+
+# --- CMA-ES ------------------------------------------------------------------------------
+
+
+def test_cmaes_climbs_a_bump_whose_rim_is_a_plateau_of_ties():
+    """Most of the first samples score exactly 0 (one tied value): with distinct ranks CMA-ES
+    still moves, and it ends near the maximum; the best never decreases."""
+    s = CMAES(SPEC, popsize=16, sigma0=0.5, restarts="none")
+    st, best = _run_cma(s, 150)
+    assert np.all(np.diff(best) >= 0.0)
+    assert best[-1] > 39.0
+    assert bump(st.best_genome[None])[0] == pytest.approx(best[-1])
+
+
+def test_cmaes_samples_are_repaired_into_the_bounds_and_pulled_back_inside():
+    """An objective that wants mu_pp above its bound and C3 (fixed) elsewhere: every asked genome
+    is in bounds, fixed genes are exactly their value, and the penalty keeps the distribution's
+    mean near the bound instead of drifting away."""
+    spec = ev.GenomeSpec(LAYOUT, fixed=(True, False, False), mu_pp_max=0.7)
+    s = CMAES(spec, popsize=16, sigma0=0.5, restarts="none")
+
+    def wants_out(g):
+        g = np.asarray(g)
+        return 10.0 + g[:, 2] - np.sum(g[:, 3:] ** 2, axis=1)
+
+    st = s.init(jax.random.PRNGKey(1))
+    for _ in range(120):
+        g, st = s.ask(st, spec, HYPER)
+        g = np.asarray(g)
+        assert np.all(g[:, 0] == 0.0)
+        assert np.all((g[:, 2] > 0.0) & (g[:, 2] < 0.7))
+        assert np.all((g[:, 1] >= -np.pi) & (g[:, 1] < np.pi))
+        st = s.tell(st, g, wants_out(g))
+    centre, scale = s.frame
+    mean_mu_pp = centre[2] + scale[2] * float(st.es.mean[2])
+    assert 0.6 < mean_mu_pp < 0.8  # at the bound 0.7, not far beyond it
+    assert float(st.best_genome[2]) > 0.69
+
+
+def test_ipop_restart_doubles_the_population_after_a_stall():
+    s = CMAES(SPEC, popsize=8, sigma0=0.3, restarts="ipop", stall_generations=5, stall_tol=1e9)
+    st, _ = _run_cma(s, 12)
+    assert s.popsize_of(st) >= 16 and int(st.restart.restart_counter) >= 1
+    g, _ = s.ask(st, SPEC, HYPER)
+    assert g.shape == (s.popsize_of(st), LAYOUT.length)
+
+
+def test_bipop_restarts_alternate_population_regimes():
+    s = CMAES(SPEC, popsize=8, sigma0=0.3, restarts="bipop", stall_generations=3, stall_tol=1e9)
+    st = s.init(jax.random.PRNGKey(2))
+    sizes = []
+    for _ in range(40):
+        g, st = s.ask(st, SPEC, HYPER)
+        st = s.tell(st, g, bump(g))
+        sizes.append(s.popsize_of(st))
+    assert int(st.restart.restart_counter) >= 3
+    assert max(sizes) > 8  # a large regime ran
+
+
+def test_cmaes_state_round_trips_through_arrays_bitwise_after_a_restart():
+    s = CMAES(SPEC, popsize=8, sigma0=0.3, restarts="ipop", stall_generations=4, stall_tol=1e9)
+    st, _ = _run_cma(s, 7)
+    assert s.popsize_of(st) > 8
+    back = s.from_arrays(s.to_arrays(st))
+    for a, b in zip(jax.tree.leaves(st), jax.tree.leaves(back)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    g1, _ = s.ask(st, SPEC, HYPER)
+    g2, _ = s.ask(back, SPEC, HYPER)
+    np.testing.assert_array_equal(np.asarray(g1), np.asarray(g2))
+    assert sigma_of(back) == sigma_of(st)
+
+
+# --- islands ------------------------------------------------------------------------------
+
+
+def test_an_island_evolves_exactly_as_a_lone_ga_with_its_key():
+    """Without migration, island k is the published GA seeded with fold_in(key, k)."""
+    isl = Islands(SPEC, n_islands=3, island_size=8, migrate_every=0)
+    st = isl.init(jax.random.PRNGKey(5))
+    g0 = isl.initial(st)
+    st = isl.tell(st, g0, bump(g0))
+    lone = ev.init(jax.random.fold_in(jax.random.PRNGKey(5), 2), SPEC, 8)
+    lone = ev.tell(lone, lone.population, jnp.asarray(bump(lone.population)))
+    for _ in range(4):
+        off, st = isl.ask(st, SPEC, HYPER)
+        st = isl.tell(st, off, bump(off))
+        o, lone = ev.ask(lone, SPEC, HYPER)
+        lone = ev.tell(lone, o, jnp.asarray(bump(o)))
+    np.testing.assert_array_equal(np.asarray(st.islands.population[2]), np.asarray(lone.population))
+    assert float(st.best_fitness) == float(jnp.max(st.islands.best_fitness))
+
+
+def test_ring_migration_sends_each_best_to_the_next_islands_worst():
+    isl = Islands(SPEC, n_islands=3, island_size=4, migrate_every=1)
+    st = isl.init(jax.random.PRNGKey(0))
+    g0 = isl.initial(st)
+    fit = np.arange(12, dtype=np.float64)  # island k holds 4k..4k+3; its best is its last row
+    st = st._replace(islands=st.islands._replace(fitness=jnp.asarray(fit.reshape(3, 4))))
+    moved = migrate(st.islands, 1)
+    pop, f = np.asarray(moved.population), np.asarray(moved.fitness)
+    for k in range(3):
+        src = (k - 1) % 3
+        assert f[k, 0] == 4 * src + 3  # the worst row (row 0) now holds island k-1's best
+        np.testing.assert_array_equal(pop[k, 0], np.asarray(g0).reshape(3, 4, -1)[src, 3])
+    assert float(jnp.max(moved.best_fitness)) >= 11.0
+
+
+# --- config -------------------------------------------------------------------------------
+
+
+def test_strategy_settings_are_checked_before_anything_compiles(monkeypatch):
+    with pytest.raises(ConfigError, match=r"^evolution\.strategy='de' is invalid: allowed"):
+        load_config("direct", ["evolution.strategy=de"])
+    with pytest.raises(ConfigError, match=r"evolution\.population_size=100 .*multiple of 2 \* "):
+        load_config("direct", ["evolution/strategy=islands", "evolution.population_size=100"])
+    with pytest.raises(ConfigError, match=r"evolution\.cmaes\.restarts='lpop'"):
+        load_config("direct", ["evolution.cmaes.restarts=lpop"])
+    real = schema.importlib.util.find_spec
+    monkeypatch.setattr(
+        schema.importlib.util, "find_spec", lambda n: None if n == "evosax" else real(n)
+    )
+    with pytest.raises(ConfigError, match=r"needs the optional dependency evosax"):
+        load_config("direct", ["evolution/strategy=cmaes"])
+
+
+def test_strategy_groups_set_their_measured_budgets():
+    cma = load_config("direct", [])
+    assert cma.evolution.strategy == "cmaes" and cma.evolution.budget_evals == 640_000
+    ga = load_config("direct", ["evolution/strategy=ga"])
+    assert (ga.evolution.population_size, ga.evolution.generations) == (512, 5000)
+    assert ga.evolution.budget_evals == 0 and ga.evolution.continuation_fraction == 0.5
+    assert isinstance(strategy_of(ga, spec_of(ga)), ev.GA)
+
+
+def test_launch_hold_fixes_free_c3_and_angle_at_zero_only():
+    free = load_config("direct", [])
+    held = hold_spec_of(free, spec_of(free))
+    assert held.fixed == (True, True, False) and held.fixed_value[:2] == (0.0, 0.0)
+    fixed = load_config("direct", ["initial.c3=0", "initial.launch_angle=0"])
+    assert hold_spec_of(fixed, spec_of(fixed)) is None
+    off = load_config("direct", ["evolution.launch_hold_fraction=0"])
+    assert hold_spec_of(off, spec_of(off)) is None
+
+
+# --- optimize mode with each strategy -------------------------------------------------------
+
+SMALL = {
+    "cmaes": [
+        "evolution/strategy=cmaes",
+        "evolution.cmaes.popsize=8",
+        "evolution.budget_evals=96",
+        "evolution.generations=12",
+    ],
+    "islands": [
+        "evolution/strategy=islands",
+        "evolution.population_size=16",
+        "evolution.islands.n_islands=2",
+        "evolution.islands.migrate_every=2",
+        "evolution.generations=10",
+    ],
+}
+COMMON = ["evolution.report=false", "checkpoint_every=2", "seed=4"]
+
+
+def _calls_until_interrupt(n: int):
+    calls = {"n": 0}
+
+    def evaluate(static, params, genomes):
+        calls["n"] += 1
+        if calls["n"] == n:
+            raise KeyboardInterrupt
+        return evaluate_batch(static, params, genomes)
+
+    return evaluate
+
+
+@pytest.fixture(scope="module")
+def strategy_runs(tmp_path_factory):
+    """One uninterrupted small run of each strategy (launch genes free, held at first)."""
+    out = {}
+    for name, ov in SMALL.items():
+        d = tmp_path_factory.mktemp(f"run_{name}")
+        out[name] = (d, optimize.main(load_config("direct", ov + COMMON), d))
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(SMALL))
+def test_each_strategy_counts_its_evaluations_and_never_loses_the_best(strategy_runs, name):
+    d, out = strategy_runs[name]
+    hist = read_csv(d / "history.csv")
+    assert np.all(np.diff(hist["evaluations"]) > 0)
+    assert out["evaluations"] == int(hist["evaluations"][-1])
+    if name == "cmaes":
+        assert out["evaluations"] == 96  # 12 generations of lambda = 8, nothing before
+    else:
+        assert out["evaluations"] == 16 + 10 * 8
+    # with launch genes free the launch hold runs first: C3 = angle = 0 in its best genomes
+    genome, meta = load_genome(d / "best_genome.json")
+    assert meta["strategy"] == name and meta["evaluations"] == out["evaluations"]
+    after_hold = hist["best_rank"][np.argmax(hist["evaluations"] >= 0.3 * out["evaluations"]) :]
+    assert np.all(np.diff(after_hold) >= 0.0)
+    assert genome.shape == (spec_of(load_config("direct")).length,)
+
+
+@pytest.mark.parametrize("name", sorted(SMALL))
+def test_each_strategy_resumes_bitwise_after_ctrl_c(strategy_runs, name, tmp_path):
+    d0, _ = strategy_runs[name]
+    cfg = load_config("direct", SMALL[name] + COMMON)
+    out = optimize.main(cfg, tmp_path, evaluate=_calls_until_interrupt(6))
+    assert out["interrupted"]
+    optimize.main(load_config("direct", [f"resume={tmp_path}"]), tmp_path / "unused")
+    assert (tmp_path / "best_genome.json").read_bytes() == (d0 / "best_genome.json").read_bytes()
+    np.testing.assert_array_equal(
+        read_csv(tmp_path / "history.csv")["best_rank"], read_csv(d0 / "history.csv")["best_rank"]
+    )
+
+
+def test_cmaes_resumes_bitwise_after_sigkill(strategy_runs, tmp_path):
+    d0, _ = strategy_runs["cmaes"]
+    env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(tmp_path / "jax_cache"))
+    killed = tmp_path / "killed"
+    args = SMALL["cmaes"] + COMMON + [f"hydra.run.dir={killed}"]
+    cmd = [sys.executable, "-m", "sombrero_jax.run", "+case=direct", *args]
+    with open(tmp_path / "killed.log", "w") as log:
+        proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, env=env)
+    deadline = time.monotonic() + 240
+    ckpt = killed / optimize.CHECKPOINT
+    try:
+        while True:
+            assert proc.poll() is None, (tmp_path / "killed.log").read_text()
+            assert time.monotonic() < deadline
+            if ckpt.is_file():
+                with np.load(ckpt) as z:
+                    if int(z["generation"]) >= 2:
+                        break
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait()
+    assert not (killed / "best_genome.json").exists()
+    cmd = [sys.executable, "-m", "sombrero_jax.run", "+case=direct", f"resume={killed}"]
+    cmd.append(f"hydra.run.dir={tmp_path / 'resumed'}")
+    with open(tmp_path / "resumed.log", "w") as log:
+        rc = subprocess.call(cmd, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, env=env)
+    assert rc == 0, (tmp_path / "resumed.log").read_text()
+    assert (killed / "best_genome.json").read_bytes() == (d0 / "best_genome.json").read_bytes()
+    summary = json.loads((killed / "best_genome.json").read_text())
+    assert summary["evaluations"] == 96
+
+
+def test_memetic_polish_is_charged_to_the_budget_and_never_loses_the_best(tmp_path, capsys):
+    """A warm-started GA with a polish every 24 evaluations: the polish line appears, each one
+    charges top_k * steps * step_cost_evals + 3 evaluations, and the best never decreases."""
+    cfg = load_config(
+        "direct",
+        [
+            "evolution/strategy=ga",
+            "evolution.population_size=16",
+            "evolution.generations=4",
+            "evolution.report=false",
+            "initial.c3=0",
+            "initial.launch_angle=0",
+            f"init.genome={schema.published_genome_path('direct')}",
+            "evolution.memetic.every_evals=24",
+            "evolution.memetic.steps=2",
+            "evolution.memetic.step_cost_evals=5",
+        ],
+    )
+    out = optimize.main(cfg, tmp_path)
+    log = capsys.readouterr().out
+    polishes = log.count("memetic polish of the top 1 (2 steps, 13 evaluations charged)")
+    assert polishes >= 1
+    assert out["evaluations"] == 16 + 4 * 8 + 13 * polishes
+    hist = read_csv(tmp_path / "history.csv")
+    assert np.all(np.diff(hist["best_rank"]) >= 0.0) and out["fitness_screen"] >= 5.5
