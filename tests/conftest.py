@@ -8,6 +8,7 @@ import pytest
 
 from sombrero_jax import configure_cpu_devices, evaluate_population, load_config, load_genome
 from sombrero_jax.app.schema import published_genome_path
+from sombrero_jax.solve.batch import evaluate_batch
 
 # as the CLI does: one XLA CPU device per core, before the backend starts
 configure_cpu_devices()
@@ -42,3 +43,16 @@ def published_results(cfg_direct, cfg_jga, published_genomes):
 @pytest.fixture(scope="session")
 def rng():
     return np.random.default_rng(12345)
+
+
+def interrupted_at_call(n: int):
+    """The real evaluator, except that its n-th call raises KeyboardInterrupt (a Ctrl-C)."""
+    calls = {"n": 0}
+
+    def evaluate(static, params, genomes):
+        calls["n"] += 1
+        if calls["n"] == n:
+            raise KeyboardInterrupt
+        return evaluate_batch(static, params, genomes)
+
+    return evaluate

@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import interrupted_at_call
 
 from sombrero_jax import evaluate_population, load_config, load_genome
 from sombrero_jax.app.adapters import spec_of
 from sombrero_jax.app.files import read_csv
 from sombrero_jax.app.modes import optimize
 from sombrero_jax.app.schema import ConfigError, published_genome_path
-from sombrero_jax.solve.batch import evaluate_batch
 
 # one small run shared by the in-process tests and the subprocess (kill / resume) test
 RUN = [
@@ -84,23 +84,10 @@ def test_small_run_writes_outputs_and_never_loses_the_best(small_run, cfg_direct
     assert again.fitness[0] == pytest.approx(meta["fitness_screen"], rel=1e-12, abs=1e-300)
 
 
-def _interrupted_at_call(n: int):
-    """The real evaluator, except that its n-th call raises KeyboardInterrupt (a Ctrl-C)."""
-    calls = {"n": 0}
-
-    def evaluate(static, params, genomes):
-        calls["n"] += 1
-        if calls["n"] == n:
-            raise KeyboardInterrupt
-        return evaluate_batch(static, params, genomes)
-
-    return evaluate
-
-
 def test_ctrl_c_writes_checkpoint_and_outputs_then_resume_matches(small_run, tmp_path):
     run_dir_a, _ = small_run
     # two calls for the initial population, then one per generation: interrupted in generation 5
-    out = optimize.main(load_config("direct", RUN), tmp_path, evaluate=_interrupted_at_call(2 + 5))
+    out = optimize.main(load_config("direct", RUN), tmp_path, evaluate=interrupted_at_call(2 + 5))
     assert out["interrupted"] and out["generation"] == 4
     assert _checkpoint_generation(tmp_path) == 4
     meta = json.loads((tmp_path / "best_genome.json").read_text())
@@ -278,7 +265,7 @@ def test_continuation_releases_then_fixes_the_launch_genes_and_resumes_exactly(t
 
     # 2 calls for generation 0, 1 each for generations 1 and 3, 3 (step + offspring) for 2 and 4
     b = tmp_path / "b"
-    stop = _interrupted_at_call(2 + 1 + 3 + 1 + 3 + 1)
+    stop = interrupted_at_call(2 + 1 + 3 + 1 + 3 + 1)
     assert optimize.main(load_config("direct", CONT), b, evaluate=stop)["generation"] == 4
     optimize.main(load_config("direct", CONT + [f"resume={b}"]), tmp_path / "unused")
     assert (b / "best_genome.json").read_bytes() == (

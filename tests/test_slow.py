@@ -44,7 +44,8 @@ def test_optimize_with_refinement_stage_never_loses_payload(tmp_path):
 
 
 def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
-    """The README's default run (+case=direct, seed 0) reaches J >= 4 (about 8 minutes)."""
+    """The README's default run (+case=direct, seed 0: CMA-ES, 640,000 evaluations, launch genes
+    free and held at 0 for the first 30 %) reaches J >= 4 (5-6 minutes on a free core)."""
     cfg = load_config("direct", [])
     out = optimize.main(cfg, tmp_path)
     assert out["fitness"] >= 4.0
@@ -52,9 +53,9 @@ def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
 
 
 def test_cold_start_under_the_published_setting_beats_the_published_jga_genome(tmp_path):
-    """The README's JGA cold start under the published setting (C3 = 0, angle = 0, seed 1, default
-    budget, continuation + shaped ranking on) ends feasible above the published genome's 3,110 kg
-    (~4 minutes)."""
+    """The README's JGA cold start under the published setting (C3 = 0, angle = 0, seed 1, the
+    default strategy and budget: CMA-ES, 640,000 evaluations) ends feasible above the published
+    genome's 3,110 kg (5-6 minutes on a free core; at 409,600 evaluations it was at 3,199 kg)."""
     cfg = load_config(
         "jga", ["initial.c3=0", "initial.launch_angle=0", "seed=1", "evolution.progress=false"]
     )

@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import interrupted_at_call
 
 from sombrero_jax import load_config, load_genome
 from sombrero_jax.app import schema
@@ -28,7 +29,6 @@ from sombrero_jax.model.genome import Layout
 from sombrero_jax.search import ga as ev
 from sombrero_jax.search.cmaes import CMAES, sigma_of
 from sombrero_jax.search.islands import Islands, migrate
-from sombrero_jax.solve.batch import evaluate_batch
 
 LAYOUT = Layout(hidden_width=3)
 SPEC = ev.GenomeSpec(LAYOUT, fixed=(True, True, False), fixed_value=(0.0, 0.0, 0.0))
@@ -216,18 +216,6 @@ SMALL = {
 COMMON = ["evolution.report=false", "checkpoint_every=2", "seed=4"]
 
 
-def _calls_until_interrupt(n: int):
-    calls = {"n": 0}
-
-    def evaluate(static, params, genomes):
-        calls["n"] += 1
-        if calls["n"] == n:
-            raise KeyboardInterrupt
-        return evaluate_batch(static, params, genomes)
-
-    return evaluate
-
-
 @pytest.fixture(scope="module")
 def strategy_runs(tmp_path_factory):
     """One uninterrupted small run of each strategy (launch genes free, held at first)."""
@@ -260,7 +248,7 @@ def test_each_strategy_counts_its_evaluations_and_never_loses_the_best(strategy_
 def test_each_strategy_resumes_bitwise_after_ctrl_c(strategy_runs, name, tmp_path):
     d0, _ = strategy_runs[name]
     cfg = load_config("direct", SMALL[name] + COMMON)
-    out = optimize.main(cfg, tmp_path, evaluate=_calls_until_interrupt(6))
+    out = optimize.main(cfg, tmp_path, evaluate=interrupted_at_call(6))
     assert out["interrupted"]
     optimize.main(load_config("direct", [f"resume={tmp_path}"]), tmp_path / "unused")
     assert (tmp_path / "best_genome.json").read_bytes() == (d0 / "best_genome.json").read_bytes()
