@@ -90,6 +90,7 @@ _CHECKPOINT_FIELDS = (
     "history",
     "elapsed_s",
     "continuation",
+    "hold",
     "evaluations",
     "release",
     "polished_at",
@@ -142,6 +143,7 @@ class RunState(NamedTuple):
     history: tuple[tuple[float, ...], ...]  # one row of HISTORY_COLUMNS per generation
     elapsed0: float  # seconds spent by earlier processes of this run (resume)
     continuation: bool  # released launch genes, narrowed back by the schedule
+    hold: bool = False  # free C3 / angle held at 0 first (evolution.launch_hold_fraction)
     evals: int = 0  # genomes evaluated so far (continuation re-evaluations included)
     release: float = 0.0  # continuation band w of the current population
     polished_at: int = 0  # evaluation count at the last memetic polish
@@ -192,6 +194,7 @@ def save_checkpoint(path: Path, ctx: RunContext, rs: RunState, elapsed_s: float)
         history=np.asarray(rs.history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS)),
         elapsed_s=np.float64(elapsed_s),
         continuation=np.bool_(rs.continuation),
+        hold=np.bool_(rs.hold),
         evaluations=np.int64(rs.evals),
         release=np.float64(rs.release),
         polished_at=np.int64(rs.polished_at),
@@ -269,6 +272,7 @@ def load_checkpoint(path: Path, strategy: Any) -> RunState:
         history=tuple(tuple(r) for r in a["history"]),
         elapsed0=float(a["elapsed_s"]),
         continuation=bool(a["continuation"]),
+        hold=bool(a["hold"]),
         evals=int(a["evaluations"]),
         release=float(a["release"]),
         polished_at=int(a["polished_at"]),
@@ -589,11 +593,12 @@ def setup(
     # problem. A resumed run keeps what it started with.
     if resuming:
         rs = load_checkpoint(run_dir / CHECKPOINT, strategy)
-        continuation = rs.continuation
+        continuation, hold = rs.continuation, rs.hold
     else:
         continuation = any(spec.fixed) and evo.continuation_fraction > 0 and warm is None
+        hold = warm is None
     schedule = schedule_of(evo, continuation=continuation)
-    hold_spec = hold_spec_of(cfg, spec) if warm is None else None
+    hold_spec = hold_spec_of(cfg, spec) if hold else None
     if continuation or hold_spec is not None:  # the genomes carry the launch genes
         params = params._replace(ic_fixed=jnp.zeros_like(params.ic_fixed))
     ctx = RunContext(
@@ -665,6 +670,7 @@ def setup(
         history=(),
         elapsed0=0.0,
         continuation=continuation,
+        hold=hold_spec is not None,
         release=w0,
     )
     print("compiling the evaluator and evaluating the initial population ...", flush=True)
