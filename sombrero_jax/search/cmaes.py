@@ -105,10 +105,8 @@ class CMAES:
                 scale[i] = (IC_RELEASE_HI[i] - IC_RELEASE_LO[i]) / 2.0 or 1.0
         return centre, np.where(scale > 0.0, scale, 1.0)
 
-    def _controller(self):
-        return _controller(self)
-
-    def _make_controller(self):
+    def _new_controller(self):
+        """A new evosax restart controller of these settings (cached per strategy below)."""
         factory = lambda n: _es(min(int(n), self.max_popsize), self.dims, self.separable)  # noqa: E731
         if self.restarts == "bipop":
             return BIPOPRestart(
@@ -174,7 +172,7 @@ class CMAES:
         return CMAState(
             es=es_state,
             es_params=params,
-            restart=self._controller().init(es),
+            restart=_controller(self).init(es),
             key=key,
             generation=jnp.asarray(0, dtype=jnp.int32),
             best_genome=self.decode(mean[None], release, spec)[0],
@@ -228,7 +226,6 @@ class CMAES:
         )
         if self.restarts == "none":
             return state
-        ctrl = self._controller()
         # evosax's criteria decompose C (~10 ms at L = 145): checked every CHECK_EVERY generations
         done = g % CHECK_EVERY == 0 and bool(
             _should_restart(self)(
@@ -238,7 +235,7 @@ class CMAES:
         if not (done or stall >= self.stall_generations):
             return state
         k_re = jax.random.fold_in(jax.random.fold_in(state.key, _RESTART), g)
-        es_new, params, es_state, restart = ctrl.restart(
+        es_new, params, es_state, restart = _controller(self).restart(
             k_re, es, es_state, state.es_params, state.restart
         )
         return state._replace(
@@ -308,7 +305,7 @@ def _decode(spec: GenomeSpec, centre, scale, x, release):
 def _controller(s: CMAES):
     """The evosax restart controller of a strategy (cached: its methods are called per
     generation)."""
-    return s._make_controller()
+    return s._new_controller()
 
 
 @lru_cache(maxsize=16)

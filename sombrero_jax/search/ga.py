@@ -401,17 +401,8 @@ def tell(state: GAState, genomes: Float[Array, "M L"], fitness: Float[Array, " M
     Non-finite fitness counts as a failure (0).
     """
     m = genomes.shape[0]
-    fitness = jnp.asarray(fitness, dtype=jnp.float64)
-    fitness = jnp.where(jnp.isfinite(fitness), fitness, jnp.zeros_like(fitness))
-    pop = state.population.at[-m:].set(genomes)
-    fit = state.fitness.at[-m:].set(fitness)
-    i = jnp.argmax(jnp.where(jnp.isnan(fit), -jnp.inf, fit))
-    better = fit[i] > state.best_fitness
-    return state._replace(
-        population=pop,
-        fitness=fit,
-        best_genome=jnp.where(better, pop[i], state.best_genome),
-        best_fitness=jnp.where(better, fit[i], state.best_fitness),
+    return _put(
+        state, jnp.arange(state.fitness.shape[0] - m, state.fitness.shape[0]), genomes, fitness
     )
 
 
@@ -419,19 +410,24 @@ def tell(state: GAState, genomes: Float[Array, "M L"], fitness: Float[Array, " M
 def inject(state: GAState, genomes: Float[Array, "M L"], fitness: Float[Array, " M"]) -> GAState:
     """Replace the M worst individuals by evaluated genomes (M, L) with their fitness; keep the
     best ever."""
-    m = genomes.shape[0]
+    worst = jnp.argsort(jnp.where(jnp.isnan(state.fitness), -jnp.inf, state.fitness))
+    return _put(state, worst[: genomes.shape[0]], genomes, fitness)
+
+
+def _put(state: GAState, rows: Int[Array, " M"], genomes, fitness) -> GAState:
+    """Write evaluated genomes (M, L) and their fitness (non-finite = 0) into ``rows``; keep the
+    best ever."""
     fitness = jnp.asarray(fitness, dtype=jnp.float64)
     fitness = jnp.where(jnp.isfinite(fitness), fitness, jnp.zeros_like(fitness))
-    worst = jnp.argsort(jnp.where(jnp.isnan(state.fitness), -jnp.inf, state.fitness))[:m]
-    pop = state.population.at[worst].set(genomes)
-    fit = state.fitness.at[worst].set(fitness)
-    i = jnp.argmax(fitness)
-    better = fitness[i] > state.best_fitness
+    pop = state.population.at[rows].set(genomes)
+    fit = state.fitness.at[rows].set(fitness)
+    i = jnp.argmax(jnp.where(jnp.isnan(fit), -jnp.inf, fit))
+    better = fit[i] > state.best_fitness
     return state._replace(
         population=pop,
         fitness=fit,
-        best_genome=jnp.where(better, genomes[i], state.best_genome),
-        best_fitness=jnp.where(better, fitness[i], state.best_fitness),
+        best_genome=jnp.where(better, pop[i], state.best_genome),
+        best_fitness=jnp.where(better, fit[i], state.best_fitness),
     )
 
 
