@@ -3,12 +3,16 @@
     python benchmarks/optimisers.py                                   # everything (hours)
     python benchmarks/optimisers.py --strategies cmaes --cases direct --seeds 1-10 --jobs 2
     python benchmarks/optimisers.py --report-only                     # tables, JSON, plot
+    python benchmarks/optimisers.py --strategies cmaes --label cmaes-centre \
+        --set evolution.cmaes.init_mean=centre --cases direct_free --seeds 1-10   # a variant
 
 Each run is ``python -m sombrero_jax.run +case=C evolution/strategy=S seed=K
 evolution.budget_evals=B`` (ga / islands: ``evolution.generations`` = B / (N / 2), so that their
 schedule spans the budget) in its own process on one CPU device, ``--jobs`` at a time; its
 run dir, log and a result JSON stay under ``--out`` (default benchmarks/results/optimisers), so
-the benchmark runs in parts and a finished run is not run again. Every evaluation counts: the
+the benchmark runs in parts and a finished run is not run again. ``--set`` adds config overrides
+to every run of the call and ``--label`` names that variant in the tables (default: the
+strategy). Every evaluation counts: the
 initial population, continuation re-evaluations, restarts (the run's own ``evaluations``).
 
 Cases: ``direct`` and ``jga`` in the published setting (C3 = 0, launch angle = 0; mu_pp
@@ -66,13 +70,22 @@ def _seeds(text: str) -> list[int]:
     return out
 
 
-def _run_dir(out: Path, strategy: str, case: str, seed: int) -> Path:
-    return out / "runs" / f"{strategy}_{case}_s{seed}"
+def _run_dir(out: Path, label: str, case: str, seed: int) -> Path:
+    return out / "runs" / f"{label}_{case}_s{seed}"
 
 
-def run_one(out: Path, strategy: str, case: str, seed: int, budget: int) -> dict:
+def run_one(
+    out: Path,
+    strategy: str,
+    case: str,
+    seed: int,
+    budget: int,
+    label: str | None = None,
+    overrides: tuple[str, ...] = (),
+) -> dict:
     """One optimisation through the CLI (skipped when its result exists); returns its record."""
-    d = _run_dir(out, strategy, case, seed)
+    label = label or strategy
+    d = _run_dir(out, label, case, seed)
     result = d / "result.json"
     if result.is_file():
         rec = json.loads(result.read_text())
@@ -90,6 +103,7 @@ def run_one(out: Path, strategy: str, case: str, seed: int, budget: int) -> dict
         "checkpoint_every=200",
         f"hydra.run.dir={d}",
         *extra,
+        *overrides,
     ]
     if strategy in ("ga", "islands"):
         args.append(f"evolution.generations={budget // (POPULATION // 2)}")
@@ -110,7 +124,8 @@ def run_one(out: Path, strategy: str, case: str, seed: int, budget: int) -> dict
         rows = list(csv.DictReader(fh))
     trace = [(float(r["evaluations"]), float(r["best_payload_kg"])) for r in rows]
     rec = dict(
-        strategy=strategy,
+        strategy=label,
+        base_strategy=strategy,
         case=case,
         seed=seed,
         budget=budget,
@@ -204,7 +219,7 @@ def print_table(rows: list[dict]) -> None:
         targets = list(sub[0]["targets"])
         print(f"\n{case}  (budget {sub[0]['budget']} evaluations; payload at rtol 1e-9)")
         head = (
-            f"{'strategy':9s} {'runs':>4s} {'median':>8s} {'best':>8s} {'worst':>8s}  "
+            f"{'strategy':14s} {'runs':>4s} {'median':>8s} {'best':>8s} {'worst':>8s}  "
             f"{'basins':12s}" + "".join(f" {'>=' + t:>12s}" for t in targets) + f" {'wall/run':>9s}"
         )
         print(head)
@@ -214,7 +229,7 @@ def print_table(rows: list[dict]) -> None:
                 for t in targets
             )
             print(
-                f"{r['strategy']:9s} {r['runs']:4d} {r['median_kg']:8.1f} {r['best_kg']:8.1f} "
+                f"{r['strategy']:14s} {r['runs']:4d} {r['median_kg']:8.1f} {r['best_kg']:8.1f} "
                 f"{r['worst_kg']:8.1f}  {r['basins']:12s}{cells} {r['wall_median_s']:8.0f}s"
             )
     total = sum(r["wall_total_s"] for r in rows)
@@ -264,12 +279,17 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (one CPU device each)")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--report-only", action="store_true", help="only tabulate finished runs")
+    ap.add_argument("--label", help="the variant's name in the tables (one strategy per call)")
+    ap.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE", help="config overrides")
     a = ap.parse_args()
+    if (a.label or a.set) and len(a.strategies) != 1:
+        ap.error("--label / --set apply to one strategy: give --strategies NAME")
     a.out.mkdir(parents=True, exist_ok=True)
     if not a.report_only:
         todo = [(s, c, k) for s in a.strategies for c in a.cases for k in _seeds(a.seeds)]
         with ThreadPoolExecutor(a.jobs) as pool:
-            for rec in pool.map(lambda t: run_one(a.out, *t, a.budget), todo):
+            run = lambda t: run_one(a.out, *t, a.budget, a.label, tuple(a.set))  # noqa: E731
+            for rec in pool.map(run, todo):
                 print(
                     f"{rec['strategy']} {rec['case']} seed {rec['seed']}: screening payload "
                     f"{rec['payload_screen_kg']} kg, {rec['evaluations']} evaluations, "

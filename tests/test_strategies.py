@@ -99,6 +99,29 @@ def test_ipop_restart_doubles_the_population_after_a_stall():
     assert g.shape == (s.popsize_of(st), LAYOUT.length)
 
 
+def test_random_init_mean_starts_each_seed_and_each_restart_somewhere_new_in_the_box():
+    """init_mean=random: the first mean and the mean after a restart are fresh uniform draws in
+    the box (|x| <= 1), different per seed and per restart; centre starts every run at x = 0, and
+    the same seed draws the same means."""
+    kw = dict(popsize=8, sigma0=0.3, restarts="ipop", stall_generations=4, stall_tol=1e9)
+    s = CMAES(SPEC, init_mean="random", **kw)
+    m1, m2 = (np.asarray(s.init(jax.random.PRNGKey(k)).es.mean) for k in (1, 2))
+    assert np.all(np.abs(m1) <= 1.0) and np.abs(m1 - m2).min() > 0.0
+    assert np.abs(m1).mean() == pytest.approx(0.5, abs=0.1)  # uniform on [-1, 1]
+    np.testing.assert_array_equal(m1, np.asarray(s.init(jax.random.PRNGKey(1)).es.mean))
+    assert np.all(np.asarray(CMAES(SPEC, **kw).init(jax.random.PRNGKey(1)).es.mean) == 0.0)
+    st = s.init(jax.random.PRNGKey(1))
+    for _ in range(6):  # the stall test restarts after 4 generations
+        before = int(st.restart.restart_counter)
+        g, st = s.ask(st, SPEC, HYPER)
+        st = s.tell(st, g, bump(g))
+        if int(st.restart.restart_counter) > before:
+            break
+    assert int(st.restart.restart_counter) == 1
+    restarted = np.asarray(st.es.mean)
+    assert np.all(np.abs(restarted) <= 1.0) and np.abs(restarted - m1).min() > 0.0
+
+
 def test_bipop_restarts_alternate_population_regimes():
     s = CMAES(SPEC, popsize=8, sigma0=0.3, restarts="bipop", stall_generations=3, stall_tol=1e9)
     st = s.init(jax.random.PRNGKey(2))

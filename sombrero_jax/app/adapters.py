@@ -276,6 +276,7 @@ def strategy_of(cfg: DictConfig, spec: GenomeSpec):
         stall_tol=float(c.stall_tol),
         penalty_weight=float(c.penalty_weight),
         min_generations=int(c.min_generations),
+        init_mean=str(c.init_mean),
     )
 
 

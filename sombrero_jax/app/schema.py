@@ -37,7 +37,7 @@ from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, 
 from ..search.ranking import RANKINGS
 from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
-from ..search.strategy import RESTARTS, STRATEGIES
+from ..search.strategy import CMA_INIT_MEANS, RESTARTS, STRATEGIES
 from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES
 from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
 
@@ -536,6 +536,9 @@ class CMAESConfig:
     stall_tol: float = bounded(1e-4, 0.0, 1.0, lo_incl=True)  # ... gained less than this
     penalty_weight: float = bounded(1e-2, 0.0, inf, lo_incl=True)  # J per squared repair distance
     min_generations: int = integer(50, 0)  # evosax restart criteria wait this long
+    # the mean of the start and of every restart: the middle of the init box, or a point drawn
+    # uniformly in it (a new one for every restart)
+    init_mean: str = choice("centre", CMA_INIT_MEANS)
 
 
 @dataclass

@@ -47,7 +47,7 @@ from jaxtyping import Array, Float
 from .ga import IC_RELEASE_HI, IC_RELEASE_LO, GenomeSpec, Hyper, constrain
 from .strategy import RESTARTS
 
-_ASK, _TELL, _RESTART = 0, 1, 2
+_ASK, _TELL, _RESTART, _MEAN = 0, 1, 2, 3
 CHECK_EVERY = 10  # generations between evaluations of evosax's restart criteria
 
 
@@ -87,6 +87,7 @@ class CMAES:
     stall_tol: float = 1e-4  # J units (1e-4 = 0.1 kg of payload)
     penalty_weight: float = 1e-2  # J per squared normalised distance to the repaired genome
     min_generations: int = 50  # no restart before this many generations of a restart
+    init_mean: str = "centre"  # centre | random: the mean of the start and of every restart
 
     generational = False  # the schedule runs on evaluations, not generations
 
@@ -143,6 +144,15 @@ class CMAES:
         centre, scale = (jnp.asarray(a) for a in self.frame)
         return (jnp.asarray(genomes) - centre) / scale
 
+    def _start_mean(self, key: jax.Array, g: int | jax.Array) -> jax.Array:
+        """The mean a (re)start at generation g begins from: the middle of the box (x = 0), or
+        (init_mean = random) a point drawn uniformly in the box (|x| <= 1), so that restarts and
+        seeds do not all begin at the same point."""
+        if self.init_mean == "centre":
+            return jnp.zeros(self.dims)
+        k = jax.random.fold_in(jax.random.fold_in(key, _MEAN), g)
+        return jax.random.uniform(k, (self.dims,), minval=-1.0, maxval=1.0)
+
     # --- init / ask / tell -----------------------------------------------------------------
 
     def initial(self, state: CMAState) -> jax.Array:
@@ -163,11 +173,11 @@ class CMAES:
         of sigma0)."""
         es = _es(self.popsize, self.dims, self.separable)
         params = self._params(es)
-        mean = jnp.zeros(self.dims)
+        key = jnp.asarray(key, dtype=jnp.uint32).reshape(2)
+        mean = self._start_mean(key, 0)
         if warm is not None:
             mean = self.encode(warm)
             params = params.replace(std_init=jnp.asarray(self.sigma0 / 10.0, dtype=jnp.float64))
-        key = jnp.asarray(key, dtype=jnp.uint32).reshape(2)
         es_state = es.init(jax.random.fold_in(key, _RESTART), mean, params)
         return CMAState(
             es=es_state,
@@ -238,6 +248,8 @@ class CMAES:
         es_new, params, es_state, restart = _controller(self).restart(
             k_re, es, es_state, state.es_params, state.restart
         )
+        if self.init_mean != "centre":  # evosax restarts every run at the same mean
+            es_state = es_state.replace(mean=self._start_mean(state.key, g))
         return state._replace(
             es=es_state,
             es_params=params,

@@ -21,5 +21,6 @@ from __future__ import annotations
 
 STRATEGIES = ("ga", "islands", "cmaes")  # evolution.strategy
 RESTARTS = ("none", "ipop", "bipop")  # evolution.cmaes.restarts
+CMA_INIT_MEANS = ("centre", "random")  # evolution.cmaes.init_mean
 
-__all__ = ["RESTARTS", "STRATEGIES"]
+__all__ = ["CMA_INIT_MEANS", "RESTARTS", "STRATEGIES"]
