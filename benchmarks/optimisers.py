@@ -158,6 +158,10 @@ def _final_payloads(records: list[dict]) -> None:
             feasible = bool(m.fitness[i] >= 4.0)
             r["payload_kg"] = float(m.payload_kg[i]) if feasible else None
             r["t_200AU_yr"] = float(m.t_200AU_yr[i])
+            # the trajectory's shape tells the basins apart (docs/results.md 3b): the first
+            # aphelion and the perihelion time
+            r["r_aphelion_AU"] = float(m.r_aphelion_AU[i])
+            r["t_perihelion_yr"] = float(m.t_perihelion_yr[i])
             r["C3_km2_s2"], r["launch_angle_rad"], r["mu_pp"] = (float(x) for x in g[i, :3])
             pay = r["payload_kg"] or 0.0
             r["basin"] = next(lbl for lo, lbl in BASINS_KG[case] if pay >= lo)
@@ -194,6 +198,7 @@ def summarise(records: list[dict]) -> list[dict]:
                 basins="".join(r["basin"] for r in recs),
                 mu_pp=[round(r["mu_pp"], 3) for r in recs],
                 C3=[round(r["C3_km2_s2"], 2) for r in recs],
+                r_aphelion_AU=[round(r["r_aphelion_AU"], 2) for r in recs],
                 wall_median_s=statistics.median(r["wall_s"] for r in recs),
                 wall_total_s=sum(r["wall_s"] for r in recs),
                 targets={},
@@ -231,6 +236,11 @@ def print_table(rows: list[dict]) -> None:
             print(
                 f"{r['strategy']:14s} {r['runs']:4d} {r['median_kg']:8.1f} {r['best_kg']:8.1f} "
                 f"{r['worst_kg']:8.1f}  {r['basins']:12s}{cells} {r['wall_median_s']:8.0f}s"
+            )
+        for r in sub:
+            print(
+                f"  {r['strategy']}: mu_pp {r['mu_pp']}, C3 {r['C3']}, "
+                f"aphelion (AU) {r['r_aphelion_AU']}"
             )
     total = sum(r["wall_total_s"] for r in rows)
     print(
