@@ -185,6 +185,16 @@ def test_ring_migration_sends_each_best_to_the_next_islands_worst():
 # --- config -------------------------------------------------------------------------------
 
 
+def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_overrides_it():
+    """direct: CMA-ES at 640,000 evaluations; jga: the GA at 512 x 5000 (docs/results.md 3b);
+    a strategy group or name on the command line still wins over the case's choice."""
+    direct, jga = load_config("direct", []).evolution, load_config("jga", []).evolution
+    assert (direct.strategy, direct.budget_evals) == ("cmaes", 640_000)
+    assert (jga.strategy, jga.population_size, jga.generations) == ("ga", 512, 5000)
+    assert load_config("jga", ["evolution/strategy=cmaes"]).evolution.budget_evals == 640_000
+    assert load_config("jga", ["evolution.strategy=islands"]).evolution.strategy == "islands"
+
+
 def test_strategy_settings_are_checked_before_anything_compiles(monkeypatch):
     with pytest.raises(ConfigError, match=r"^evolution\.strategy='de' is invalid: allowed"):
         load_config("direct", ["evolution.strategy=de"])
