@@ -14,8 +14,9 @@ from typing import TYPE_CHECKING, NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from ..model.genome import Layout
-from ..model.params import ModelParams, r_min_band
+from ..model.constants import YEAR
+from ..model.genome import N_MISSION, Layout, MissionBox
+from ..model.params import ModelParams, SkyParams, r_min_band
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ALPHA_NET_DEFAULT, EPS_DEFAULT, kelvin, r_of_T
 from ..search.ga import GA, GenomeSpec, Hyper, Schedule
@@ -33,11 +34,77 @@ if TYPE_CHECKING:
     from omegaconf import DictConfig
 
 
+def sky_of(cfg: DictConfig) -> str:
+    """``mission.sky`` ("ideal" where absent: the saved config of an older run)."""
+    return str(getattr(cfg.mission, "sky", "ideal"))
+
+
 def layout_of(cfg: DictConfig) -> Layout:
-    """The controller layout of a config (``controller.*``)."""
+    """The genome layout of a config (``controller.*``; the mission genes under sky=real)."""
     return Layout(
         hidden_width=int(cfg.controller.hidden_width),
         n_hidden_layers=int(cfg.controller.n_hidden_layers),
+        n_mission=N_MISSION if sky_of(cfg) == "real" else 0,
+    )
+
+
+class LaunchWindow(NamedTuple):
+    """The launch dates of a sky=real config (JD TDB)."""
+
+    start_jd: float
+    days: float  # 0: a fixed launch date (initial.launch_date)
+    fixed: bool
+
+
+def launch_window_of(cfg: DictConfig) -> LaunchWindow:
+    """initial.launch_date (fixed) or mission.launch_window of a validated sky=real config."""
+    from .schema import real_sky_dates  # schema imports this module
+
+    a, b = real_sky_dates(cfg)
+    return LaunchWindow(a, b - a, cfg.initial.launch_date is not None)
+
+
+def sky_params_of(cfg: DictConfig) -> SkyParams:
+    """The traced numbers of sky=real (``mission.*``, ``initial.launch_date``, the ephemeris)."""
+    from .ephemeris_data import load_ephemeris  # it imports schema, which imports this module
+
+    mi = cfg.mission
+    win = launch_window_of(cfg)
+
+    def f(x):
+        return jnp.asarray(x, dtype=jnp.float64)
+
+    lon = mi.exit_longitude_deg
+    return SkyParams(
+        eph=load_ephemeris(),
+        jd_window_start=f(win.start_jd),
+        window_days=f(win.days),
+        mission_fixed=f([1.0 if win.fixed else 0.0, 0.0, 0.0]),
+        mission_value=f([0.0, 0.0, 0.0]),
+        rp_min_RJ=f(mi.flyby_rp_min_RJ),
+        rp_max_RJ=f(mi.flyby_rp_max_RJ),
+        r_soi_AU=f(mi.r_soi_AU),
+        r_stop_AU=f(mi.r_stop_AU),
+        t_horizon_s=f(float(mi.t_encounter_max_yr) * YEAR),
+        exit_lon_rad=f(math.nan if lon is None else math.radians(float(lon))),
+        exit_cone_rad=f(math.radians(float(mi.exit_cone_deg))),
+    )
+
+
+def mission_boxes_of(cfg: DictConfig) -> tuple[MissionBox, ...]:
+    """The search boxes of the mission genes (sky=real; () under sky=ideal): launch day in the
+    window, r_p in [flyby_rp_min_RJ, flyby_rp_max_RJ] (initialised within 5 R_J of the minimum),
+    the side gene in [-1, 1]."""
+    if sky_of(cfg) != "real":
+        return ()
+    mi = cfg.mission
+    win = launch_window_of(cfg)
+    days = 0.0 if win.fixed else win.days
+    rp_lo, rp_hi = float(mi.flyby_rp_min_RJ), float(mi.flyby_rp_max_RJ)
+    return (
+        MissionBox(0.0, days, 0.0, days, max(days / 20.0, 1.0)),
+        MissionBox(rp_lo, rp_hi, rp_lo, min(rp_hi, rp_lo + 5.0), 1.0),
+        MissionBox(-1.0, 1.0, -1.0, 1.0, 0.5),
     )
 
 
@@ -176,6 +243,7 @@ def make_params(
         ic_value=f([0.0 if v is None else v for v in ic]),
         rtol=f(so.rtol if rtol is None else rtol),
         atol=f(so.atol if atol is None else atol),
+        sky=sky_params_of(cfg) if sky_of(cfg) == "real" else None,
     )
 
 
@@ -190,6 +258,7 @@ def static_of(cfg: DictConfig, *, n_save: int | None = None) -> Static:
         lanes=int(so.lanes),
         devices=int(so.devices),
         bucket=int(so.bucket),
+        sky=sky_of(cfg),
     )
 
 
@@ -202,6 +271,7 @@ def spec_of(cfg: DictConfig) -> GenomeSpec:
         fixed=tuple(v is not None for v in vals),
         fixed_value=tuple(0.0 if v is None else float(v) for v in vals),
         mu_pp_max=1.0 - float(cfg.spacecraft.mu_s),
+        mission=mission_boxes_of(cfg),
     )
 
 

@@ -6,6 +6,7 @@ The file is written by ``experiments/make_ephemeris_excerpt.py``; the evaluation
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -19,8 +20,10 @@ SEGMENT_NAMES = ("sun", "emb", "jupiter")
 METADATA_KEYS = ("source", "segments", "date_range", "frame", "units")
 
 
+@functools.lru_cache(maxsize=4)
 def load_ephemeris(path: str | Path | None = None) -> Ephemeris:
-    """The ephemeris tables in ``path`` (default: the packaged DE421 excerpt)."""
+    """The ephemeris tables in ``path`` (default: the packaged DE421 excerpt), read once per
+    path."""
     p = DEFAULT_PATH if path is None else Path(path)
     with np.load(p, allow_pickle=False) as data:
         segments = []
@@ -45,3 +48,9 @@ def load_ephemeris_metadata(path: str | Path | None = None) -> dict[str, str]:
     p = DEFAULT_PATH if path is None else Path(path)
     with np.load(p, allow_pickle=False) as data:
         return {k: str(data[k]) for k in METADATA_KEYS if k in data.files}
+
+
+def ephemeris_span(path: str | Path | None = None) -> tuple[float, float]:
+    """(first, last) JD TDB the tables in ``path`` cover (host floats)."""
+    eph = load_ephemeris(path)
+    return float(eph.jd_min), float(eph.jd_max)

@@ -31,6 +31,8 @@ from hydra.core.config_store import ConfigStore
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
+from ..model.constants import YEAR as YEAR_S
+from ..model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso
 from ..model.genome import LAUNCH_GENE_BOUNDS
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, T_of_r, celsius
@@ -38,7 +40,7 @@ from ..search.ranking import RANKINGS
 from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
 from ..search.strategy import RESTARTS, STRATEGIES
-from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES
+from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES, SKIES
 from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
 
 if TYPE_CHECKING:
@@ -449,6 +451,30 @@ class MissionConfig:
     )
 
 
+    # --- the real sky (issue 12; model/sky.py) ---
+    # ideal: the published model (Earth at (1, 0) AU, Jupiter wherever the craft crosses 5.2 AU);
+    # real: launch from Earth's DE421 state at initial.launch_date (or a launch-day gene within
+    # mission.launch_window), the flyby where the craft enters Jupiter's real SOI
+    sky: str = choice("ideal", SKIES)
+    # [start, end] ISO dates / date-times (TDB) of the launch window: with initial.launch_date
+    # null the launch day is a gene within it (sky=real)
+    launch_window: Optional[list[str]] = None
+    # sky=real JGA: the flyby periapsis is a gene in [flyby_rp_min_RJ, flyby_rp_max_RJ] (R_J)
+    flyby_rp_min_RJ: float = bounded(1.34, 1.1, inf, lo_incl=True)
+    flyby_rp_max_RJ: float = bounded(50.0, "mission.flyby_rp_min_RJ", inf, hi_incl=True)
+    r_soi_AU: float = bounded(0.32, 0.0, 2.0, hi_incl=True)  # AU, Jupiter's sphere of influence
+    # AU, sky=real JGA: an outward crossing ends the thrust phase of a trajectory that missed
+    # Jupiter (> Jupiter's aphelion 5.454 AU + the SOI)
+    r_stop_AU: float = bounded(6.0, "mission.r_jupiter_AU", inf)
+    # yr, sky=real JGA: the coast after the thrust phase is searched for the encounter up to this
+    # time after the launch (>= mission.t_thrust)
+    t_encounter_max_yr: float = bounded(10.0, 0.0, 30.0, hi_incl=True)
+    # deg, sky=real: target ecliptic longitude of the exit asymptote (null = no constraint); an
+    # exit more than exit_cone_deg from it scores below every feasible trajectory inside
+    exit_longitude_deg: Optional[float] = bounded(None, 0.0, 360.0, lo_incl=True)
+    exit_cone_deg: float = bounded(30.0, 0.0, 180.0, hi_incl=True)
+
+
 @dataclass
 class CutoffConfig:
     """Thrust is off when any of these holds (MODEL.md section 2)."""
@@ -478,6 +504,9 @@ class InitialConfig:
     )
     # payload + propellant fraction of m0
     mu_pp: Optional[float] = bounded(None, 0.0, "1.0 - spacecraft.mu_s", gene=(2, "mu_pp"))
+    # mission.sky=real: ISO date or date-time, TDB (a bare date is 00:00); null = a launch-day gene
+    # within mission.launch_window
+    launch_date: Optional[str] = None
 
 
 @dataclass
@@ -815,6 +844,76 @@ def _refine_band_not_empty(cfg, prefix: str) -> None:
             f"{prefix}refine.r_min_lo_AU / r_min_hi_AU: the band ({lo}, {hi}) inside the mission's "
             f"({m_lo}, {m_hi}) is empty"
         )
+
+
+@rule(Config)
+def _real_sky_is_consistent(cfg, prefix: str) -> None:
+    """mission.sky=real needs a launch date or window inside the ephemeris (the whole horizon);
+    the real-sky fields are refused under sky=ideal."""
+    mi, ini = _lookup(cfg, "mission"), _lookup(cfg, "initial")
+    if mi is _MISSING or ini is _MISSING or _lookup(mi, "sky") is _MISSING:
+        return
+    date, window = _lookup(ini, "launch_date"), _lookup(mi, "launch_window")
+    date = None if date is _MISSING else date
+    window = None if window is _MISSING else window
+    if mi.sky != "real":
+        for path, v in (
+            ("initial.launch_date", date),
+            ("mission.launch_window", window),
+            ("mission.exit_longitude_deg", mi.exit_longitude_deg),
+        ):
+            if v is not None:
+                _fail(f"{prefix}{path}", v, "null under mission.sky=ideal (set mission.sky=real)")
+        return
+    jds = real_sky_dates(cfg, prefix)
+    if bool(mi.flyby) and float(mi.t_encounter_max_yr) * YEAR_S < float(mi.t_thrust):
+        _fail(
+            f"{prefix}mission.t_encounter_max_yr",
+            mi.t_encounter_max_yr,
+            f">= mission.t_thrust = {float(mi.t_thrust) / YEAR_S:.4g} yr",
+        )
+    from .ephemeris_data import ephemeris_span  # a lazy import: it reads the package data
+
+    lo, hi = ephemeris_span()
+    horizon = max(float(mi.t_thrust), float(mi.t_encounter_max_yr) * YEAR_S if mi.flyby else 0.0)
+    last = jds[1] + horizon / 86400.0
+    if jds[0] < lo or last > hi:
+        path = "initial.launch_date" if date is not None else "mission.launch_window"
+        _fail(
+            f"{prefix}{path}",
+            date if date is not None else list(window),
+            f"launch dates from {jd_tdb_to_iso(lo)} to {jd_tdb_to_iso(hi - horizon / 86400.0)} "
+            f"TDB (the DE421 excerpt covers {jd_tdb_to_iso(lo)} .. {jd_tdb_to_iso(hi)}, and the "
+            f"trajectory's {horizon / YEAR_S:.3g} yr horizon must lie inside it)",
+        )
+
+
+def real_sky_dates(cfg, prefix: str = "") -> tuple[float, float]:
+    """(first, last) launch JD TDB of a sky=real config: the launch date twice, or the window."""
+    date, window = cfg.initial.launch_date, cfg.mission.launch_window
+    if date is not None:
+        return (_parse_date(f"{prefix}initial.launch_date", date),) * 2
+    if window is None:
+        _fail(
+            f"{prefix}initial.launch_date",
+            None,
+            "an ISO date (TDB) under mission.sky=real, or set mission.launch_window=[start, end]",
+        )
+    if len(window) != 2:
+        _fail(f"{prefix}mission.launch_window", list(window), "[start, end] (two ISO dates, TDB)")
+    a = _parse_date(f"{prefix}mission.launch_window[0]", window[0])
+    b = _parse_date(f"{prefix}mission.launch_window[1]", window[1])
+    if b < a:
+        _fail(f"{prefix}mission.launch_window", list(window), "[start, end] with end >= start")
+    return a, b
+
+
+def _parse_date(path: str, value: Any) -> float:
+    try:
+        return iso_to_jd_tdb(str(value))
+    except ValueError as exc:
+        _fail(path, value, f"an ISO 8601 date or date-time in TDB, e.g. 2031-03-01 ({exc})")
+        raise  # unreachable: _fail raises
 
 
 def register_configs() -> None:

@@ -29,3 +29,7 @@ TU = AU / V_EARTH  # s, the time unit of the scaled state
 MU_SCALED = GM_SUN / (AU * V_EARTH**2)  # GM_sun in AU^3 / TU^2 (about 1.00025)
 
 TWO_PI = 2.0 * math.pi
+
+# the heliosphere's nose (interstellar upwind direction), ecliptic J2000 (issue 12)
+NOSE_LON_DEG = 255.8
+NOSE_LAT_DEG = 5.2

@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 
 from . import fastmath
+from . import sky as sky_model
 from .constants import AU, G0, MU_SCALED, TU, TWO_PI, V_EARTH
 from .controller import Controller, output_law
 from .genome import Layout
@@ -41,6 +42,7 @@ class Craft(NamedTuple):
     m_floor: jnp.ndarray  # scaled mass below which thrust is off
     kappa: jnp.ndarray
     r_cut: jnp.ndarray  # AU
+    launch_jd: jnp.ndarray | None = None  # JD TDB of the launch (sky=real; None under sky=ideal)
 
 
 class Thrust(NamedTuple):
@@ -63,7 +65,11 @@ def launch_genes(
 
 
 def make_craft(params: ModelParams, genome: jnp.ndarray) -> tuple[Craft, jnp.ndarray]:
-    """Derive the craft numbers and the scaled initial state y0 (9,)."""
+    """Derive the craft numbers and the scaled initial state y0 (9,).
+
+    Under sky=real (``params.sky`` set) the launch is from Earth's ephemeris state at the launch
+    date of the mission genes (model/sky.py); the accumulated polar angle still starts at 0.
+    """
     c3, angle, mu_pp = launch_genes(params, genome)
     m0 = launch_mass(c3, params.m0_max, params.gamma)
     mu_eps = 1.0 - params.mu_s - mu_pp
@@ -103,7 +109,12 @@ def make_craft(params: ModelParams, genome: jnp.ndarray) -> tuple[Craft, jnp.nda
         kappa=params.kappa,
         r_cut=params.cut_r_AU,
     )
-    pv = initial_state(c3, angle)
+    if params.sky is None:
+        pv = initial_state(c3, angle)
+    else:
+        launch_jd = sky_model.mission_genes(params.sky, genome).launch_jd
+        craft = craft._replace(launch_jd=launch_jd)
+        pv = sky_model.launch_state(params.sky, launch_jd, c3, angle)
     y0 = jnp.concatenate([pv, jnp.asarray([1.0, 0.0, 0.0, 0.0, 0.0])])
     return craft, y0
 

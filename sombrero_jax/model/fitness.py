@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import math
+
 import jax.numpy as jnp
+
+from .constants import AU, GM_SUN
+from .sky import angular_distance
 
 if TYPE_CHECKING:
     from .dynamics import Craft
@@ -18,6 +23,9 @@ REL_TOL_5P2 = 1e-9
 # J = 4 + m_payload / 1000"); strictly J = 3 + j1 + 1 + payload / 1 t with j1 <= 1, so an on-time
 # trajectory with r_min off r_SOM and a small payload can fall just below it
 FEASIBLE_J = 4.0
+# exit-cone stage (sky=real, mission.exit_longitude_deg): an exit this far outside the cone
+# halves j4
+EXIT_EXCESS_SCALE_RAD = math.radians(10.0)
 
 
 def som_candidate(m: Metrics, params: ModelParams, craft: Craft) -> jnp.ndarray:
@@ -50,13 +58,32 @@ def staged_fitness(
     pass2 = r_max >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2)
 
     speed = jnp.where(params.flyby > 0.5, m.speed_after_flyby_ms, m.speed_end_thrust_ms)
-    j3 = jnp.minimum(speed**2 / m.v_esc_final_ms**2, 1.0)
+    v_esc = m.v_esc_final_ms
+    if params.sky is not None:
+        # sky=real JGA: stage 2 is "approach Jupiter", r_SOI / closest approach, passed when the
+        # SOI was entered; stage 3 compares with the escape speed where the flyby happened
+        sky, jga = params.sky, params.flyby > 0.5
+        j2 = jnp.where(jga, jnp.minimum(sky.r_soi_AU / m.closest_approach_jupiter_AU, 1.0), j2)
+        pass2 = jnp.where(jga, m.jupiter_encounter, pass2)
+        v_esc = jnp.where(jga, jnp.sqrt(2.0 * GM_SUN / (m.r_flyby_AU * AU)), v_esc)
+    j3 = jnp.minimum(speed**2 / v_esc**2, 1.0)
     pass3 = m.hyperbolic
 
     t200, t_target = m.t_200AU_yr, params.t_target_yr
     on_time = t200 <= t_target
     j4 = jnp.where(on_time, 1.0, 1.0 - jnp.tanh(0.5 * (t200 / t_target - 1.0)))
     j5 = jnp.where(on_time, m.payload_kg / 1000.0, 0.0)
+    if params.sky is not None:
+        # the exit cone (mission.exit_longitude_deg, off = NaN): outside it j5 = 0 and j4 shrinks
+        # by 1 / (1 + excess / EXIT_EXCESS_SCALE), so J < 4 <= every feasible trajectory inside
+        excess = (
+            angular_distance(jnp.radians(m.exit_longitude_deg), params.sky.exit_lon_rad)
+            - params.sky.exit_cone_rad
+        )
+        outside = ~jnp.isnan(params.sky.exit_lon_rad) & m.hyperbolic & ~m.in_exit_cone
+        shrink = 1.0 / (1.0 + jnp.maximum(excess, 0.0) / EXIT_EXCESS_SCALE_RAD)
+        j4 = jnp.where(outside, jnp.minimum(j4, 1.0) * shrink * 0.999, j4)
+        j5 = jnp.where(outside, 0.0, j5)
 
     g1 = cand
     g2 = g1 & pass1

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -28,6 +28,22 @@ C3_MAX_KM2_S2 = 400.0  # largest launch C3 (km^2/s^2) a genome or config may ask
 LAUNCH_GENE_BOUNDS = ((0.0, C3_MAX_KM2_S2), (-math.pi, math.pi), (0.0, 1.0))
 N_INPUTS = 4
 N_OUTPUTS = 2
+# sky=real appends mission genes after the network genes (the network's offsets, and so the
+# sky=ideal genome files, are unchanged): launch day (days after mission.launch_window's start),
+# flyby periapsis (R_J) and flyby side (the sign of a gene in [-1, 1]: + turns v_inf
+# counter-clockwise)
+MISSION_GENES = ("launch day", "flyby r_p (R_J)", "flyby side")
+N_MISSION = len(MISSION_GENES)
+
+
+class MissionBox(NamedTuple):
+    """Bounds, random-initialisation box and mutation floor of one mission gene (search/)."""
+
+    lo: float
+    hi: float
+    init_lo: float
+    init_hi: float
+    floor: float  # below this |gene| a mutation step is floor * N(0, sigma) (search/ga.py)
 
 
 class GenomeError(ValueError):
@@ -42,6 +58,7 @@ class Layout:
     n_hidden_layers: int = 0
     n_inputs: int = N_INPUTS
     n_outputs: int = N_OUTPUTS
+    n_mission: int = 0  # mission genes after the network (N_MISSION under sky=real, else 0)
 
     @property
     def layer_sizes(self) -> tuple[tuple[int, int], ...]:
@@ -52,6 +69,11 @@ class Layout:
 
     @property
     def length(self) -> int:
+        return self.network_end + self.n_mission
+
+    @property
+    def network_end(self) -> int:
+        """Index one past the last network gene (= the first mission gene)."""
         return N_INITIAL + sum(o + o * i for i, o in self.layer_sizes)
 
     @property
@@ -83,7 +105,7 @@ class Layout:
 
     @cached_property
     def gene_node(self) -> np.ndarray:
-        """(length,) node id of every gene; -1 for the three initial-condition genes."""
+        """(length,) node id of every gene; -1 for the initial-condition and mission genes."""
         out = np.full(self.length, -1, dtype=np.int32)
         for n, row in enumerate(self.node_index):
             out[row[row >= 0]] = n
@@ -91,7 +113,8 @@ class Layout:
 
     @cached_property
     def fan_in(self) -> np.ndarray:
-        """(length,) fan-in of the layer each network gene belongs to (0 for initial genes)."""
+        """(length,) fan-in of the layer each network gene belongs to (0 for initial and mission
+        genes)."""
         out = np.zeros(self.length, dtype=np.int32)
         for (n_in, n_out), off in zip(self.layer_sizes, self.layer_offsets):
             out[off : off + n_out + n_out * n_in] = n_in

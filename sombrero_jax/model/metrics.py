@@ -13,7 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from .coast import hyperbolic_time_to_radius, specific_energy
-from .constants import AU, AU_PER_YR, G0, GM_SUN, R_JUPITER, TU, V_EARTH, YEAR
+from .constants import AU, AU_PER_YR, G0, GM_SUN, R_JUPITER, TU, V_EARTH, V_JUPITER, YEAR
 from .dynamics import (
     Craft,
     LaneNet,
@@ -27,6 +27,18 @@ from .dynamics import (
 from .fitness import REL_TOL_5P2, staged_fitness
 from .flyby import jupiter_flyby
 from .params import ModelParams
+from .sky import (
+    angle_to_nose,
+    angular_distance,
+    body_state,
+    coast_encounter,
+    exit_longitude,
+    jd_at,
+    min_parabolic,
+    mission_genes,
+    real_flyby,
+    turn_angle,
+)
 from .thermal import array_T_K, celsius, r_limit_AU
 
 if TYPE_CHECKING:
@@ -42,6 +54,9 @@ class Outcome(NamedTuple):
     n_steps: jnp.ndarray
     n_accepted: jnp.ndarray
     n_rejected: jnp.ndarray
+    # sky=real: the outward r_stop event fired (a JGA trajectory that missed Jupiter's SOI);
+    # None under sky=ideal. Under sky=real with the flyby, event_out is the SOI entry.
+    event_stop: jnp.ndarray | None = None
 
 
 def _hermite_extremum(t0, t1, y0, y1, d0, d1, n_iter: int = 48):
@@ -152,6 +167,25 @@ class Metrics(NamedTuple):
     fitness: jnp.ndarray  # staged J (0 = failed)
     fitness_stages: jnp.ndarray  # (5,) the stage terms j1..j5
     som_candidate: jnp.ndarray  # passed the SOM filter (a)-(e)
+    # the real sky (model/sky.py; NaN where it does not apply: dates and positions under
+    # sky=ideal, the flyby quantities without a flyby)
+    launch_jd: jnp.ndarray  # JD TDB of the launch (sky=real)
+    flyby_jd: jnp.ndarray  # JD TDB of the flyby (sky=real, SOI entered)
+    t_flyby_yr: jnp.ndarray  # launch to the flyby (the 5.2 AU event under sky=ideal)
+    earth_position_at_launch_AU: jnp.ndarray  # (2,) ecliptic J2000 (sky=real)
+    jupiter_position_at_flyby_AU: jnp.ndarray  # (2,) ecliptic J2000 (sky=ideal: the model frame)
+    r_flyby_AU: jnp.ndarray  # heliocentric distance of the flyby
+    jupiter_encounter: jnp.ndarray  # sky=real JGA: entered Jupiter's SOI (in the thrust phase
+    # or the coast after it); sky=ideal JGA: the 5.2 AU event
+    closest_approach_jupiter_AU: jnp.ndarray  # sky=real JGA: smallest distance to Jupiter before
+    # the encounter (thrust phase and coast up to mission.t_encounter_max_yr)
+    r_p_RJ: jnp.ndarray  # flyby periapsis (Jupiter radii)
+    v_inf_jupiter_ms: jnp.ndarray  # |v_inf| relative to Jupiter (in = out)
+    turn_angle_deg: jnp.ndarray  # signed: + counter-clockwise
+    exit_longitude_deg: jnp.ndarray  # of the outgoing asymptote (sky=ideal: from the model's x
+    # axis, Earth's launch position), in [0, 360)
+    angle_to_nose_deg: jnp.ndarray  # exit asymptote to the heliosphere's nose (255.8, +5.2 deg)
+    in_exit_cone: jnp.ndarray  # mission.exit_longitude_deg set: the exit lies inside the cone
 
     def __getitem__(self, key: str | int | slice) -> jnp.ndarray | tuple:
         """A field by position (as any tuple) or by name, ``m["payload_kg"]``: the string keys of
@@ -253,16 +287,51 @@ def compute_metrics(
     # sections 4 and 5: thrust-phase end state, flyby, coast
     pos, vel = to_si(yf)
     r_f_AU = jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
-    reached = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
-    do_flyby = reached & (params.flyby > 0.5)
-    vel_fb = jupiter_flyby(pos, vel, params.flyby_rp_RJ * R_JUPITER)
-    vel_post = jnp.where(do_flyby, vel_fb, vel)
-    speed_pre = jnp.sqrt(jnp.sum(vel**2))
-    speed_post = jnp.sqrt(jnp.sum(vel_post**2))
-    energy_post = specific_energy(pos, vel_post)
-    hyperbolic = energy_post > 0.0
-    tof = hyperbolic_time_to_radius(pos, vel_post, params.r_target_AU * AU)
-    v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
+    if params.sky is None:
+        reached = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
+        do_flyby = reached & (params.flyby > 0.5)
+        vel_fb = jupiter_flyby(pos, vel, params.flyby_rp_RJ * R_JUPITER)
+        vel_post = jnp.where(do_flyby, vel_fb, vel)
+        speed_pre = jnp.sqrt(jnp.sum(vel**2))
+        speed_post = jnp.sqrt(jnp.sum(vel_post**2))
+        energy_post = specific_energy(pos, vel_post)
+        hyperbolic = energy_post > 0.0
+        tof = hyperbolic_time_to_radius(pos, vel_post, params.r_target_AU * AU)
+        v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
+        t_coast0, speed_enc, pos_post = tf, speed_pre, pos
+        v_rel = vel - V_JUPITER * jnp.stack([-pos[1], pos[0]]) / jnp.sqrt(jnp.sum(pos**2))
+        sky_extra = dict(
+            launch_jd=nan,
+            flyby_jd=nan,
+            earth_position_at_launch_AU=jnp.full(2, nan),
+            jupiter_position_at_flyby_AU=jnp.where(do_flyby, yf[0:2], nan),
+            closest_approach_jupiter_AU=nan,
+            r_p_RJ=jnp.where(do_flyby, params.flyby_rp_RJ, nan),
+            v_inf_jupiter_ms=jnp.where(do_flyby, jnp.sqrt(jnp.sum(v_rel**2)), nan),
+            turn_angle_deg=jnp.where(
+                do_flyby,
+                jnp.degrees(turn_angle(jnp.sum(v_rel**2), params.flyby_rp_RJ * R_JUPITER)),
+                nan,
+            ),
+        )
+    else:
+        real = _real_sky_flyby(params, genome, ts, ys, valid, out, tf, yf)
+        reached, do_flyby = real.reached, real.do_flyby
+        t_coast0, pos_post, vel_post = real.t_coast0, real.pos_post, real.vel_post
+        speed_pre = jnp.sqrt(jnp.sum(vel**2))
+        speed_enc = real.speed_enc
+        speed_post = jnp.sqrt(jnp.sum(vel_post**2))
+        energy_post = specific_energy(pos_post, vel_post)
+        hyperbolic = energy_post > 0.0
+        tof = hyperbolic_time_to_radius(pos_post, vel_post, params.r_target_AU * AU)
+        v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
+        sky_extra = real.extra
+    exit_lon = exit_longitude(pos_post, vel_post, GM_SUN)
+    if params.sky is None:
+        in_cone = jnp.asarray(True)
+    else:
+        off = angular_distance(exit_lon, params.sky.exit_lon_rad)
+        in_cone = jnp.isnan(params.sky.exit_lon_rad) | (off <= params.sky.exit_cone_rad)
 
     # energy and delta-v bookkeeping
     pos0, vel0 = to_si(ys[0])
@@ -299,14 +368,14 @@ def compute_metrics(
         t_end_thrust_yr=tf * TU / YEAR,
         dv_ep_ms=dv_ep,
         dv_tsiolkovsky_ms=G0 * params.isp * jnp.log(m0 / m_f),
-        dv_jga_ms=jnp.where(do_flyby, speed_post - speed_pre, nan),
+        dv_jga_ms=jnp.where(do_flyby, speed_post - speed_enc, nan),
         speed_end_thrust_ms=speed_pre,
         speed_after_flyby_ms=jnp.where(do_flyby, speed_post, nan),
         v_esc_final_ms=jnp.sqrt(2.0 * GM_SUN / (r_f_AU * AU)),
-        t_200AU_yr=(tf * TU + tof) / YEAR,
+        t_200AU_yr=(t_coast0 * TU + tof) / YEAR,
         v_inf_AU_per_yr=v_inf / AU_PER_YR,
         energy_gain_ep_J_per_kg=e_ep,
-        energy_gain_jga_J_per_kg=jnp.where(do_flyby, 0.5 * (speed_post**2 - speed_pre**2), nan),
+        energy_gain_jga_J_per_kg=jnp.where(do_flyby, 0.5 * (speed_post**2 - speed_enc**2), nan),
         energy_gain_analytic_J_per_kg=energy_post - specific_energy(pos0, vel0),
         oberth_leverage=e_ep / e_spiral,
         reached_5p2AU=reached,
@@ -327,6 +396,85 @@ def compute_metrics(
         fitness=nan,
         fitness_stages=jnp.full(5, nan),
         som_candidate=False,
+        t_flyby_yr=jnp.where(do_flyby, t_coast0 * TU / YEAR, nan),
+        r_flyby_AU=jnp.where(do_flyby, jnp.sqrt(jnp.sum(pos_post**2)) / AU, nan),
+        jupiter_encounter=reached,
+        exit_longitude_deg=jnp.degrees(exit_lon),
+        angle_to_nose_deg=jnp.degrees(angle_to_nose(exit_lon)),
+        in_exit_cone=in_cone,
+        **sky_extra,
     )
     J, stages, cand = staged_fitness(m, params, craft)
     return m._replace(fitness=J, fitness_stages=stages, som_candidate=cand)
+
+
+class _RealFlyby(NamedTuple):
+    reached: jnp.ndarray  # the SOI was entered (JGA) / the 5.2 AU event fired (direct)
+    do_flyby: jnp.ndarray
+    t_coast0: jnp.ndarray  # TU, start of the closed-form coast to r_target
+    pos_post: jnp.ndarray  # (2,) m, its state (after the flyby)
+    vel_post: jnp.ndarray  # (2,) m/s
+    speed_enc: jnp.ndarray  # m/s, heliocentric speed entering the flyby (end of thrust without)
+    extra: dict  # the sky fields of Metrics
+
+
+def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf, yf) -> _RealFlyby:
+    """sky=real: the encounter (the thrust phase's SOI event, else the closed-form coast after it
+    up to the horizon), the patched-conic flyby about Jupiter's real velocity, the report fields.
+
+    The direct case (mission.flyby=false) keeps the 5.2 AU event of the published model; only the
+    launch state and the dates differ.
+    """
+    nan = jnp.nan
+    sky = params.sky
+    mg = mission_genes(sky, genome)
+    jd0 = mg.launch_jd
+    flyby_on = params.flyby > 0.5
+    stopped = out.event_in | (False if out.event_stop is None else out.event_stop)
+    r_f_AU = jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
+    reached_5p2 = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
+    enc_thrust = out.event_out & flyby_on
+    # the coast: from the end of a thrust phase that ran to t_thrust without an event
+    coast_from = flyby_on & out.ok & ~out.event_out & ~stopped
+    enc = coast_encounter(sky, jd0, tf, yf[0:2], yf[2:4])
+    enc_coast = coast_from & enc.found
+    encounter = enc_thrust | enc_coast
+    reached = jnp.where(flyby_on, encounter, reached_5p2)
+    t_e = jnp.where(enc_coast, enc.t, tf)
+    pos_e = jnp.where(enc_coast, enc.pos, yf[0:2])
+    vel_e = jnp.where(enc_coast, enc.vel, yf[2:4])
+    jd_e = jd_at(jd0, t_e)
+    pj, vj = body_state(sky, "jupiter", jd_e)
+    fb = real_flyby(vel_e * V_EARTH, vj * V_EARTH, mg.rp_RJ * R_JUPITER, mg.side)
+    # closest approach to Jupiter before the encounter: the thrust phase's save grid (Jupiter at
+    # the grid times) and the coast's grid; the SOI radius where it was entered
+    pj_grid, _ = body_state(sky, "jupiter", jd_at(jd0, jnp.where(valid, ts, 0.0)))
+    d_grid = jnp.sqrt(jnp.sum((ys[:, 0:2] - pj_grid) ** 2, axis=-1))
+    d_closest = jnp.minimum(
+        min_parabolic(jnp.where(valid, d_grid, jnp.inf)),
+        jnp.where(coast_from, enc.d_min_AU, jnp.inf),
+    )
+    d_closest = jnp.where(encounter, jnp.minimum(d_closest, sky.r_soi_AU), d_closest)
+    pos_m, vel_ms = yf[0:2] * AU, yf[2:4] * V_EARTH
+    do_flyby = encounter & flyby_on
+    earth, _ = body_state(sky, "emb", jd0)
+    v_inf_J = jnp.sqrt(jnp.sum(fb.v_inf_in**2))
+    extra = dict(
+        launch_jd=jd0,
+        flyby_jd=jnp.where(do_flyby, jd_e, nan),
+        earth_position_at_launch_AU=earth,
+        jupiter_position_at_flyby_AU=jnp.where(do_flyby, pj, nan),
+        closest_approach_jupiter_AU=jnp.where(flyby_on, d_closest, nan),
+        r_p_RJ=jnp.where(do_flyby, mg.rp_RJ, nan),
+        v_inf_jupiter_ms=jnp.where(do_flyby, v_inf_J, nan),
+        turn_angle_deg=jnp.where(do_flyby, mg.side * jnp.degrees(fb.delta), nan),
+    )
+    return _RealFlyby(
+        reached=reached,
+        do_flyby=do_flyby,
+        t_coast0=jnp.where(do_flyby, t_e, tf),
+        pos_post=jnp.where(do_flyby, pos_e * AU, pos_m),
+        vel_post=jnp.where(do_flyby, fb.vel_out, vel_ms),
+        speed_enc=jnp.where(do_flyby, jnp.sqrt(jnp.sum((vel_e * V_EARTH) ** 2)), jnp.sqrt(jnp.sum(vel_ms**2))),
+        extra=extra,
+    )

@@ -6,6 +6,29 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
+from .ephemeris import Ephemeris
+
+
+class SkyParams(NamedTuple):
+    """The numbers of ``sky=real`` (model/sky.py): ephemeris tables, launch window, encounter.
+
+    Under ``sky=ideal`` ``ModelParams.sky`` is None: the pytree, and so the compiled program,
+    are those of the published model.
+    """
+
+    eph: Ephemeris  # DE421 excerpt (traced arrays)
+    jd_window_start: jnp.ndarray  # JD TDB of the launch window's start (= the launch date if fixed)
+    window_days: jnp.ndarray  # days, length of the launch window (0: a fixed launch date)
+    mission_fixed: jnp.ndarray  # (3,) 1.0 where a mission gene comes from the config
+    mission_value: jnp.ndarray  # (3,) the fixed values (launch day, r_p R_J, side)
+    rp_min_RJ: jnp.ndarray  # lower bound of the flyby periapsis gene
+    rp_max_RJ: jnp.ndarray  # upper bound
+    r_soi_AU: jnp.ndarray  # Jupiter's sphere of influence (the encounter event)
+    r_stop_AU: jnp.ndarray  # "missed": the thrust phase stops at this outward crossing
+    t_horizon_s: jnp.ndarray  # the encounter is looked for up to this time after launch
+    exit_lon_rad: jnp.ndarray  # target ecliptic longitude of the exit asymptote (NaN = off)
+    exit_cone_rad: jnp.ndarray  # half-angle of the allowed exit cone
+
 
 class ModelParams(NamedTuple):
     """All numbers of the model that do not change array shapes (SI unless stated)."""
@@ -43,6 +66,7 @@ class ModelParams(NamedTuple):
     ic_value: jnp.ndarray  # (3,) the fixed values
     rtol: jnp.ndarray
     atol: jnp.ndarray
+    sky: SkyParams | None = None  # None = sky=ideal (the published model)
 
 
 def r_min_band(

@@ -52,7 +52,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int, UInt32
 
-from ..model.genome import N_INITIAL, Layout
+from ..model.genome import N_INITIAL, Layout, MissionBox
 
 # launch genes: (C3 km^2/s^2, launch angle rad, mu_pp)
 IC_INIT_LO = (10.0, -math.radians(10.0), 0.5)
@@ -87,6 +87,8 @@ class GenomeSpec:
     fixed: tuple[bool, bool, bool] = (False, False, False)
     fixed_value: tuple[float, float, float] = (0.0, 0.0, 0.0)
     mu_pp_max: float = 0.7
+    # sky=real: the boxes of the mission genes after the network (model/genome.py MISSION_GENES)
+    mission: tuple[MissionBox, ...] = ()
 
     @property
     def length(self) -> int:
@@ -112,6 +114,8 @@ class GenomeSpec:
     def floor(self) -> np.ndarray:
         f = np.zeros(self.length)
         f[:N_INITIAL] = IC_FLOOR
+        if self.mission:
+            f[-len(self.mission) :] = [b.floor for b in self.mission]
         return f
 
     @cached_property
@@ -127,6 +131,9 @@ class GenomeSpec:
                 IC_INIT_LO[2] / 0.7 * self.mu_pp_max,
                 IC_INIT_HI[2] / 0.7 * self.mu_pp_max,
             )
+        if self.mission:
+            lo[-len(self.mission) :] = [b.init_lo for b in self.mission]
+            hi[-len(self.mission) :] = [b.init_hi for b in self.mission]
         return lo, hi
 
 
@@ -229,7 +236,13 @@ def constrain(
         jnp.clip(banded[..., 2], MU_PP_MARGIN, spec.mu_pp_max - MU_PP_MARGIN)
     )
     ic = jnp.where(jnp.asarray(spec.fixed), jnp.where(release > 0.0, banded, value), ic)
-    return jnp.concatenate([ic, genomes[..., N_INITIAL:]], axis=-1)
+    out = jnp.concatenate([ic, genomes[..., N_INITIAL:]], axis=-1)
+    if spec.mission:  # sky=real: the mission genes stay inside their bounds
+        k = len(spec.mission)
+        lo = jnp.asarray([b.lo for b in spec.mission])
+        hi = jnp.asarray([b.hi for b in spec.mission])
+        out = out.at[..., -k:].set(jnp.clip(out[..., -k:], lo, hi))
+    return out
 
 
 def random_genomes(

@@ -252,7 +252,7 @@ def free_gene_indices(layout: Layout, launch_free: tuple[bool, bool, bool]) -> t
     """Indices of the genes a refinement moves: the launch genes 0-2 (C3, angle, mu_pp) where
     `launch_free` says so, then every network gene of `layout`."""
     idx = [i for i, free in enumerate(launch_free) if free]
-    return tuple(idx + list(range(N_INITIAL, layout.length)))
+    return tuple(idx + list(range(N_INITIAL, layout.network_end)))  # not the mission genes
 
 
 def gene_bounds(free: tuple[int, ...], mu_s: float) -> tuple[tuple[float, ...], tuple[float, ...]]:

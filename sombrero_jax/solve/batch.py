@@ -42,7 +42,7 @@ from ..model.metrics import Metrics, Outcome, compute_metrics
 from ..model.params import ModelParams
 from .diffrax_path import evaluate_one
 from .lane_pool import GRID_COMPONENTS, integrate_population
-from .static import Static
+from .static import Static, check_sky
 
 # genomes per vectorised metrics block: 32 took half the CPU time of 256 (512 genomes on one
 # device: 38 vs 80 ms; 16: 43, 64: 49 ms), and a small population computes at most 31 padding rows
@@ -204,6 +204,7 @@ def evaluate_core(
     on the published path every row is evaluated. Pass n_valid as an int32 array (np.int32 /
     jnp.int32): a Python int is weakly typed and would compile a second program.
     """
+    check_sky(static, params)
     return _evaluate(static, params, genomes, jnp.asarray(n_valid, jnp.int32))
 
 

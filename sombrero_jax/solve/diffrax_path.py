@@ -15,6 +15,7 @@ import optimistix as optx
 
 from ..model.constants import TU
 from ..model.controller import Controller
+from ..model import sky as sky_model
 from ..model.dynamics import make_craft, rhs
 from ..model.metrics import Metrics, Outcome, compute_metrics
 from ..model.params import ModelParams
@@ -35,11 +36,13 @@ def outcome_of(sol: diffrax.Solution) -> Outcome:
         sol.stats["num_steps"],
         sol.stats["num_accepted_steps"],
         sol.stats["num_rejected_steps"],
+        event_stop=sol.event_mask[2] if len(sol.event_mask) > 2 else None,
     )
 
 
 def _events(params: ModelParams):
     r_out, r_in = params.r_jupiter_AU, params.r_sundive_AU
+    root_finder = optx.Newton(rtol=1e-12, atol=1e-12)
 
     def outward(t, y, args, **kw):
         return jnp.sqrt(y[0] ** 2 + y[1] ** 2) - r_out
@@ -47,8 +50,21 @@ def _events(params: ModelParams):
     def sundive(t, y, args, **kw):
         return jnp.sqrt(y[0] ** 2 + y[1] ** 2) - r_in
 
+    if params.sky is None:
+        return diffrax.Event((outward, sundive), root_finder=root_finder, direction=(True, False))
+    sky, flyby = params.sky, params.flyby > 0.5
+
+    # sky=real with the flyby: entering Jupiter's SOI replaces the 5.2 AU event, and an outward
+    # crossing of r_stop ends a trajectory that missed it (the direct case keeps 5.2 AU)
+    def encounter(t, y, args, **kw):
+        gap = sky_model.soi_gap(sky, args[0].launch_jd, t, y[0], y[1])
+        return jnp.where(flyby, gap, outward(t, y, args))
+
+    def missed(t, y, args, **kw):
+        return jnp.where(flyby, jnp.sqrt(y[0] ** 2 + y[1] ** 2) - sky.r_stop_AU, -1.0)
+
     return diffrax.Event(
-        (outward, sundive), root_finder=optx.Newton(rtol=1e-12, atol=1e-12), direction=(True, False)
+        (encounter, sundive, missed), root_finder=root_finder, direction=(True, False, True)
     )
 
 

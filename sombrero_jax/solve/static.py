@@ -5,7 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..model.genome import Layout
+from ..model.genome import N_MISSION, Layout
+
+SKIES = ("ideal", "real")  # mission.sky
 
 DEFAULT_LANES = 128  # lane-pool width per CPU device (solver.lanes)
 DEFAULT_BUCKET = 1024  # genomes per compiled evaluator call (solver.bucket; docs/results.md 7)
@@ -31,3 +33,21 @@ class Static:
     lanes: int = DEFAULT_LANES
     devices: int = 0
     bucket: int = DEFAULT_BUCKET
+    sky: str = "ideal"
+
+    def __post_init__(self) -> None:
+        want = N_MISSION if self.sky == "real" else 0
+        if self.sky not in SKIES or self.layout.n_mission != want:
+            raise ValueError(
+                f"Static(sky={self.sky!r}) needs a layout with n_mission={want} "
+                f"(got {self.layout.n_mission}); sky is one of {SKIES}"
+            )
+
+
+def check_sky(static: Static, params) -> None:
+    """Refuse parameters of the other sky (``params.sky`` is None exactly under sky=ideal)."""
+    if (params.sky is None) != (static.sky == "ideal"):
+        raise ValueError(
+            f"Static(sky={static.sky!r}) with ModelParams.sky "
+            f"{'unset' if params.sky is None else 'set'}: build both from the same config"
+        )
