@@ -84,9 +84,35 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     return {n: data[:, i] for i, n in enumerate(names)}
 
 
-def load_genome(path: str | Path, layout: Layout | None = None) -> tuple[np.ndarray, dict]:
-    """Read a genome JSON file; return (genome (L,), metadata). Checks its length against
-    `layout`."""
+def genome_sky(layout: Layout) -> str:
+    """The sky a layout's genomes belong to: "real" with mission genes, else "ideal"."""
+    return "real" if layout.n_mission else "ideal"
+
+
+def pad_mission_genes(genome: np.ndarray, layout: Layout, values: tuple[float, ...]) -> np.ndarray:
+    """A sky=ideal genome (its network) with mission genes ``values`` appended for ``layout``
+    (sky=real): the explicit way to run a published genome under the real sky."""
+    g = np.asarray(genome, dtype=np.float64)
+    if g.size != layout.network_end or len(values) != layout.n_mission:
+        raise GenomeError(
+            f"padding a genome of {g.size} genes with {len(values)} mission genes: the layout "
+            f"needs {layout.network_end} + {layout.n_mission}"
+        )
+    return np.concatenate([g, np.asarray(values, dtype=np.float64)])
+
+
+def load_genome(
+    path: str | Path,
+    layout: Layout | None = None,
+    *,
+    pad_mission: tuple[float, ...] | None = None,
+) -> tuple[np.ndarray, dict]:
+    """Read a genome JSON file; return (genome (L,), metadata). Checks its length and its sky
+    (the file's "sky", "ideal" where absent) against `layout`.
+
+    A sky=ideal file under a sky=real layout is refused, unless ``pad_mission`` gives the mission
+    genes to append (pad_mission_genes); a sky=real file under a sky=ideal layout is refused.
+    """
     p = Path(path)
     if not p.is_file():
         raise GenomeError(f"genome={str(path)!r}: no such file")
@@ -97,6 +123,17 @@ def load_genome(path: str | Path, layout: Layout | None = None) -> tuple[np.ndar
         raise GenomeError(f"genome={str(path)!r}: not a genome file ({exc})") from None
     if genome.ndim != 1 or not np.all(np.isfinite(genome)):
         raise GenomeError(f"genome={str(path)!r}: 'genome' must be a flat list of finite numbers")
+    file_sky = str(data.get("sky", "ideal"))
+    if layout is not None and file_sky != genome_sky(layout):
+        if file_sky == "ideal" and pad_mission is not None:
+            genome = pad_mission_genes(genome, layout, pad_mission)
+        else:
+            raise GenomeError(
+                f"genome={str(path)!r} is a sky={file_sky} genome ({genome.size} genes) but the "
+                f"config has mission.sky={genome_sky(layout)} ({layout.length} genes; sky=real "
+                "appends the mission genes launch day, flyby r_p, flyby side): use a genome of "
+                "that sky"
+            )
     if layout is not None and genome.size != layout.length:
         raise GenomeError(
             f"genome={str(path)!r} has {genome.size} genes but the controller "
@@ -131,7 +168,9 @@ def save_genome(
             "hidden_width": layout.hidden_width,
             "n_hidden_layers": layout.n_hidden_layers,
             "n_outputs": layout.n_outputs,
+            "n_mission": layout.n_mission,
         },
+        "sky": genome_sky(layout),
         "fixed_initial_conditions": ic,
         "note": note,
     }

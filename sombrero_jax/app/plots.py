@@ -8,6 +8,7 @@ global matplotlib state.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from matplotlib.collections import LineCollection
@@ -42,15 +43,65 @@ def _orbits(ax, lim):
     ax.plot(0, 0, marker="o", color="gold", ms=10 if lim > 2 else 16, mec="darkorange", zorder=5)
 
 
-def plot_trajectory(traj: dict, summary: dict, path: str | Path, *, title: str = "") -> None:
-    """Thrust-phase trajectory coloured by |v|, with a zoomed near-Sun panel."""
+class JupiterOverlay(NamedTuple):
+    """What the trajectory plot shows of the real Jupiter (sky=real; ecliptic J2000, AU)."""
+
+    orbit: np.ndarray  # (n, 2) one revolution from the launch
+    at_flyby: np.ndarray | None  # (2,) its position at the flyby (None: no encounter)
+    track: np.ndarray | None  # (k, 2) its positions +-60 days around the flyby
+    r_soi_AU: float
+
+
+def _real_jupiter(ax, jup: JupiterOverlay, *, zoom: bool = False) -> None:
+    ax.plot(*jup.orbit.T, color="tab:orange", lw=0.8, ls="--", label="Jupiter's orbit (DE421)")
+    if jup.at_flyby is not None:
+        ax.plot(
+            *jup.at_flyby,
+            "o",
+            color="tab:orange",
+            mec="k",
+            ms=9 if zoom else 7,
+            label="Jupiter at the flyby",
+            zorder=6,
+        )
+        th = np.linspace(0, 2 * np.pi, 200)
+        ax.plot(
+            jup.at_flyby[0] + jup.r_soi_AU * np.cos(th),
+            jup.at_flyby[1] + jup.r_soi_AU * np.sin(th),
+            color="tab:orange",
+            lw=0.8,
+            label=f"SOI ({jup.r_soi_AU:g} AU)",
+        )
+        if zoom and jup.track is not None:
+            ax.plot(*jup.track.T, ".", color="tab:orange", ms=3, label="Jupiter +-60 d")
+
+
+def plot_trajectory(
+    traj: dict,
+    summary: dict,
+    path: str | Path,
+    *,
+    title: str = "",
+    jupiter: JupiterOverlay | None = None,
+) -> None:
+    """Thrust-phase trajectory coloured by |v|, with a zoomed near-Sun panel; under sky=real
+    (``jupiter``) Jupiter's real orbit, its position at the flyby and a third, encounter panel."""
     x, y, v = traj["x_AU"], traj["y_AU"], traj["v_kms"]
     thrusting = traj["thrust_N"] > 0
     norm = Normalize(v.min(), v.max())
-    fig = Figure(figsize=(13, 6.2))
-    axes = fig.subplots(1, 2)
-    for ax, lim in zip(axes, (max(5.6, np.nanmax(np.abs(np.r_[x, y])) * 1.05), 0.9)):
-        _orbits(ax, lim)
+    n_panels = 2 if jupiter is None else 3
+    fig = Figure(figsize=(6.5 * n_panels, 6.2))
+    axes = fig.subplots(1, n_panels)
+    for k, (ax, lim) in enumerate(
+        zip(axes, (max(5.6, np.nanmax(np.abs(np.r_[x, y])) * 1.05), 0.9))
+    ):
+        if jupiter is not None and k == 0:
+            th = np.linspace(0, 2 * np.pi, 400)
+            ax.plot(np.cos(th), np.sin(th), color="tab:blue", lw=0.8, ls="--", label="1 AU")
+            ax.plot(0, 0, marker="o", color="gold", ms=10, mec="darkorange", zorder=5)
+            _real_jupiter(ax, jupiter)
+        else:
+            _orbits(ax, lim)
         lc = _coloured_path(ax, x, y, v, norm)
         ax.scatter(
             x[~thrusting][:: max(1, (~thrusting).sum() // 60)],
@@ -77,13 +128,58 @@ def plot_trajectory(traj: dict, summary: dict, path: str | Path, *, title: str =
         ax.set_xlabel("x [AU]")
         ax.set_ylabel("y [AU]")
         ax.grid(alpha=0.3)
-    axes[0].set_title("heliocentric thrust phase")
+    axes[0].set_title("heliocentric thrust phase" + (" (ecliptic J2000)" if jupiter else ""))
     axes[1].set_title("near-Sun pass (solar Oberth manoeuvre)")
+    if jupiter is not None:
+        _encounter_panel(axes[2], jupiter, traj, summary, norm)
     axes[0].legend(loc="lower left", fontsize=7)
     cb = fig.colorbar(lc, ax=axes, shrink=0.85, pad=0.02)
     cb.set_label("|v| [km/s]")
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
+
+
+def _encounter_panel(ax, jup: JupiterOverlay, traj: dict, summary: dict, norm) -> None:
+    """Zoom on the Jupiter encounter (or, without one, on the closest approach)."""
+    x, y = traj["x_AU"], traj["y_AU"]
+    if jup.at_flyby is not None:
+        centre = jup.at_flyby
+        half = 4.0 * jup.r_soi_AU
+        ax.set_title(
+            f"Jupiter encounter {summary.get('flyby_date') or ''}\n"
+            f"r_p {summary.get('r_p_RJ') or float('nan'):.2f} R_J, v_inf "
+            f"{(summary.get('v_inf_jupiter_ms') or float('nan')) / 1e3:.2f} km/s, turn "
+            f"{summary.get('turn_angle_deg') or float('nan'):.1f} deg",
+            fontsize=9,
+        )
+    else:
+        centre = np.array([x[-1], y[-1]])
+        half = 1.5
+        ax.set_title(
+            "no Jupiter encounter: closest approach "
+            f"{summary.get('closest_approach_jupiter_AU') or float('nan'):.3f} AU",
+            fontsize=9,
+        )
+    _real_jupiter(ax, jup, zoom=True)
+    _coloured_path(ax, x, y, traj["v_kms"], norm)
+    ax.plot(x[-1], y[-1], "^", color="tab:red", ms=7, label="end of thrust phase")
+    lon = summary.get("exit_longitude_deg")
+    if lon is not None and jup.at_flyby is not None:
+        d = np.radians(lon)
+        ax.annotate(
+            "",
+            xy=(centre[0] + half * 0.8 * np.cos(d), centre[1] + half * 0.8 * np.sin(d)),
+            xytext=tuple(centre),
+            arrowprops=dict(arrowstyle="->", color="tab:green"),
+        )
+        ax.plot([], [], color="tab:green", label=f"exit asymptote {lon:.1f} deg")
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [AU]")
+    ax.set_ylabel("y [AU]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left", fontsize=7)
 
 
 def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str = "") -> None:

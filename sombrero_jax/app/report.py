@@ -9,11 +9,12 @@ from typing import TYPE_CHECKING, TextIO
 import jax
 import numpy as np
 
+from ..model.ephemeris import jd_tdb_to_iso
 from ..model.fitness import FEASIBLE_J
 from ..model.metrics import Metrics
 from ..model.reference import CONVERGED, PAPER
 from . import plots as P
-from .adapters import array_of, r_SOM_of
+from .adapters import array_of, r_SOM_of, sky_of
 from .evaluate import dense_trajectory, evaluate_population
 from .files import jsonable, write_csv, write_json
 from .schema import Config
@@ -60,6 +61,21 @@ SUMMARY_KEYS = (
     "T_array_rmin_C",
     "T_array_max_C",
     "below_thermal_limit",
+    "exit_longitude_deg",
+    "angle_to_nose_deg",
+)
+# summary.json under mission.sky=real adds these (dates as ISO 8601 TDB to the second; positions
+# [x, y] AU, ecliptic J2000)
+SKY_KEYS = (
+    "earth_position_at_launch_AU",
+    "jupiter_position_at_flyby_AU",
+    "closest_approach_jupiter_AU",
+    "r_p_RJ",
+    "v_inf_jupiter_ms",
+    "turn_angle_deg",
+    "t_flyby_yr",
+    "jupiter_encounter",
+    "in_exit_cone",
 )
 
 # (key, label, unit, scale, format) for the printed table
@@ -100,6 +116,11 @@ def summarize(
     (non-finite -> None)."""
     res = evaluate_population(cfg, np.asarray(genome)[None, :], rtol=rtol, atol=atol)
     out = {k: getattr(res, k)[0] for k in SUMMARY_KEYS}
+    out["sky"] = sky_of(cfg)
+    if out["sky"] == "real":
+        out.update({k: getattr(res, k)[0] for k in SKY_KEYS})
+        out["launch_date"] = _iso(res.launch_jd[0])
+        out["flyby_date"] = _iso(res.flyby_jd[0])
     out["case"] = cfg.case
     out["alpha_EPS_W_per_kg"] = float(cfg.spacecraft.alpha_EPS)
     out["mu_s"] = float(cfg.spacecraft.mu_s)
@@ -116,6 +137,11 @@ def summarize(
         else infeasible_reason(jax.tree.map(lambda a: a[0], res), ar.T_max_C)
     )
     return jsonable(out)
+
+
+def _iso(jd) -> str | None:
+    """ISO 8601 date-time (TDB, to the second) of a JD; None where it does not exist (NaN)."""
+    return jd_tdb_to_iso(float(jd)) if np.isfinite(jd) else None
 
 
 def infeasible_reason(m: Metrics, T_max_C: float | None = None) -> str:
@@ -136,13 +162,21 @@ def infeasible_reason(m: Metrics, T_max_C: float | None = None) -> str:
             "(one aphelion >= 2 AU before one solar pass, ending beyond 1 AU)"
         )
     stages = np.asarray(m.fitness_stages, dtype=float)
+    missed = (
+        f"does not enter Jupiter's SOI (closest approach {float(m.closest_approach_jupiter_AU):.3f}"
+        " AU)"
+        if np.isfinite(m.closest_approach_jupiter_AU)
+        else "does not reach mission.r_jupiter_AU"
+    )
     for k, why in (
         (1, f"r_min = {float(m.r_min_AU):.4f} AU outside the stage-1 window"),
-        (2, "does not reach mission.r_jupiter_AU"),
+        (2, missed),
         (3, "not hyperbolic after the thrust phase"),
     ):
         if stages[k] == 0.0:
             return why
+    if not bool(m.in_exit_cone):
+        return f"exit longitude {float(m.exit_longitude_deg):.1f} deg outside the exit cone"
     if stages[3] < 1.0:
         return f"late: t_200AU = {float(m.t_200AU_yr):.3f} yr > mission.t_target_yr"
     return f"fitness J = {float(m.fitness):.4f} < {FEASIBLE_J:g}"
@@ -171,9 +205,38 @@ def write_report(
             f"t_200AU {_fmt(summary['t_200AU_yr'], '{:.2f}')} yr, "
             f"J = {_fmt(summary['fitness'], '{:.3f}')}"
         )
-        P.plot_trajectory(traj, summary, run_dir / f"{prefix}trajectory.png", title=title)
+        overlay = jupiter_overlay(cfg, summary) if summary.get("sky") == "real" else None
+        P.plot_trajectory(
+            traj, summary, run_dir / f"{prefix}trajectory.png", title=title, jupiter=overlay
+        )
         P.plot_controller(traj, summary, run_dir / f"{prefix}controller.png", title=title)
     return summary
+
+
+def jupiter_overlay(cfg: DictConfig, summary: dict) -> P.JupiterOverlay:
+    """Jupiter's real orbit (one revolution from the launch), its track around the flyby and the
+    outgoing v_inf direction, for the trajectory plot (ecliptic J2000, AU)."""
+    from ..model.ephemeris import iso_to_jd_tdb, planar
+    from .ephemeris_data import load_ephemeris
+
+    eph = load_ephemeris()
+    jd0 = iso_to_jd_tdb(summary["launch_date"])
+    lo, hi = float(eph.jd_min), float(eph.jd_max)
+    orbit_jd = np.clip(jd0 + np.linspace(0.0, 4333.0, 400), lo, hi)  # one 11.86 yr revolution
+    orbit = np.asarray(planar(eph, "jupiter", orbit_jd)[0])
+    at_flyby, track = None, None
+    if summary.get("flyby_date"):
+        jd_f = iso_to_jd_tdb(summary["flyby_date"])
+        at_flyby = np.asarray(summary["jupiter_position_at_flyby_AU"])
+        track = np.asarray(
+            planar(eph, "jupiter", np.clip(jd_f + np.linspace(-60, 60, 25), lo, hi))[0]
+        )
+    return P.JupiterOverlay(
+        orbit=orbit,
+        at_flyby=at_flyby,
+        track=track,
+        r_soi_AU=float(cfg.mission.r_soi_AU),
+    )
 
 
 def _fmt(v, f):
@@ -214,6 +277,20 @@ def format_summary(summary: dict, case: str | None, *, reference: bool = True) -
             f"r(T_max) = {_fmt(summary.get('r_T_max_AU'), '{:.4f}')} AU, "
             f"target r_SOM = {_fmt(summary.get('r_SOM_AU'), '{:.4f}')} AU"
         )
+    if summary.get("sky") == "real":
+        lines.append(
+            f"sky=real: launch {summary.get('launch_date')} TDB, flyby {summary.get('flyby_date')}"
+            f" TDB, closest approach to Jupiter "
+            f"{_fmt(summary.get('closest_approach_jupiter_AU'), '{:.3f}')} AU, r_p "
+            f"{_fmt(summary.get('r_p_RJ'), '{:.3f}')} R_J, v_inf "
+            f"{_fmt(summary.get('v_inf_jupiter_ms'), '{:.0f}')} m/s, turn "
+            f"{_fmt(summary.get('turn_angle_deg'), '{:.2f}')} deg"
+        )
+    lines.append(
+        f"exit asymptote: longitude {_fmt(summary.get('exit_longitude_deg'), '{:.2f}')} deg"
+        + (" (sky=ideal: from the model's x axis)" if summary.get("sky") != "real" else "")
+        + f", {_fmt(summary.get('angle_to_nose_deg'), '{:.2f}')} deg from the heliosphere's nose"
+    )
     if summary.get("infeasible_reason"):
         lines.append(f"not feasible: {summary['infeasible_reason']}")
     return "\n".join(lines)

@@ -450,7 +450,6 @@ class MissionConfig:
         ),
     )
 
-
     # --- the real sky (issue 12; model/sky.py) ---
     # ideal: the published model (Earth at (1, 0) AU, Jupiter wherever the craft crosses 5.2 AU);
     # real: launch from Earth's DE421 state at initial.launch_date (or a launch-day gene within

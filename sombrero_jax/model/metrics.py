@@ -298,8 +298,7 @@ def compute_metrics(
         hyperbolic = energy_post > 0.0
         tof = hyperbolic_time_to_radius(pos, vel_post, params.r_target_AU * AU)
         v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
-        t_coast0, speed_enc, pos_post = tf, speed_pre, pos
-        v_rel = vel - V_JUPITER * jnp.stack([-pos[1], pos[0]]) / jnp.sqrt(jnp.sum(pos**2))
+        t_coast0, speed_enc, pos_post, r_flyby_AU = tf, speed_pre, pos, r_f_AU
         sky_extra = dict(
             launch_jd=nan,
             flyby_jd=nan,
@@ -307,12 +306,8 @@ def compute_metrics(
             jupiter_position_at_flyby_AU=jnp.where(do_flyby, yf[0:2], nan),
             closest_approach_jupiter_AU=nan,
             r_p_RJ=jnp.where(do_flyby, params.flyby_rp_RJ, nan),
-            v_inf_jupiter_ms=jnp.where(do_flyby, jnp.sqrt(jnp.sum(v_rel**2)), nan),
-            turn_angle_deg=jnp.where(
-                do_flyby,
-                jnp.degrees(turn_angle(jnp.sum(v_rel**2), params.flyby_rp_RJ * R_JUPITER)),
-                nan,
-            ),
+            v_inf_jupiter_ms=nan,
+            turn_angle_deg=nan,
         )
     else:
         real = _real_sky_flyby(params, genome, ts, ys, valid, out, tf, yf)
@@ -326,7 +321,13 @@ def compute_metrics(
         tof = hyperbolic_time_to_radius(pos_post, vel_post, params.r_target_AU * AU)
         v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
         sky_extra = real.extra
-    exit_lon = exit_longitude(pos_post, vel_post, GM_SUN)
+        r_flyby_AU = jnp.sqrt(jnp.sum(pos_post**2)) / AU
+    if params.sky is None:
+        ideal = _ideal_flyby_report(params, yf, do_flyby)
+        exit_lon = ideal.pop("exit_lon")
+        sky_extra.update(ideal)
+    else:
+        exit_lon = exit_longitude(pos_post, vel_post, GM_SUN)
     if params.sky is None:
         in_cone = jnp.asarray(True)
     else:
@@ -397,7 +398,7 @@ def compute_metrics(
         fitness_stages=jnp.full(5, nan),
         som_candidate=False,
         t_flyby_yr=jnp.where(do_flyby, t_coast0 * TU / YEAR, nan),
-        r_flyby_AU=jnp.where(do_flyby, jnp.sqrt(jnp.sum(pos_post**2)) / AU, nan),
+        r_flyby_AU=jnp.where(do_flyby, r_flyby_AU, nan),
         jupiter_encounter=reached,
         exit_longitude_deg=jnp.degrees(exit_lon),
         angle_to_nose_deg=jnp.degrees(angle_to_nose(exit_lon)),
@@ -475,6 +476,25 @@ def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf
         t_coast0=jnp.where(do_flyby, t_e, tf),
         pos_post=jnp.where(do_flyby, pos_e * AU, pos_m),
         vel_post=jnp.where(do_flyby, fb.vel_out, vel_ms),
-        speed_enc=jnp.where(do_flyby, jnp.sqrt(jnp.sum((vel_e * V_EARTH) ** 2)), jnp.sqrt(jnp.sum(vel_ms**2))),
+        speed_enc=jnp.where(
+            do_flyby, jnp.sqrt(jnp.sum((vel_e * V_EARTH) ** 2)), jnp.sqrt(jnp.sum(vel_ms**2))
+        ),
         extra=extra,
+    )
+
+
+def _ideal_flyby_report(params: ModelParams, yf, do_flyby) -> dict:
+    """sky=ideal: the exit longitude (from the model's x axis), v_inf and the turn angle of the
+    flyby, from a copy of the flyby behind an optimisation barrier: computed from the metrics'
+    own values they changed XLA's fusion of the published flyby, and so its last bits."""
+    yb = jax.lax.optimization_barrier(yf)
+    pos, vel = to_si(yb)
+    rp = params.flyby_rp_RJ * R_JUPITER
+    vel_post = jnp.where(do_flyby, jupiter_flyby(pos, vel, rp), vel)
+    v_rel = vel - V_JUPITER * jnp.stack([-pos[1], pos[0]]) / jnp.sqrt(jnp.sum(pos**2))
+    v2 = jnp.sum(v_rel**2)
+    return dict(
+        exit_lon=exit_longitude(pos, vel_post, GM_SUN),
+        v_inf_jupiter_ms=jnp.where(do_flyby, jnp.sqrt(v2), jnp.nan),
+        turn_angle_deg=jnp.where(do_flyby, jnp.degrees(turn_angle(v2, rp)), jnp.nan),
     )

@@ -166,7 +166,7 @@ def coast_encounter(
         inside = soi_gap(sky, launch_jd, mid, pm[0], pm[1]) > 0.0
         return jnp.where(inside, lo, mid), jnp.where(inside, mid, hi)
 
-    lo, hi = jax.lax.fori_loop(0, N_ROOT, bisect, (ts[k], ts[jnp.minimum(k + 1, n_grid - 1)]))
+    _, hi = jax.lax.fori_loop(0, N_ROOT, bisect, (ts[k], ts[jnp.minimum(k + 1, n_grid - 1)]))
     t_enc = jnp.where(gap[0] > 0.0, t0, hi)
     t_enc = jnp.where(found, t_enc, t_hz)
     pe, ve = kepler_propagate(pos0, vel0, t_enc - t0)

@@ -13,9 +13,9 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
+from ..model import sky as sky_model
 from ..model.constants import TU
 from ..model.controller import Controller
-from ..model import sky as sky_model
 from ..model.dynamics import make_craft, rhs
 from ..model.metrics import Metrics, Outcome, compute_metrics
 from ..model.params import ModelParams
@@ -63,8 +63,13 @@ def _events(params: ModelParams):
     def missed(t, y, args, **kw):
         return jnp.where(flyby, jnp.sqrt(y[0] ** 2 + y[1] ** 2) - sky.r_stop_AU, -1.0)
 
+    # atol 1e-9 TU (5 ms): the time's rounding in the JD (~1e-11 TU) keeps Newton on the SOI gap
+    # from meeting 1e-12. (optimistix's Bisection would be safer on a grazing entry, where Newton
+    # from the step's end can fail, but it does not take diffrax's tuple of event functions.)
     return diffrax.Event(
-        (encounter, sundive, missed), root_finder=root_finder, direction=(True, False, True)
+        (encounter, sundive, missed),
+        root_finder=optx.Newton(rtol=1e-12, atol=1e-9),
+        direction=(True, False, True),
     )
 
 

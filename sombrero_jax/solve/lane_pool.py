@@ -33,6 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..model import sky as sky_model
 from ..model.constants import TU
 from ..model.dynamics import Craft, lane_net, make_craft, rhs_lanes
 from ..model.genome import Layout
@@ -49,6 +50,7 @@ _PID = diffrax.PIDController(rtol=1.0, atol=1.0)
 _ERROR_ORDER = float(diffrax.Dopri5().error_order(diffrax.ODETerm(lambda t, y, args: y)))
 STUCK_FRACTION = 1e-12  # of t_thrust: a smaller step means a NaN right-hand side
 N_NEWTON = 8  # event root: Newton from the secant guess (converged to rounding after ~4)
+N_BISECT = 48  # sky=real SOI event root: bisection of the step (2^-48 of it)
 # state components kept on the save grid: the metrics read position, velocity, mass and the
 # polar angle there (the integrals dv, EP energy and r dt only at the final state)
 GRID_COMPONENTS = (0, 1, 2, 3, 4, 6)
@@ -63,7 +65,8 @@ class Lanes(NamedTuple):
     t1: jnp.ndarray  # (W,) TU, end of the step to try
     y: jnp.ndarray  # (9, W) state at t0
     f: jnp.ndarray  # (9, W) dy/dt at (t0, y) (first same as last)
-    ev: jnp.ndarray  # (2, W) event functions at (t0, y): r - r_out, r - r_in
+    ev: jnp.ndarray  # (E, W) event functions at (t0, y): r - r_out, r - r_in (sky=real:
+    # the SOI gap in place of r - r_out for the JGA, and a third, r - r_stop; _event_values)
     save_i: jnp.ndarray  # (W,) next save-grid index
     n_steps: jnp.ndarray  # (W,) int32
     n_acc: jnp.ndarray
@@ -78,7 +81,8 @@ class PoolOut(NamedTuple):
     n_grid: jnp.ndarray  # (N,) grid points saved
     t_final: jnp.ndarray  # (N,) TU
     y_final: jnp.ndarray  # (N, 9)
-    event_mask: jnp.ndarray  # (N, 2) which terminal event fired (outward 5.2 AU, sun dive)
+    event_mask: jnp.ndarray  # (N, E) which terminal event fired (outward 5.2 AU or, sky=real
+    # JGA, the SOI entry; sun dive; sky=real: the missed r_stop)
     ok: jnp.ndarray  # (N,) finished successfully or by an event
     n_steps: jnp.ndarray  # (N,)
     n_accepted: jnp.ndarray  # (N,)
@@ -131,6 +135,34 @@ def _event_root(coeffs, g0, g1, radius):
 
     s0 = jnp.clip(g0 / jnp.where(g0 != g1, g0 - g1, 1.0), 0.0, 1.0)
     return jax.lax.fori_loop(0, N_NEWTON, newton, s0)
+
+
+def _event_values(params: ModelParams, t, x, y, launch_jd):
+    """The terminal events' functions (E, ...) at time t (TU) and position (x, y) (AU), as the
+    events of diffrax_path._events: E = 2 under sky=ideal, 3 under sky=real."""
+    r = jnp.sqrt(x * x + y * y)
+    out_, in_ = r - params.r_jupiter_AU, r - params.r_sundive_AU
+    if params.sky is None:
+        return jnp.stack([out_, in_])
+    sky, flyby = params.sky, params.flyby > 0.5
+    gap = sky_model.soi_gap(sky, launch_jd, t, x, y)
+    return jnp.stack([jnp.where(flyby, gap, out_), in_, jnp.where(flyby, r - sky.r_stop_AU, -1.0)])
+
+
+def _soi_root(coeffs, sky, launch_jd, t0, h):
+    """Fraction s in [0, 1] of the step where the SOI gap (sky=real) crosses 0 upwards: bisection
+    (N_BISECT halvings), as diffrax_path's event root (Newton wanders off on a grazing entry)."""
+    pos = tuple(q[0:2] for q in coeffs)
+
+    def bisect(_, lohi):
+        lo, hi = lohi
+        mid = 0.5 * (lo + hi)
+        p = _interp(pos, mid)
+        inside = sky_model.soi_gap(sky, launch_jd, t0 + mid * h, p[0], p[1]) > 0.0
+        return jnp.where(inside, lo, mid), jnp.where(inside, mid, hi)
+
+    _, hi = jax.lax.fori_loop(0, N_BISECT, bisect, (jnp.zeros_like(h), jnp.ones_like(h)))
+    return hi
 
 
 def _take(tree, idx):
@@ -207,8 +239,9 @@ def integrate_population(
     genes_all = genomes.T  # (L, N)
     y0s = y0s.T  # (9, N)
     f0s = jnp.stack(rhs_lanes(y0s, crafts, lane_net(layout, genes_all)))
-    r0 = jnp.sqrt(y0s[0] ** 2 + y0s[1] ** 2)
-    queue = dict(y=y0s, f=f0s, ev=jnp.stack([r0 - r_out, r0 - r_in]), genes=genes_all, craft=crafts)
+    ev0s = _event_values(params, jnp.zeros(n), y0s[0], y0s[1], crafts.launch_jd)
+    queue = dict(y=y0s, f=f0s, ev=ev0s, genes=genes_all, craft=crafts)
+    n_ev = ev0s.shape[0]
 
     def load(q):
         """Fresh lanes for genome ids q (W,) (ids >= n_valid give idle lanes, gid N)."""
@@ -233,7 +266,7 @@ def integrate_population(
         n_grid=jnp.zeros(n, jnp.int32),
         t_final=jnp.zeros(n),
         y_final=jnp.zeros((n, 9)),
-        event_mask=jnp.zeros((n, 2), bool),
+        event_mask=jnp.zeros((n, n_ev), bool),
         ok=jnp.zeros(n, bool),
         n_steps=jnp.zeros(n, jnp.int32),
         n_accepted=jnp.zeros(n, jnp.int32),
@@ -265,18 +298,33 @@ def integrate_population(
         t0n = jnp.minimum(t0n, t_end)
         t1n = jnp.where(t1n > t_floor, jnp.where(keep, t_end, t0n + 0.5 * (t_end - t0n)), t1n)
 
-        # terminal events (diffrax.Event sign tests: outward crossing, then sun dive)
-        r1 = jnp.sqrt(y1[0] ** 2 + y1[1] ** 2)
-        ev1 = jnp.stack([r1 - r_out, r1 - r_in])
+        # terminal events (diffrax.Event sign tests: outward crossing, then sun dive, then
+        # under sky=real the missed r_stop; the first in this order wins, as in diffrax)
+        ev1 = _event_values(params, lanes.t1, y1[0], y1[1], lanes.craft.launch_jd)
         ev_out = keep & (jnp.sign(lanes.ev[0]) <= 0) & (jnp.sign(ev1[0]) > 0)
         ev_in = keep & (jnp.sign(lanes.ev[1]) > 0) & (jnp.sign(ev1[1]) <= 0) & ~ev_out
+        if n_ev > 2:
+            ev_stop = keep & (jnp.sign(lanes.ev[2]) <= 0) & (jnp.sign(ev1[2]) > 0) & ~ev_out
+            ev_stop = ev_stop & ~ev_in
+            fired_mask = (ev_out, ev_in, ev_stop)
+        else:
+            fired_mask = (ev_out, ev_in)
         fired = ev_out | ev_in
+        if n_ev > 2:
+            fired = fired | ev_stop
         coeffs = _interp_coeffs(y0, y1, ks)
 
         def root():
-            g0 = jnp.where(ev_out, lanes.ev[0], lanes.ev[1])
-            g1 = jnp.where(ev_out, ev1[0], ev1[1])
-            return _event_root(coeffs, g0, g1, jnp.where(ev_out, r_out, r_in))
+            if n_ev == 2:
+                g0 = jnp.where(ev_out, lanes.ev[0], lanes.ev[1])
+                g1 = jnp.where(ev_out, ev1[0], ev1[1])
+                return _event_root(coeffs, g0, g1, jnp.where(ev_out, r_out, r_in))
+            g0 = jnp.where(ev_out, lanes.ev[0], jnp.where(ev_in, lanes.ev[1], lanes.ev[2]))
+            g1 = jnp.where(ev_out, ev1[0], jnp.where(ev_in, ev1[1], ev1[2]))
+            radius = jnp.where(ev_out, r_out, jnp.where(ev_in, r_in, params.sky.r_stop_AU))
+            s_r = _event_root(coeffs, g0, g1, radius)
+            s_soi = _soi_root(coeffs, params.sky, lanes.craft.launch_jd, lanes.t0, h)
+            return jnp.where(ev_out & (params.flyby > 0.5), s_soi, s_r)
 
         s_ev = jax.lax.cond(jnp.any(fired & active), root, lambda: jnp.ones_like(h))
         t_ev = lanes.t0 + s_ev * h
@@ -318,9 +366,7 @@ def integrate_population(
             n_grid=out.n_grid.at[rows].set(save_i, mode="drop"),
             t_final=out.t_final.at[rows].set(t_fin, mode="drop"),
             y_final=out.y_final.at[rows].set(y_fin.T, mode="drop"),
-            event_mask=out.event_mask.at[rows].set(
-                jnp.stack([ev_out, ev_in], axis=-1), mode="drop"
-            ),
+            event_mask=out.event_mask.at[rows].set(jnp.stack(fired_mask, axis=-1), mode="drop"),
             ok=out.ok.at[rows].set(fired | reached_end, mode="drop"),
             n_steps=out.n_steps.at[rows].set(n_steps, mode="drop"),
             n_accepted=out.n_accepted.at[rows].set(n_acc, mode="drop"),

@@ -16,7 +16,20 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
     """Simulate ``genome=`` (default: the case's published genome) at solver.rtol;
     returns the summary."""
     path = resolve_genome_path(cfg)
-    genome, _ = load_genome(path, layout_of(cfg))
+    layout = layout_of(cfg)
+    pad = None
+    if layout.n_mission:
+        # a sky=ideal genome (e.g. the published one) runs under the real sky with explicit
+        # mission genes: the window's first day (or initial.launch_date), r_p at its minimum,
+        # the counter-clockwise turn of the published model
+        pad = (0.0, float(cfg.mission.flyby_rp_min_RJ), 1.0)
+    genome, meta = load_genome(path, layout, pad_mission=pad)
+    if pad is not None and meta.get("sky", "ideal") == "ideal":
+        print(
+            f"{path.name} is a sky=ideal genome: mission genes appended (launch day 0 of the "
+            f"window, r_p = {pad[1]:g} R_J, side +1)",
+            flush=True,
+        )
     validate_launch_genes(cfg, genome, source=f"genome={path.name}")
     print(f"simulating {path} ({cfg.case}, rtol = atol = {cfg.solver.rtol:g})", flush=True)
     summary = write_report(cfg, genome, run_dir)
