@@ -84,7 +84,6 @@ def sky_params_of(cfg: DictConfig) -> SkyParams:
         rp_min_RJ=f(mi.flyby_rp_min_RJ),
         rp_max_RJ=f(mi.flyby_rp_max_RJ),
         r_soi_AU=f(mi.r_soi_AU),
-        r_stop_AU=f(mi.r_stop_AU),
         t_horizon_s=f(float(mi.t_encounter_max_yr) * YEAR),
         exit_lon_rad=f(math.nan if lon is None else math.radians(float(lon))),
         exit_cone_rad=f(math.radians(float(mi.exit_cone_deg))),

@@ -266,8 +266,11 @@ def format_summary(summary: dict, case: str | None, *, reference: bool = True) -
         lines.append(row)
     st = summary.get("fitness_stages") or []
     lines.append(f"{'fitness stages':<22}{'':<7}" + " ".join(f"{s:.4f}" for s in st))
+    # sky=real JGA (a closest approach exists): the encounter replaces the 5.2 AU event
+    real_jga = summary.get("sky") == "real" and summary.get("closest_approach_jupiter_AU")
+    reached = "entered Jupiter's SOI" if real_jga else "reached 5.2 AU"
     lines.append(
-        f"reached 5.2 AU: {summary.get('reached_5p2AU')}   "
+        f"{reached}: {summary.get('reached_5p2AU')}   "
         f"feasible (J >= {FEASIBLE_J:g}): {summary.get('feasible')}   "
         f"Oberth leverage: {_fmt(summary.get('oberth_leverage'), '{:.2f}')}"
     )
@@ -307,7 +310,8 @@ def published_settings(cfg: DictConfig) -> bool:
     d = Config()
     sc, la, mi = cfg.spacecraft, cfg.launcher, cfg.mission
     return (
-        sc.alpha_EPS == d.spacecraft.alpha_EPS
+        sky_of(cfg) == "ideal"
+        and sc.alpha_EPS == d.spacecraft.alpha_EPS
         and sc.mu_s == d.spacecraft.mu_s
         and sc.kappa == d.spacecraft.kappa
         and sc.isp == d.spacecraft.isp

@@ -462,9 +462,6 @@ class MissionConfig:
     flyby_rp_min_RJ: float = bounded(1.34, 1.1, inf, lo_incl=True)
     flyby_rp_max_RJ: float = bounded(50.0, "mission.flyby_rp_min_RJ", inf, hi_incl=True)
     r_soi_AU: float = bounded(0.32, 0.0, 2.0, hi_incl=True)  # AU, Jupiter's sphere of influence
-    # AU, sky=real JGA: an outward crossing ends the thrust phase of a trajectory that missed
-    # Jupiter (> Jupiter's aphelion 5.454 AU + the SOI)
-    r_stop_AU: float = bounded(6.0, "mission.r_jupiter_AU", inf)
     # yr, sky=real JGA: the coast after the thrust phase is searched for the encounter up to this
     # time after the launch (>= mission.t_thrust)
     t_encounter_max_yr: float = bounded(10.0, 0.0, 30.0, hi_incl=True)

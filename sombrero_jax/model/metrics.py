@@ -54,9 +54,10 @@ class Outcome(NamedTuple):
     n_steps: jnp.ndarray
     n_accepted: jnp.ndarray
     n_rejected: jnp.ndarray
-    # sky=real: the outward r_stop event fired (a JGA trajectory that missed Jupiter's SOI);
-    # None under sky=ideal. Under sky=real with the flyby, event_out is the SOI entry.
-    event_stop: jnp.ndarray | None = None
+    # sky=real JGA: the outward r_jupiter_AU (5.2 AU) crossing ended the thrust phase before an
+    # encounter (event_out is then the SOI entry; the coast after it is searched in closed form);
+    # None under sky=ideal
+    event_r_out: jnp.ndarray | None = None
 
 
 def _hermite_extremum(t0, t1, y0, y1, d0, d1, n_iter: int = 48):
@@ -431,12 +432,12 @@ def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf
     mg = mission_genes(sky, genome)
     jd0 = mg.launch_jd
     flyby_on = params.flyby > 0.5
-    stopped = out.event_in | (False if out.event_stop is None else out.event_stop)
     r_f_AU = jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
     reached_5p2 = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
     enc_thrust = out.event_out & flyby_on
-    # the coast: from the end of a thrust phase that ran to t_thrust without an event
-    coast_from = flyby_on & out.ok & ~out.event_out & ~stopped
+    # the coast: from the end of a thrust phase that ran to t_thrust or to 5.2 AU without an
+    # encounter (as MODEL.md's thrust phase, which ends at the outward 5.2 AU crossing)
+    coast_from = flyby_on & out.ok & ~out.event_out & ~out.event_in
     enc = coast_encounter(sky, jd0, tf, yf[0:2], yf[2:4])
     enc_coast = coast_from & enc.found
     encounter = enc_thrust | enc_coast

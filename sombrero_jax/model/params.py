@@ -24,7 +24,6 @@ class SkyParams(NamedTuple):
     rp_min_RJ: jnp.ndarray  # lower bound of the flyby periapsis gene
     rp_max_RJ: jnp.ndarray  # upper bound
     r_soi_AU: jnp.ndarray  # Jupiter's sphere of influence (the encounter event)
-    r_stop_AU: jnp.ndarray  # "missed": the thrust phase stops at this outward crossing
     t_horizon_s: jnp.ndarray  # the encounter is looked for up to this time after launch
     exit_lon_rad: jnp.ndarray  # target ecliptic longitude of the exit asymptote (NaN = off)
     exit_cone_rad: jnp.ndarray  # half-angle of the allowed exit cone

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
 N_COAST_GRID = 128  # points of the closed-form coast searched for the encounter
 N_ROOT = 40  # bisection steps of the coast encounter time (2^-40 of a grid interval)
-N_KEPLER = 12  # Laguerre-Conway iterations of the universal Kepler equation
+N_KEPLER = 16  # Laguerre-Conway iterations of the universal Kepler equation
 _COS_NOSE_LAT = math.cos(math.radians(NOSE_LAT_DEG))
 NOSE_LON_RAD = math.radians(NOSE_LON_DEG)
 
@@ -104,7 +104,20 @@ def kepler_propagate(pos, vel, dt):
     sigma0 = jnp.sum(pos * vel) / sqmu
     alpha = 2.0 / r0 - jnp.sum(vel**2) / mu  # 1 / a
     dt = jnp.asarray(dt)
-    chi0 = jnp.where(alpha > 0.0, sqmu * dt * alpha, sqmu * dt / r0)
+    # starting guesses (Vallado, Fundamentals of Astrodynamics, algorithm 8): elliptic sqrt(mu) dt
+    # alpha; hyperbolic from the asymptotic growth chi ~ sqrt(-a) ln(...), sqrt(mu) dt / r0 where
+    # that logarithm has no positive argument (short times)
+    neg_a = -1.0 / jnp.where(alpha < 0.0, alpha, -1.0)
+    sgn = jnp.where(dt >= 0.0, 1.0, -1.0)
+    arg = (-2.0 * mu * alpha * dt) / (
+        sigma0 * sqmu + sgn * jnp.sqrt(mu * neg_a) * (1.0 - r0 * alpha)
+    )
+    chi_hyp = sgn * jnp.sqrt(neg_a) * jnp.log(jnp.where(arg > 1.0, arg, 1.0))
+    chi0 = jnp.where(
+        alpha > 0.0,
+        sqmu * dt * alpha,
+        jnp.where(arg > 1.0, chi_hyp, sqmu * dt / r0),
+    )
 
     def terms(chi):
         z = alpha * chi * chi

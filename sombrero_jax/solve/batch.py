@@ -97,8 +97,8 @@ def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid):
         )
         craft, _ = make_craft(params, genome)
         ctrl = Controller.from_genome(static.layout, genome)
-        stop = ev[2] if ev.shape[0] > 2 else None  # sky=real: the missed r_stop
-        outcome = Outcome(ev[0], ev[1], ok, n_steps, n_acc, n_steps - n_acc, event_stop=stop)
+        r_out = ev[2] if ev.shape[0] > 2 else None  # sky=real JGA: 5.2 AU before an encounter
+        outcome = Outcome(ev[0], ev[1], ok, n_steps, n_acc, n_steps - n_acc, event_r_out=r_out)
         return compute_metrics(params, genome, craft, ctrl, ts, ys, outcome, fast=True)
 
     rows = (

@@ -36,7 +36,6 @@ def outcome_of(sol: diffrax.Solution) -> Outcome:
         sol.stats["num_steps"],
         sol.stats["num_accepted_steps"],
         sol.stats["num_rejected_steps"],
-        event_stop=sol.event_mask[2] if len(sol.event_mask) > 2 else None,
     )
 
 
@@ -52,24 +51,48 @@ def _events(params: ModelParams):
 
     if params.sky is None:
         return diffrax.Event((outward, sundive), root_finder=root_finder, direction=(True, False))
-    sky, flyby = params.sky, params.flyby > 0.5
 
-    # sky=real with the flyby: entering Jupiter's SOI replaces the 5.2 AU event, and an outward
-    # crossing of r_stop ends a trajectory that missed it (the direct case keeps 5.2 AU)
-    def encounter(t, y, args, **kw):
-        gap = sky_model.soi_gap(sky, args[0].launch_jd, t, y[0], y[1])
-        return jnp.where(flyby, gap, outward(t, y, args))
-
-    def missed(t, y, args, **kw):
-        return jnp.where(flyby, jnp.sqrt(y[0] ** 2 + y[1] ** 2) - sky.r_stop_AU, -1.0)
-
-    # atol 1e-9 TU (5 ms): the time's rounding in the JD (~1e-11 TU) keeps Newton on the SOI gap
-    # from meeting 1e-12. (optimistix's Bisection would be safer on a grazing entry, where Newton
-    # from the step's end can fail, but it does not take diffrax's tuple of event functions.)
     return diffrax.Event(
-        (encounter, sundive, missed),
-        root_finder=optx.Newton(rtol=1e-12, atol=1e-9),
-        direction=(True, False, True),
+        lambda t, y, args, **kw: jnp.max(_real_terms(params, t, y, args[0])),
+        root_finder=optx.Bisection(rtol=1e-12, atol=1e-12),
+        direction=True,
+    )
+
+
+def _real_terms(params: ModelParams, t, y, craft) -> jax.Array:
+    """sky=real: the terminal events as functions that all rise through 0 (3,): the SOI gap (the
+    JGA; else r - r_jupiter_AU), r_sundive_AU - r, and (the JGA) r - r_jupiter_AU.
+
+    With the flyby, entering Jupiter's SOI ends the thrust phase (with the flyby), and so does
+    the outward 5.2 AU crossing before it (MODEL.md's thrust phase; the coast after it is searched
+    for the encounter in closed form, model/sky.py): the ODE never integrates across the thrust
+    cut-off at cutoffs.r_max_AU. The direct case keeps the 5.2 AU event alone. The solver sees
+    their maximum as one event, root-found by bisection inside the step: Newton (from the step's
+    end) failed on a large thrust-off step into the SOI, and optimistix's Bisection takes one
+    scalar event function, not diffrax's tuple.
+    """
+    sky, flyby = params.sky, params.flyby > 0.5
+    r = jnp.sqrt(y[0] ** 2 + y[1] ** 2)
+    out_ = r - params.r_jupiter_AU
+    gap = sky_model.soi_gap(sky, craft.launch_jd, t, y[0], y[1])
+    return jnp.stack(
+        [jnp.where(flyby, gap, out_), params.r_sundive_AU - r, jnp.where(flyby, out_, -1.0)]
+    )
+
+
+def _real_outcome(params: ModelParams, craft, sol: diffrax.Solution, ts, ys) -> Outcome:
+    """The Outcome of a sky=real solve: which of _real_terms fired (the one at 0 at the end)."""
+    last = jnp.sum(jnp.isfinite(ts)) - 1
+    which = jnp.argmax(_real_terms(params, ts[last], ys[last], craft))
+    fired = sol.event_mask
+    return Outcome(
+        fired & (which == 0),
+        fired & (which == 1),
+        diffrax.is_okay(sol.result),
+        sol.stats["num_steps"],
+        sol.stats["num_accepted_steps"],
+        sol.stats["num_rejected_steps"],
+        event_r_out=fired & (which == 2),
     )
 
 
@@ -116,4 +139,5 @@ def evaluate_one(
 ) -> Metrics:
     """Metrics of one genome (L,) (solve_kw: see solve_thrust_phase)."""
     craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome, **solve_kw)
-    return compute_metrics(params, genome, craft, ctrl, ts, ys, outcome_of(sol))
+    out = outcome_of(sol) if params.sky is None else _real_outcome(params, craft, sol, ts, ys)
+    return compute_metrics(params, genome, craft, ctrl, ts, ys, out)

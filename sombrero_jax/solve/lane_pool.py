@@ -66,7 +66,7 @@ class Lanes(NamedTuple):
     y: jnp.ndarray  # (9, W) state at t0
     f: jnp.ndarray  # (9, W) dy/dt at (t0, y) (first same as last)
     ev: jnp.ndarray  # (E, W) event functions at (t0, y): r - r_out, r - r_in (sky=real:
-    # the SOI gap in place of r - r_out for the JGA, and a third, r - r_stop; _event_values)
+    # the SOI gap in place of r - r_out for the JGA, and a third, r - r_out; _event_values)
     save_i: jnp.ndarray  # (W,) next save-grid index
     n_steps: jnp.ndarray  # (W,) int32
     n_acc: jnp.ndarray
@@ -82,7 +82,7 @@ class PoolOut(NamedTuple):
     t_final: jnp.ndarray  # (N,) TU
     y_final: jnp.ndarray  # (N, 9)
     event_mask: jnp.ndarray  # (N, E) which terminal event fired (outward 5.2 AU or, sky=real
-    # JGA, the SOI entry; sun dive; sky=real: the missed r_stop)
+    # JGA, the SOI entry; sun dive; sky=real: the outward 5.2 AU of the JGA)
     ok: jnp.ndarray  # (N,) finished successfully or by an event
     n_steps: jnp.ndarray  # (N,)
     n_accepted: jnp.ndarray  # (N,)
@@ -146,7 +146,7 @@ def _event_values(params: ModelParams, t, x, y, launch_jd):
         return jnp.stack([out_, in_])
     sky, flyby = params.sky, params.flyby > 0.5
     gap = sky_model.soi_gap(sky, launch_jd, t, x, y)
-    return jnp.stack([jnp.where(flyby, gap, out_), in_, jnp.where(flyby, r - sky.r_stop_AU, -1.0)])
+    return jnp.stack([jnp.where(flyby, gap, out_), in_, jnp.where(flyby, out_, -1.0)])
 
 
 def _soi_root(coeffs, sky, launch_jd, t0, h):
@@ -299,7 +299,7 @@ def integrate_population(
         t1n = jnp.where(t1n > t_floor, jnp.where(keep, t_end, t0n + 0.5 * (t_end - t0n)), t1n)
 
         # terminal events (diffrax.Event sign tests: outward crossing, then sun dive, then
-        # under sky=real the missed r_stop; the first in this order wins, as in diffrax)
+        # under sky=real the JGA's 5.2 AU; the first in this order wins, as in diffrax)
         ev1 = _event_values(params, lanes.t1, y1[0], y1[1], lanes.craft.launch_jd)
         ev_out = keep & (jnp.sign(lanes.ev[0]) <= 0) & (jnp.sign(ev1[0]) > 0)
         ev_in = keep & (jnp.sign(lanes.ev[1]) > 0) & (jnp.sign(ev1[1]) <= 0) & ~ev_out
@@ -321,7 +321,7 @@ def integrate_population(
                 return _event_root(coeffs, g0, g1, jnp.where(ev_out, r_out, r_in))
             g0 = jnp.where(ev_out, lanes.ev[0], jnp.where(ev_in, lanes.ev[1], lanes.ev[2]))
             g1 = jnp.where(ev_out, ev1[0], jnp.where(ev_in, ev1[1], ev1[2]))
-            radius = jnp.where(ev_out, r_out, jnp.where(ev_in, r_in, params.sky.r_stop_AU))
+            radius = jnp.where(ev_in, r_in, r_out)
             s_r = _event_root(coeffs, g0, g1, radius)
             s_soi = _soi_root(coeffs, params.sky, lanes.craft.launch_jd, lanes.t0, h)
             return jnp.where(ev_out & (params.flyby > 0.5), s_soi, s_r)
