@@ -410,6 +410,9 @@ def compute_metrics(
     return m._replace(fitness=J, fitness_stages=stages, som_candidate=cand)
 
 
+CLOSEST_STRIDE = 2  # sky=real: save-grid points per distance to Jupiter (~6 days apart by default)
+
+
 class _RealFlyby(NamedTuple):
     reached: jnp.ndarray  # the SOI was entered (JGA) / the 5.2 AU event fired (direct)
     do_flyby: jnp.ndarray
@@ -448,12 +451,18 @@ def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf
     jd_e = jd_at(jd0, t_e)
     pj, vj = body_state(sky, "jupiter", jd_e)
     fb = real_flyby(vel_e * V_EARTH, vj * V_EARTH, mg.rp_RJ * R_JUPITER, mg.side)
-    # closest approach to Jupiter before the encounter: the thrust phase's save grid (Jupiter at
-    # the grid times) and the coast's grid; the SOI radius where it was entered
-    pj_grid, _ = body_state(sky, "jupiter", jd_at(jd0, jnp.where(valid, ts, 0.0)))
-    d_grid = jnp.sqrt(jnp.sum((ys[:, 0:2] - pj_grid) ** 2, axis=-1))
+    # closest approach to Jupiter before the encounter: every CLOSEST_STRIDE-th point of the
+    # thrust phase's save grid (Jupiter at the grid times), its end, and the coast's grid; the SOI
+    # radius where it was entered
+    sub_ts, sub_ys, sub_ok = (a[::CLOSEST_STRIDE] for a in (ts, ys, valid))
+    pj_grid, _ = body_state(sky, "jupiter", jd_at(jd0, jnp.where(sub_ok, sub_ts, 0.0)))
+    d_grid = jnp.sqrt(jnp.sum((sub_ys[:, 0:2] - pj_grid) ** 2, axis=-1))
+    pj_end, _ = body_state(sky, "jupiter", jd_at(jd0, tf))
     d_closest = jnp.minimum(
-        min_parabolic(jnp.where(valid, d_grid, jnp.inf)),
+        jnp.minimum(
+            min_parabolic(jnp.where(sub_ok, d_grid, jnp.inf)),
+            jnp.sqrt(jnp.sum((yf[0:2] - pj_end) ** 2)),
+        ),
         jnp.where(coast_from, enc.d_min_AU, jnp.inf),
     )
     d_closest = jnp.where(encounter, jnp.minimum(d_closest, sky.r_soi_AU), d_closest)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from . import fastmath
 from .constants import AU, GM_JUPITER, MU_SCALED, NOSE_LAT_DEG, NOSE_LON_DEG, TU, V_EARTH
 from .ephemeris import DAY_S, planar, to_model_units
 from .genome import N_MISSION
@@ -24,8 +25,8 @@ if TYPE_CHECKING:
     from .params import SkyParams
 
 N_COAST_GRID = 128  # points of the closed-form coast searched for the encounter
-N_ROOT = 40  # bisection steps of the coast encounter time (2^-40 of a grid interval)
-N_KEPLER = 16  # Laguerre-Conway iterations of the universal Kepler equation
+N_ROOT = 32  # bisection steps of the coast encounter time (2^-32 of a grid interval: < 1 ms)
+N_KEPLER = 6  # Laguerre-Conway iterations of the universal Kepler equation (from Vallado's guess)
 _COS_NOSE_LAT = math.cos(math.radians(NOSE_LAT_DEG))
 NOSE_LON_RAD = math.radians(NOSE_LON_DEG)
 
@@ -84,8 +85,13 @@ def _stumpff(z):
     small = jnp.abs(z) < 1e-3
     zs = jnp.where(small, 1.0, z)
     sq = jnp.sqrt(jnp.abs(zs))
-    c_pos, s_pos = (1.0 - jnp.cos(sq)) / zs, (sq - jnp.sin(sq)) / sq**3
-    c_neg, s_neg = (jnp.cosh(sq) - 1.0) / (-zs), (jnp.sinh(sq) - sq) / sq**3
+    # one sincos and one exp per call (every conic evaluates both branches)
+    reduced = jnp.mod(jnp.where(zs > 0.0, sq, 0.0) + jnp.pi, 2.0 * jnp.pi) - jnp.pi
+    sin_q, cos_q = fastmath.sincos(reduced)
+    e = jnp.exp(jnp.where(zs > 0.0, 0.0, sq))
+    cosh_q, sinh_q = 0.5 * (e + 1.0 / e), 0.5 * (e - 1.0 / e)
+    c_pos, s_pos = (1.0 - cos_q) / zs, (sq - sin_q) / sq**3
+    c_neg, s_neg = (cosh_q - 1.0) / (-zs), (sinh_q - sq) / sq**3
     c = jnp.where(zs > 0.0, c_pos, c_neg)
     s = jnp.where(zs > 0.0, s_pos, s_neg)
     c_ser = 0.5 - z / 24.0 + z * z / 720.0

@@ -323,8 +323,15 @@ def integrate_population(
             g1 = jnp.where(ev_out, ev1[0], jnp.where(ev_in, ev1[1], ev1[2]))
             radius = jnp.where(ev_in, r_in, r_out)
             s_r = _event_root(coeffs, g0, g1, radius)
-            s_soi = _soi_root(coeffs, params.sky, lanes.craft.launch_jd, lanes.t0, h)
-            return jnp.where(ev_out & (params.flyby > 0.5), s_soi, s_r)
+            soi = ev_out & active & (params.flyby > 0.5)
+            # the SOI bisection (48 ephemeris evaluations per lane) only in the rare steps where a
+            # lane enters it: run in every step with an event it halved the pool's throughput
+            s_soi = jax.lax.cond(
+                jnp.any(soi),
+                lambda: _soi_root(coeffs, params.sky, lanes.craft.launch_jd, lanes.t0, h),
+                lambda: jnp.ones_like(h),
+            )
+            return jnp.where(soi, s_soi, s_r)
 
         s_ev = jax.lax.cond(jnp.any(fired & active), root, lambda: jnp.ones_like(h))
         t_ev = lanes.t0 + s_ev * h
