@@ -39,9 +39,7 @@ def rate(cfg, genomes: np.ndarray) -> float:
 def main(n: int) -> None:
     sombrero_jax.configure_cpu_devices()
     ideal = load_config("jga")
-    real = load_config(
-        "jga", ["mission.sky=real", "mission.launch_window=[2028-01-01,2040-01-01]"]
-    )
+    real = load_config("jga", ["mission.sky=real", "mission.launch_window=[2028-01-01,2040-01-01]"])
     base = load_genome(published_genome_path("jga"))[0]
     spec = spec_of(ideal)
     pop = np.asarray(ga.mutate(jax.random.PRNGKey(0), spec, jnp.tile(base, (n, 1)), 0.1, 0.1))

@@ -15,6 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..model.constants import YEAR
+from ..model.ephemeris import iso_to_jd_tdb
 from ..model.genome import N_MISSION, Layout, MissionBox
 from ..model.params import ModelParams, SkyParams, r_min_band
 from ..model.reference import PUBLISHED_DESIGN
@@ -29,6 +30,7 @@ from ..search.refine import (
     gene_bounds,
 )
 from ..solve.static import Static
+from .ephemeris_data import load_ephemeris
 
 if TYPE_CHECKING:
     from omegaconf import DictConfig
@@ -57,17 +59,17 @@ class LaunchWindow(NamedTuple):
 
 
 def launch_window_of(cfg: DictConfig) -> LaunchWindow:
-    """initial.launch_date (fixed) or mission.launch_window of a validated sky=real config."""
-    from .schema import real_sky_dates  # schema imports this module
-
-    a, b = real_sky_dates(cfg)
-    return LaunchWindow(a, b - a, cfg.initial.launch_date is not None)
+    """initial.launch_date (fixed) or mission.launch_window of a validated sky=real config
+    (schema.real_sky_dates checks them)."""
+    date = cfg.initial.launch_date
+    if date is not None:
+        return LaunchWindow(iso_to_jd_tdb(str(date)), 0.0, True)
+    a, b = (iso_to_jd_tdb(str(d)) for d in cfg.mission.launch_window)
+    return LaunchWindow(a, b - a, False)
 
 
 def sky_params_of(cfg: DictConfig) -> SkyParams:
     """The traced numbers of sky=real (``mission.*``, ``initial.launch_date``, the ephemeris)."""
-    from .ephemeris_data import load_ephemeris  # it imports schema, which imports this module
-
     mi = cfg.mission
     win = launch_window_of(cfg)
 

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..model.ephemeris import Chebyshev, Ephemeris, make_ephemeris
-from .schema import CONF_DIR
+from .paths import CONF_DIR
 
 DEFAULT_PATH = CONF_DIR / "ephemeris" / "de421_excerpt.npz"
 SEGMENT_NAMES = ("sun", "emb", "jupiter")

@@ -9,12 +9,13 @@ from typing import TYPE_CHECKING, TextIO
 import jax
 import numpy as np
 
-from ..model.ephemeris import jd_tdb_to_iso
+from ..model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso, planar
 from ..model.fitness import FEASIBLE_J
 from ..model.metrics import Metrics
 from ..model.reference import CONVERGED, PAPER
 from . import plots as P
 from .adapters import array_of, r_SOM_of, sky_of
+from .ephemeris_data import load_ephemeris
 from .evaluate import dense_trajectory, evaluate_population
 from .files import jsonable, write_csv, write_json
 from .schema import Config
@@ -216,9 +217,6 @@ def write_report(
 def jupiter_overlay(cfg: DictConfig, summary: dict) -> P.JupiterOverlay:
     """Jupiter's real orbit (one revolution from the launch), its track around the flyby and the
     outgoing v_inf direction, for the trajectory plot (ecliptic J2000, AU)."""
-    from ..model.ephemeris import iso_to_jd_tdb, planar
-    from .ephemeris_data import load_ephemeris
-
     eph = load_ephemeris()
     jd0 = iso_to_jd_tdb(summary["launch_date"])
     lo, hi = float(eph.jd_min), float(eph.jd_max)

@@ -42,12 +42,13 @@ from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
 from ..search.strategy import RESTARTS, STRATEGIES
 from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES, SKIES
 from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
+from .ephemeris_data import ephemeris_span
+from .paths import CONF_DIR
 
 if TYPE_CHECKING:
     import jax
     import numpy as np
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 inf = math.inf
 
 
@@ -859,7 +860,12 @@ def _real_sky_is_consistent(cfg, prefix: str) -> None:
             ("mission.exit_longitude_deg", mi.exit_longitude_deg),
         ):
             if v is not None:
-                _fail(f"{prefix}{path}", v, "null under mission.sky=ideal (set mission.sky=real)")
+                _fail(
+                    f"{prefix}mission.sky",
+                    mi.sky,
+                    f"'real' where {path} is set ({path}={v!r}: set mission.sky=real, or "
+                    f"{path}=null for the published sky=ideal)",
+                )
         return
     jds = real_sky_dates(cfg, prefix)
     if bool(mi.flyby) and float(mi.t_encounter_max_yr) * YEAR_S < float(mi.t_thrust):
@@ -868,8 +874,6 @@ def _real_sky_is_consistent(cfg, prefix: str) -> None:
             mi.t_encounter_max_yr,
             f">= mission.t_thrust = {float(mi.t_thrust) / YEAR_S:.4g} yr",
         )
-    from .ephemeris_data import ephemeris_span  # a lazy import: it reads the package data
-
     lo, hi = ephemeris_span()
     horizon = max(float(mi.t_thrust), float(mi.t_encounter_max_yr) * YEAR_S if mi.flyby else 0.0)
     last = jds[1] + horizon / 86400.0
