@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 
 from . import fastmath
-from .constants import AU, GM_JUPITER, MU_SCALED, NOSE_LAT_DEG, NOSE_LON_DEG, TU, V_EARTH
+from .constants import GM_JUPITER, MU_SCALED, NOSE_LAT_DEG, NOSE_LON_DEG, TU, V_EARTH
 from .ephemeris import DAY_S, planar, to_model_units
 from .genome import N_MISSION
 
@@ -260,11 +260,3 @@ def angle_to_nose(lon: jnp.ndarray) -> jnp.ndarray:
 def angular_distance(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     """|a - b| wrapped to [0, pi] (rad)."""
     return jnp.abs(jnp.mod(a - b + jnp.pi, 2.0 * jnp.pi) - jnp.pi)
-
-
-def m_s(vel_scaled):
-    return vel_scaled * V_EARTH
-
-
-def metres(pos_scaled):
-    return pos_scaled * AU
