@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
+from ..model import sky as sky_model
 from ..model.constants import TU
 from ..model.controller import Controller
 from ..model.dynamics import make_craft, rhs
@@ -40,6 +41,7 @@ def outcome_of(sol: diffrax.Solution) -> Outcome:
 
 def _events(params: ModelParams):
     r_out, r_in = params.r_jupiter_AU, params.r_sundive_AU
+    root_finder = optx.Newton(rtol=1e-12, atol=1e-12)
 
     def outward(t, y, args, **kw):
         return jnp.sqrt(y[0] ** 2 + y[1] ** 2) - r_out
@@ -47,8 +49,50 @@ def _events(params: ModelParams):
     def sundive(t, y, args, **kw):
         return jnp.sqrt(y[0] ** 2 + y[1] ** 2) - r_in
 
+    if params.sky is None:
+        return diffrax.Event((outward, sundive), root_finder=root_finder, direction=(True, False))
+
     return diffrax.Event(
-        (outward, sundive), root_finder=optx.Newton(rtol=1e-12, atol=1e-12), direction=(True, False)
+        lambda t, y, args, **kw: jnp.max(_real_terms(params, t, y, args[0])),
+        root_finder=optx.Bisection(rtol=1e-12, atol=1e-12),
+        direction=True,
+    )
+
+
+def _real_terms(params: ModelParams, t, y, craft) -> jax.Array:
+    """sky=real: the terminal events as functions that all rise through 0 (3,): the SOI gap (the
+    JGA; else r - r_jupiter_AU), r_sundive_AU - r, and (the JGA) r - r_jupiter_AU.
+
+    With the flyby, entering Jupiter's SOI ends the thrust phase (with the flyby), and so does
+    the outward 5.2 AU crossing before it (MODEL.md's thrust phase; the coast after it is searched
+    for the encounter in closed form, model/sky.py): the ODE never integrates across the thrust
+    cut-off at cutoffs.r_max_AU. The direct case keeps the 5.2 AU event alone. The solver sees
+    their maximum as one event, root-found by bisection inside the step: Newton (from the step's
+    end) failed on a large thrust-off step into the SOI, and optimistix's Bisection takes one
+    scalar event function, not diffrax's tuple.
+    """
+    sky, flyby = params.sky, params.flyby > 0.5
+    r = jnp.sqrt(y[0] ** 2 + y[1] ** 2)
+    out_ = r - params.r_jupiter_AU
+    gap = sky_model.soi_gap(sky, craft.launch_jd, t, y[0], y[1])
+    return jnp.stack(
+        [jnp.where(flyby, gap, out_), params.r_sundive_AU - r, jnp.where(flyby, out_, -1.0)]
+    )
+
+
+def _real_outcome(params: ModelParams, craft, sol: diffrax.Solution, ts, ys) -> Outcome:
+    """The Outcome of a sky=real solve: which of _real_terms fired (the one at 0 at the end)."""
+    last = jnp.sum(jnp.isfinite(ts)) - 1
+    which = jnp.argmax(_real_terms(params, ts[last], ys[last], craft))
+    fired = sol.event_mask
+    return Outcome(
+        fired & (which == 0),
+        fired & (which == 1),
+        diffrax.is_okay(sol.result),
+        sol.stats["num_steps"],
+        sol.stats["num_accepted_steps"],
+        sol.stats["num_rejected_steps"],
+        event_r_out=fired & (which == 2),
     )
 
 
@@ -95,4 +139,5 @@ def evaluate_one(
 ) -> Metrics:
     """Metrics of one genome (L,) (solve_kw: see solve_thrust_phase)."""
     craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome, **solve_kw)
-    return compute_metrics(params, genome, craft, ctrl, ts, ys, outcome_of(sol))
+    out = outcome_of(sol) if params.sky is None else _real_outcome(params, craft, sol, ts, ys)
+    return compute_metrics(params, genome, craft, ctrl, ts, ys, out)
