@@ -28,6 +28,7 @@ from ..search.refine import (
     free_gene_indices,
     gene_bounds,
 )
+from ..search.window import DateIslands
 from ..solve.static import Static
 
 if TYPE_CHECKING:
@@ -105,6 +106,44 @@ def mission_boxes_of(cfg: DictConfig) -> tuple[MissionBox, ...]:
         MissionBox(0.0, days, 0.0, days, max(days / 20.0, 1.0)),
         MissionBox(rp_lo, rp_hi, rp_lo, min(rp_hi, rp_lo + 5.0), 1.0),
         MissionBox(-1.0, 1.0, -1.0, 1.0, 0.5),
+    )
+
+
+class WindowDates(NamedTuple):
+    """The launch dates of mode=window: mission.launch_window's start + k * window.step_days."""
+
+    start_jd: float  # JD TDB of the window's start (the launch-day genes count from it)
+    days: tuple[float, ...]  # days after the start, one per date (the last <= the window's end)
+
+    @property
+    def jds(self) -> np.ndarray:
+        """(D,) JD TDB of the dates."""
+        return self.start_jd + np.asarray(self.days, dtype=np.float64)
+
+
+def window_dates_of(cfg: DictConfig) -> WindowDates:
+    """The dates of a validated mode=window config."""
+    win = launch_window_of(cfg)
+    step = float(cfg.window.step_days)
+    n = math.floor(win.days / step * (1.0 + 1e-12)) + 1
+    return WindowDates(win.start_jd, tuple(k * step for k in range(n)))
+
+
+def window_strategy_of(cfg: DictConfig, spec: GenomeSpec) -> DateIslands:
+    """One island of window.population genomes per date, the launch-day gene pinned, neighbour
+    migration every window.migrate_every generations (window.warm_from_neighbours)."""
+    wi, ini = cfg.window, cfg.init
+    days = window_dates_of(cfg).days
+    return DateIslands(
+        spec,
+        n_islands=len(days),
+        island_size=int(wi.population),
+        migrate_every=int(wi.migrate_every) if bool(wi.warm_from_neighbours) else 0,
+        migrants=1,
+        copy_fraction=float(ini.copy_fraction),
+        jitter_sigma=float(ini.jitter_sigma),
+        days=days,
+        day_gene=spec.layout.network_end,
     )
 
 

@@ -1,5 +1,5 @@
 """Hydra entry point:
-``python -m sombrero_jax.run +case=direct [mode=simulate|optimize|sensitivity|refine]``."""
+``python -m sombrero_jax.run +case=direct [mode=simulate|optimize|sensitivity|refine|window]``."""
 
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ MODE_DRIVERS = {
     "optimize": "sombrero_jax.app.modes.optimize",
     "sensitivity": "sombrero_jax.app.modes.sensitivity",
     "refine": "sombrero_jax.app.modes.refine",
+    "window": "sombrero_jax.app.modes.window",
 }
 
 

@@ -74,6 +74,30 @@ def write_csv(path: str | Path, columns: dict[str, np.ndarray], *, fmt: str = "%
     atomic_write(path, buf.getvalue())
 
 
+def write_table(
+    path: str | Path, header: tuple[str, ...], rows: list[tuple], *, fmt: str = "%.10g"
+) -> None:
+    """Rows of mixed values -> CSV with a header row, replaced atomically: numbers as ``fmt``,
+    strings as they are, None / NaN / inf as an empty cell (the value does not exist)."""
+
+    def cell(v) -> str:
+        if v is None:
+            return ""
+        if isinstance(v, str):
+            return v
+        if isinstance(v, (bool, np.bool_)):
+            return "1" if v else "0"
+        x = float(v)
+        return fmt % x if math.isfinite(x) else ""
+
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(header)
+    for row in rows:
+        w.writerow([cell(v) for v in row])
+    atomic_write(path, buf.getvalue())
+
+
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     """The columns of a CSV written by write_csv (all values as float64)."""
     with open(path, newline="") as fh:

@@ -460,3 +460,89 @@ def plot_refine_history(
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+
+
+def plot_window(
+    dates: list,
+    payload_kg: np.ndarray,
+    feasible: np.ndarray,
+    path: str | Path,
+    *,
+    ideal_kg: float,
+    ideal_label: str,
+    title: str = "",
+) -> None:
+    """mode=window: payload of each date's best genome vs launch date (datetimes, TDB); feasible
+    dates as dots, infeasible ones as crosses on the axis (nothing delivered in time); the
+    sky=ideal reference dashed."""
+    fig = Figure(figsize=(12, 4.8))
+    ax = fig.subplots()
+    ok = np.asarray(feasible, dtype=bool)
+    pay = np.asarray(payload_kg, dtype=np.float64)
+    x = np.asarray(dates, dtype="datetime64[s]")
+    ax.plot(x, np.where(ok, pay, np.nan), color="tab:blue", lw=1.0, alpha=0.6)
+    ax.plot(x[ok], pay[ok], "o", ms=3.5, color="tab:blue", label=f"feasible ({ok.sum()} dates)")
+    ax.plot(
+        x[~ok],
+        np.zeros((~ok).sum()),
+        "x",
+        ms=4,
+        color="0.55",
+        clip_on=False,
+        label=f"infeasible ({(~ok).sum()} dates: no payload at 200 AU in time)",
+    )
+    if np.isfinite(ideal_kg):
+        ax.axhline(ideal_kg, color="k", ls="--", lw=1.0, label=ideal_label)
+    top = np.nanmax(np.concatenate([pay[ok], [ideal_kg if np.isfinite(ideal_kg) else 1.0]]))
+    ax.set_ylim(0.0, 1.15 * top)
+    ax.set_xlabel("launch date (TDB)")
+    ax.set_ylabel("payload to 200 AU [kg]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def plot_window_exit(
+    year: np.ndarray,
+    exit_longitude_deg: np.ndarray,
+    payload_kg: np.ndarray,
+    feasible: np.ndarray,
+    path: str | Path,
+    *,
+    nose_lon_deg: float,
+    cone: tuple[float, float] | None = None,
+    title: str = "",
+) -> None:
+    """mode=window: exit longitude (angle) of each date's best genome, launch date as the radius,
+    colour = payload (feasible dates; infeasible ones grey); the nose's longitude and, with an
+    exit constraint, its cone (centre, half-width in deg) marked."""
+    fig = Figure(figsize=(7.5, 7.0))
+    ax = fig.add_subplot(projection="polar")
+    ok = np.asarray(feasible, dtype=bool) & np.isfinite(exit_longitude_deg)
+    th = np.radians(np.asarray(exit_longitude_deg, dtype=np.float64))
+    r0 = float(np.floor(np.nanmin(year))) - 1.0  # the innermost year sits off the centre
+    r = np.asarray(year, dtype=np.float64) - r0
+    bad = ~ok & np.isfinite(th)
+    ax.scatter(th[bad], r[bad], s=12, c="0.7", marker="x", label="infeasible")
+    if ok.any():
+        sc = ax.scatter(th[ok], r[ok], s=22, c=payload_kg[ok], cmap="viridis", label="feasible")
+        fig.colorbar(sc, ax=ax, pad=0.1, shrink=0.75, label="payload [kg]")
+    r_max = float(np.nanmax(r)) + 0.5
+    if cone is not None:
+        c, w = np.radians(cone[0]), np.radians(cone[1])
+        ax.fill_between(
+            np.linspace(c - w, c + w, 50), 0.0, r_max, color="tab:orange", alpha=0.15,
+            label=f"exit cone ({cone[1]:g} deg)",
+        )  # fmt: skip
+    ax.plot([np.radians(nose_lon_deg)] * 2, [0.0, r_max], color="tab:red", lw=1.5,
+            label=f"nose ({nose_lon_deg:g} deg)")  # fmt: skip
+    ticks = np.arange(np.ceil(np.nanmin(year)), np.nanmax(year) + 1.0, 2.0 if r_max > 8 else 1.0)
+    ax.set_rticks(ticks - r0)
+    ax.set_yticklabels([f"{t:.0f}" for t in ticks], fontsize=7)
+    ax.set_rlim(0.0, r_max)
+    ax.set_title(title or "exit longitude (ecliptic J2000) vs launch year (radius)", fontsize=10)
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.12), fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)

@@ -780,9 +780,46 @@ def _warm_start_not_blank(sw, prefix: str) -> None:
         _fail(f"{prefix}warm_start", sw.warm_start, "null, 'published', 'sweep' or a path")
 
 
+# window.start_genome / window.ideal_genome: "cold" = conf/genomes/cold_<case>.json (the project's
+# best cold-start sky=ideal optimum), "published" = conf/genomes/genome_<case>.json
+WINDOW_GENOMES = ("cold", "published")
+
+
+@dataclass
+class WindowConfig:
+    """mode=window: payload vs launch date over mission.launch_window, every date re-optimised
+    (app/modes/window.py). The dates are the islands of one island GA (search/window.py): each
+    island's launch-day gene is pinned to its date, all dates are evaluated in one batched call
+    per generation, and neighbouring dates exchange their best genomes (the warm start from the
+    neighbours)."""
+
+    step_days: float = bounded(10.0, 0.0, inf)  # days between launch dates (from the start)
+    population: int = integer(32, 4, even=True, note="(genomes per date)")
+    generations: int = integer(300, 0)  # per date (all dates advance together)
+    # every migrate_every generations each date gets the best genome of each neighbour (re-pinned
+    # to its own date and evaluated there); false = the dates are independent
+    warm_from_neighbours: bool = True
+    migrate_every: int = integer(10, 1, note="(generations)")
+    # the first population of every date: "cold" | "published" | a genome file (a sky=ideal
+    # genome gets its mission genes appended: r_p at its minimum, side +1); null = random networks
+    start_genome: Optional[str] = "cold"
+    # the sky=ideal payload the map is compared with (the dashed line): this number (kg), or null
+    # = window.ideal_genome evaluated under sky=ideal with the same settings at solver.rtol
+    ideal_payload_kg: Optional[float] = bounded(None, 0.0, inf, lo_incl=True)
+    ideal_genome: str = "cold"  # "cold" | "published" | a sky=ideal genome file
+
+
+@rule(WindowConfig)
+def _window_genomes_not_blank(wi, prefix: str) -> None:
+    for name in ("start_genome", "ideal_genome"):
+        v = getattr(wi, name)
+        if v is not None and not str(v).strip():
+            _fail(f"{prefix}{name}", v, f"one of {WINDOW_GENOMES} or the path of a genome file")
+
+
 CASES = ("direct", "jga")  # conf/case/<case>.yaml
 # what `mode=` runs: the single list of modes (the CLI's dispatch table is keyed by these names)
-MODES = ("simulate", "optimize", "sensitivity", "refine")
+MODES = ("simulate", "optimize", "sensitivity", "refine", "window")
 
 
 @dataclass
@@ -807,6 +844,7 @@ class Config:
     refine: RefineConfig = field(default_factory=RefineConfig)
     sensitivity: SensitivityConfig = field(default_factory=SensitivityConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
+    window: WindowConfig = field(default_factory=WindowConfig)
 
 
 @rule(Config)
@@ -842,6 +880,43 @@ def _refine_band_not_empty(cfg, prefix: str) -> None:
         raise ConfigError(
             f"{prefix}refine.r_min_lo_AU / r_min_hi_AU: the band ({lo}, {hi}) inside the mission's "
             f"({m_lo}, {m_hi}) is empty"
+        )
+
+
+@rule(Config)
+def _window_is_runnable(cfg, prefix: str) -> None:
+    """mode=window maps launch dates of the real sky: mission.sky=real, no fixed
+    initial.launch_date, a mission.launch_window that holds at least one date, no memetic polish
+    (its genomes would leave their dates)."""
+    if _lookup(cfg, "mode") != "window":
+        return
+    mi, ini = cfg.mission, cfg.initial
+    if mi.sky != "real":
+        _fail(f"{prefix}mission.sky", mi.sky, "real under mode=window (the map is of launch dates)")
+    if ini.launch_date is not None:
+        _fail(
+            f"{prefix}initial.launch_date",
+            ini.launch_date,
+            "null under mode=window (the dates come from mission.launch_window and "
+            "window.step_days)",
+        )
+    if mi.launch_window is None:
+        _fail(
+            f"{prefix}mission.launch_window",
+            None,
+            "[start, end] (ISO dates, TDB) under mode=window, e.g. [2030-01-01,2034-12-31]",
+        )
+    if cfg.init.genome is not None:
+        _fail(
+            f"{prefix}init.genome",
+            cfg.init.genome,
+            "null under mode=window (the dates start from window.start_genome)",
+        )
+    if int(cfg.evolution.memetic.every_evals) > 0:
+        _fail(
+            f"{prefix}evolution.memetic.every_evals",
+            cfg.evolution.memetic.every_evals,
+            "0 under mode=window (a polished genome would leave its launch date)",
         )
 
 

@@ -567,11 +567,17 @@ def _memetic_problem(cfg: DictConfig) -> tuple:
 
 
 def setup(
-    cfg: DictConfig, run_dir: str | Path, evaluate: Evaluator = evaluate_batch
+    cfg: DictConfig,
+    run_dir: str | Path,
+    evaluate: Evaluator = evaluate_batch,
+    *,
+    strategy_for: Callable[[DictConfig, ev.GenomeSpec], Any] | None = None,
 ) -> tuple[RunContext, RunState]:
     """Resume (cfg.resume: the run's saved config and checkpoint) or start fresh (warm start choice,
     optimize_config.yaml, initial population evaluated, first checkpoint). ``cfg`` is validated
-    (by the entry point: the CLI or load_config); a resumed run's saved config is validated here."""
+    (by the entry point: the CLI or load_config); a resumed run's saved config is validated here.
+    ``strategy_for(cfg, spec)`` builds the strategy from the effective config (default
+    adapters.strategy_of; mode=window passes its launch-date islands)."""
     resuming = cfg.resume is not None
     if resuming:
         run_dir, cfg = _resume_setup(cfg)
@@ -587,7 +593,7 @@ def setup(
     t_rank = float(cfg.mission.t_target_yr) - float(evo.screen_t_margin_yr)
     params = params._replace(t_target_yr=jnp.asarray(t_rank, dtype=jnp.float64))
     n, G = int(evo.population_size), int(evo.generations)
-    strategy = strategy_of(cfg, spec)
+    strategy = (strategy_for or strategy_of)(cfg, spec)
     # continuation (fixed launch genes released, then narrowed back) and the launch hold (free C3 /
     # angle held at 0 first): cold starts only; a warm start already solves the constrained
     # problem. A resumed run keeps what it started with.

@@ -31,6 +31,8 @@ template: |-
                  alpha_EPS thresholds of given payloads
     refine       gradient refinement (optax L-BFGS / Adam) of a genome (published, or genome=PATH);
                  writes refined_genome.json
+    window       payload vs launch date over mission.launch_window (mission.sky=real), every
+                 date re-optimised in one batched island GA; writes window.csv and plots
 
   == Cases (+case=..., required) ==
     direct       direct solar-Oberth trajectory to 200 AU

@@ -1,0 +1,369 @@
+"""window mode: payload vs launch date over mission.launch_window (sky=real), every date
+re-optimised.
+
+The D dates (the window's start + k * window.step_days) are the islands of one island GA
+(search/window.py DateIslands): window.population genomes per date, the launch-day gene pinned
+to the date, the D * population / 2 offspring of a generation evaluated in one batched call (one
+compile serves every date: the date is a gene, a traced number), the best genome of each
+neighbouring date migrating every window.migrate_every generations. The generations, checkpoints
+and resume are optimize mode's (app/modes/optimize.py) on the effective config of
+:func:`effective_config`, so ``resume=RUN_DIR`` continues an interrupted map bitwise.
+
+Writes into the run directory: window.csv (one row per date, WINDOW_COLUMNS), window_genomes/
+(each date's best genome: ``mode=simulate mission.sky=real initial.launch_date=DATE
+genome=window_genomes/DATE.json`` re-runs it), window_summary.json, window.png (payload vs
+launch date, the sky=ideal payload dashed), window_exit.png (polar: exit longitude per date),
+history.csv / history.png, checkpoint.npz and optimize_config.yaml (the effective config).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+from omegaconf import DictConfig, open_dict
+
+from ...model.constants import NOSE_LON_DEG
+from ...model.ephemeris import jd_tdb_to_iso
+from ...model.fitness import FEASIBLE_J
+from ...model.metrics import Metrics
+from ...solve.batch import evaluate_batch
+from ..adapters import layout_of, make_params, static_of, window_dates_of, window_strategy_of
+from ..files import load_genome, read_csv, save_genome, write_json, write_table
+from ..plots import plot_history, plot_window, plot_window_exit
+from ..schema import CONF_DIR, published_genome_path, resolve_genome_path
+from . import optimize
+
+WINDOW_COLUMNS = (
+    "launch_date",
+    "feasible",
+    "payload_kg",
+    "t_200AU_yr",
+    "flyby_date",
+    "r_p_RJ",
+    "v_inf_jupiter_ms",
+    "exit_longitude_deg",
+    "angle_to_nose_deg",
+)
+START_GENOME = "window_start_genome.json"
+GENOMES_DIR = "window_genomes"
+SUMMARY = "window_summary.json"
+JD_YEAR_DAYS = 365.25
+JD_J2000 = 2451545.0
+
+
+class IdealReference(NamedTuple):
+    """The sky=ideal payload the map is compared with, and where it comes from."""
+
+    payload_kg: float
+    feasible: bool
+    source: str
+
+
+class Opening(NamedTuple):
+    """A run of consecutive feasible dates of the map."""
+
+    first_date: str  # ISO TDB
+    last_date: str
+    width_days: float  # last - first + step (the grid's resolution)
+    best_date: str
+    best_payload_kg: float
+    best_jd: float
+
+
+class WindowMap(NamedTuple):
+    """Every date's best genome re-evaluated at the converged tolerance."""
+
+    jds: np.ndarray  # (D,) JD TDB of the dates
+    genomes: np.ndarray  # (D, L)
+    metrics: Metrics  # (D,) leaves at solver.rtol / atol
+    feasible: np.ndarray  # (D,) J >= FEASIBLE_J at solver.rtol
+
+
+def _genome_file(cfg: DictConfig, value: str) -> Path:
+    """The file of window.start_genome / ideal_genome: "cold", "published" or a path."""
+    if value == "cold":
+        return CONF_DIR / "genomes" / f"cold_{cfg.case}.json"
+    if value == "published":
+        return published_genome_path(cfg.case)
+    return resolve_genome_path(cfg, value)
+
+
+def effective_config(cfg: DictConfig, run_dir: Path) -> DictConfig:
+    """The config optimize's driver runs: evolution.* from window.* (the islands strategy, one
+    island of window.population per date, window.generations, no explicit evaluation budget) and
+    init.genome = window.start_genome with its mission genes (written to the run dir)."""
+    eff = cfg.copy()
+    dates = window_dates_of(cfg)
+    wi = cfg.window
+    with open_dict(eff):
+        evo = eff.evolution
+        evo.strategy = "islands"
+        evo.population_size = len(dates.days) * int(wi.population)
+        evo.generations = int(wi.generations)
+        evo.budget_evals = 0
+        evo.islands.n_islands = len(dates.days)
+        evo.islands.migrate_every = int(wi.migrate_every) if bool(wi.warm_from_neighbours) else 0
+        evo.islands.migrants = 1
+        eff.sweep.warm_start = None
+        eff.init.genome = None
+    if cfg.resume is None and wi.start_genome is not None:
+        path = _genome_file(cfg, str(wi.start_genome))
+        layout = layout_of(cfg)
+        pad = (0.0, float(cfg.mission.flyby_rp_min_RJ), 1.0)  # launch day pinned per date later
+        genome, meta = load_genome(path, layout, pad_mission=pad)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        save_genome(
+            run_dir / START_GENOME,
+            genome,
+            layout,
+            case=cfg.case,
+            note=f"mode=window start genome: {path} (sky={meta.get('sky', 'ideal')}; mission "
+            f"genes r_p = {pad[1]:g} R_J, side +1 appended to a sky=ideal network)",
+        )
+        with open_dict(eff):
+            eff.init.genome = str((run_dir / START_GENOME).resolve())
+    return eff
+
+
+def ideal_reference(cfg: DictConfig, evaluate=evaluate_batch) -> IdealReference:
+    """window.ideal_payload_kg, or window.ideal_genome evaluated under sky=ideal with the map's
+    spacecraft, launcher and initial.* at solver.rtol (no launch date, no exit constraint: the
+    idealised sky has neither)."""
+    wi = cfg.window
+    if wi.ideal_payload_kg is not None:
+        return IdealReference(float(wi.ideal_payload_kg), True, "window.ideal_payload_kg (config)")
+    ideal = cfg.copy()
+    with open_dict(ideal):
+        ideal.mission.sky = "ideal"
+        ideal.mission.launch_window = None
+        ideal.mission.exit_longitude_deg = None
+        ideal.initial.launch_date = None
+    path = _genome_file(cfg, str(wi.ideal_genome))
+    genome, _ = load_genome(path, layout_of(ideal))
+    m = evaluate(static_of(ideal), make_params(ideal), jnp.asarray(genome)[None])
+    pay, J = float(np.asarray(m.payload_kg)[0]), float(np.asarray(m.fitness)[0])
+    return IdealReference(
+        pay,
+        J >= FEASIBLE_J,
+        f"{path.name} under sky=ideal, rtol {float(cfg.solver.rtol):g}"
+        + ("" if J >= FEASIBLE_J else f" (infeasible: J = {J:.4f})"),
+    )
+
+
+def evaluate_map(ctx: optimize.RunContext, rs: optimize.RunState) -> WindowMap:
+    """Every date's best genome at the converged tolerance (solver.rtol / atol), one call."""
+    genomes, _ = ctx.strategy.per_date_best(rs.search)
+    genomes = np.asarray(genomes)
+    dates = window_dates_of(ctx.cfg)
+    m = ctx.evaluate(ctx.static, make_params(ctx.cfg), jnp.asarray(genomes))
+    m = Metrics(*(np.asarray(x) for x in m))
+    return WindowMap(dates.jds, genomes, m, m.fitness >= FEASIBLE_J)
+
+
+def _iso(jd: float) -> str | None:
+    return jd_tdb_to_iso(jd) if math.isfinite(jd) else None
+
+
+def _year(jd: np.ndarray) -> np.ndarray:
+    return 2000.0 + (np.asarray(jd) - JD_J2000) / JD_YEAR_DAYS
+
+
+def rows_of(wm: WindowMap) -> list[tuple]:
+    """window.csv's rows (WINDOW_COLUMNS), in date order."""
+    m = wm.metrics
+    return [
+        (
+            jd_tdb_to_iso(float(m.launch_jd[i])),
+            bool(wm.feasible[i]),
+            float(m.payload_kg[i]),
+            float(m.t_200AU_yr[i]),
+            _iso(float(m.flyby_jd[i])),
+            float(m.r_p_RJ[i]),
+            float(m.v_inf_jupiter_ms[i]),
+            float(m.exit_longitude_deg[i]),
+            float(m.angle_to_nose_deg[i]),
+        )
+        for i in range(len(wm.jds))
+    ]
+
+
+def openings_of(wm: WindowMap, step_days: float) -> list[Opening]:
+    """The runs of consecutive feasible dates, each with its best date."""
+    out, i, n = [], 0, len(wm.jds)
+    pay = wm.metrics.payload_kg
+    while i < n:
+        if not wm.feasible[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and wm.feasible[j + 1]:
+            j += 1
+        b = i + int(np.argmax(pay[i : j + 1]))
+        out.append(
+            Opening(
+                jd_tdb_to_iso(wm.jds[i]),
+                jd_tdb_to_iso(wm.jds[j]),
+                float(wm.jds[j] - wm.jds[i] + step_days),
+                jd_tdb_to_iso(wm.jds[b]),
+                float(pay[b]),
+                float(wm.jds[b]),
+            )
+        )
+        i = j + 1
+    return out
+
+
+def write_outputs(
+    ctx: optimize.RunContext, rs: optimize.RunState, wm: WindowMap, ideal: IdealReference, *,
+    interrupted: bool,
+) -> dict:  # fmt: skip
+    """window.csv, window_genomes/, window_summary.json, window.png, window_exit.png; returns the
+    summary."""
+    cfg, run_dir = ctx.cfg, ctx.run_dir
+    write_table(run_dir / "window.csv", WINDOW_COLUMNS, rows_of(wm))
+    gdir = run_dir / GENOMES_DIR
+    gdir.mkdir(exist_ok=True)
+    layout = ctx.spec.layout
+    for jd, g, J, pay in zip(wm.jds, wm.genomes, wm.metrics.fitness, wm.metrics.payload_kg):
+        date = jd_tdb_to_iso(jd)
+        save_genome(
+            gdir / f"{date[:10]}.json",
+            g,
+            layout,
+            case=cfg.case,
+            note=f"mode=window: best genome at launch date {date} TDB (launch-day gene = days "
+            f"after {jd_tdb_to_iso(window_dates_of(cfg).start_jd)}); re-run with mode=simulate "
+            f"mission.sky=real initial.launch_date={date}",
+            extra={"launch_date": date, "fitness": float(J), "payload_kg": float(pay)},
+        )
+    pay = wm.metrics.payload_kg
+    ok = wm.feasible
+    best = int(np.argmax(np.where(ok, pay, -np.inf))) if ok.any() else None
+    step = float(cfg.window.step_days)
+    openings = openings_of(wm, step)
+    spacing = np.diff([o.best_jd for o in openings])
+    wall = optimize.elapsed(ctx, rs)
+    summary = {
+        "case": cfg.case,
+        "launch_window": list(cfg.mission.launch_window),
+        "step_days": step,
+        "n_dates": len(wm.jds),
+        "n_feasible": int(ok.sum()),
+        "population_per_date": int(cfg.window.population),
+        "generations": int(rs.search.generation),
+        "warm_from_neighbours": bool(cfg.window.warm_from_neighbours),
+        "initial_c3": cfg.initial.c3,
+        "exit_longitude_deg": cfg.mission.exit_longitude_deg,
+        "exit_cone_deg": float(cfg.mission.exit_cone_deg),
+        "best_launch_date": None if best is None else jd_tdb_to_iso(wm.jds[best]),
+        "best_payload_kg": None if best is None else float(pay[best]),
+        "ideal_payload_kg": ideal.payload_kg,
+        "ideal_source": ideal.source,
+        "best_to_ideal": None if best is None else float(pay[best]) / ideal.payload_kg,
+        "openings": [o._asdict() for o in openings],
+        "opening_spacing_days": [float(x) for x in spacing],
+        "cost_s": wall,
+        "evaluations": int(rs.evals) + len(wm.jds),
+        "interrupted": bool(interrupted),
+        "solver_rtol": float(cfg.solver.rtol),
+    }
+    write_json(run_dir / SUMMARY, summary)
+    year = _year(wm.jds)
+    cone = None
+    if cfg.mission.exit_longitude_deg is not None:
+        cone = (float(cfg.mission.exit_longitude_deg), float(cfg.mission.exit_cone_deg))
+    c3 = "C3 free" if cfg.initial.c3 is None else f"C3 = {float(cfg.initial.c3):g} km^2/s^2"
+    what = f"{cfg.case}, sky=real, {c3}" + (
+        "" if cone is None else f", exit within {cone[1]:g} deg of {cone[0]:g} deg"
+    )
+    plot_window(
+        [datetime.fromisoformat(jd_tdb_to_iso(jd)) for jd in wm.jds],
+        pay,
+        ok,
+        run_dir / "window.png",
+        ideal_kg=ideal.payload_kg,
+        ideal_label=f"sky=ideal {ideal.payload_kg:.0f} kg ({ideal.source})",
+        title=f"payload vs launch date ({what}; {len(wm.jds)} dates every {step:g} d)",
+    )
+    plot_window_exit(
+        year,
+        wm.metrics.exit_longitude_deg,
+        pay,
+        ok,
+        run_dir / "window_exit.png",
+        nose_lon_deg=NOSE_LON_DEG,
+        cone=cone,
+        title=f"exit longitude vs launch year (radius)\n{what}",
+    )
+    return summary
+
+
+def _print_map(summary: dict, wm: WindowMap) -> None:
+    print(
+        f"window: {summary['n_feasible']} of {summary['n_dates']} dates feasible; sky=ideal "
+        f"{summary['ideal_payload_kg']:.1f} kg ({summary['ideal_source']})",
+        flush=True,
+    )
+    for o in summary["openings"]:
+        print(
+            f"  opening {o['first_date'][:10]} .. {o['last_date'][:10]} ({o['width_days']:g} d): "
+            f"best {o['best_date'][:10]} {o['best_payload_kg']:.1f} kg",
+            flush=True,
+        )
+    if summary["best_launch_date"] is not None:
+        print(
+            f"best launch {summary['best_launch_date']} TDB: {summary['best_payload_kg']:.1f} kg "
+            f"({summary['best_to_ideal']:.3f} x sky=ideal); {summary['evaluations']} evaluations "
+            f"in {summary['cost_s']:.0f} s",
+            flush=True,
+        )
+
+
+def main(cfg: DictConfig, run_dir: str | Path, *, evaluate=None) -> dict:
+    """Map the launch window (or, with resume=RUN_DIR, continue an interrupted map); returns the
+    summary. Ctrl-C checkpoints the last finished generation and writes the map so far."""
+    evaluate = evaluate_batch if evaluate is None else evaluate
+    run_dir = Path(run_dir)
+    eff = effective_config(cfg, run_dir)
+    t = time.perf_counter()
+    ctx, rs = optimize.setup(eff, run_dir, evaluate, strategy_for=window_strategy_of)
+    print(
+        f"window: {ctx.strategy.n_islands} dates x {ctx.strategy.island_size} genomes, "
+        f"{ctx.G} generations, one batched evaluation of "
+        f"{ctx.strategy.n_islands * ctx.strategy.island_size // 2} genomes per generation "
+        f"(setup {time.perf_counter() - t:.1f} s)",
+        flush=True,
+    )
+    interrupted = False
+    try:
+        while not optimize.done(ctx, rs):
+            rs = optimize.generation(ctx, rs)
+    except KeyboardInterrupt:
+        interrupted = True
+        print(
+            f"\ninterrupted: checkpoint at generation {int(rs.search.generation)}; "
+            "writing the map so far",
+            flush=True,
+        )
+        optimize.checkpoint(ctx, rs)
+    optimize.checkpoint(ctx, rs)  # also history.csv
+    wm = evaluate_map(ctx, rs)
+    ideal = ideal_reference(ctx.cfg, evaluate)
+    summary = write_outputs(ctx, rs, wm, ideal, interrupted=interrupted)
+    plot_history(
+        read_csv(ctx.run_dir / "history.csv"),
+        ctx.run_dir / "history.png",
+        title=f"{ctx.cfg.case} window map: the best date's fitness",
+    )
+    _print_map(summary, wm)
+    print(f"wrote window.csv, {GENOMES_DIR}/, {SUMMARY}, window.png, window_exit.png to {run_dir}")
+    return summary
+
+
+__all__ = ["WINDOW_COLUMNS", "effective_config", "ideal_reference", "main"]
