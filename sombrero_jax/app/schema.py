@@ -801,7 +801,8 @@ class WindowConfig:
     warm_from_neighbours: bool = True
     migrate_every: int = integer(10, 1, note="(generations)")
     # the first population of every date: "cold" | "published" | a genome file (a sky=ideal
-    # genome gets its mission genes appended: r_p at its minimum, side +1); null = random networks
+    # genome gets its mission genes appended: r_p at its minimum, side +1); null = random networks;
+    # init.genome, where set, is used instead (it is what the effective config of a run holds)
     start_genome: Optional[str] = "cold"
     # the sky=ideal payload the map is compared with (the dashed line): this number (kg), or null
     # = window.ideal_genome evaluated under sky=ideal with the same settings at solver.rtol
@@ -886,8 +887,8 @@ def _refine_band_not_empty(cfg, prefix: str) -> None:
 @rule(Config)
 def _window_is_runnable(cfg, prefix: str) -> None:
     """mode=window maps launch dates of the real sky: mission.sky=real, no fixed
-    initial.launch_date, a mission.launch_window that holds at least one date, no memetic polish
-    (its genomes would leave their dates)."""
+    initial.launch_date, a mission.launch_window, no memetic polish (its genomes would leave their
+    dates)."""
     if _lookup(cfg, "mode") != "window":
         return
     mi, ini = cfg.mission, cfg.initial
@@ -905,12 +906,6 @@ def _window_is_runnable(cfg, prefix: str) -> None:
             f"{prefix}mission.launch_window",
             None,
             "[start, end] (ISO dates, TDB) under mode=window, e.g. [2030-01-01,2034-12-31]",
-        )
-    if cfg.init.genome is not None:
-        _fail(
-            f"{prefix}init.genome",
-            cfg.init.genome,
-            "null under mode=window (the dates start from window.start_genome)",
         )
     if int(cfg.evolution.memetic.every_evals) > 0:
         _fail(

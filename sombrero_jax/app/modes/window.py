@@ -97,7 +97,8 @@ def _genome_file(cfg: DictConfig, value: str) -> Path:
 def effective_config(cfg: DictConfig, run_dir: Path) -> DictConfig:
     """The config optimize's driver runs: evolution.* from window.* (the islands strategy, one
     island of window.population per date, window.generations, no explicit evaluation budget) and
-    init.genome = window.start_genome with its mission genes (written to the run dir)."""
+    init.genome = the start genome (init.genome, else window.start_genome) with its mission genes,
+    written to the run dir."""
     eff = cfg.copy()
     dates = window_dates_of(cfg)
     wi = cfg.window
@@ -112,8 +113,9 @@ def effective_config(cfg: DictConfig, run_dir: Path) -> DictConfig:
         evo.islands.migrants = 1
         eff.sweep.warm_start = None
         eff.init.genome = None
-    if cfg.resume is None and wi.start_genome is not None:
-        path = _genome_file(cfg, str(wi.start_genome))
+    start = cfg.init.genome if cfg.init.genome is not None else wi.start_genome
+    if cfg.resume is None and start is not None:
+        path = _genome_file(cfg, str(start))
         layout = layout_of(cfg)
         pad = (0.0, float(cfg.mission.flyby_rp_min_RJ), 1.0)  # launch day pinned per date later
         genome, meta = load_genome(path, layout, pad_mission=pad)
