@@ -45,6 +45,7 @@ MAP = [
     "checkpoint_every=1",
     "seed=0",
 ]
+NOSE = ["mission.exit_longitude_deg=255.8", "mission.exit_cone_deg=20"]  # the nose, 20 deg cone
 DATES = ("2031-02-05", "2031-02-15", "2031-02-25", "2031-03-07")
 
 
@@ -243,6 +244,9 @@ def test_openings_and_their_best_dates():
     assert [o.width_days for o in ops] == [20.0, 10.0, 10.0]
     assert [o.best_jd for o in ops] == [jds[2], jds[5], jds[7]]
     assert [o.best_payload_kg for o in ops] == [30.0, 20.0, 5.0]
+
+
+WINDOW = "mission.launch_window"
 
 
 @pytest.mark.parametrize(
