@@ -279,3 +279,19 @@ def test_date_islands_need_one_day_per_island():
     spec, s = _toy()
     with pytest.raises(ValueError, match="one day per island"):
         DateIslands(spec, n_islands=3, island_size=6, days=(0.0, 1.0), day_gene=s.day_gene)
+
+
+def test_peaks_are_the_best_dates_of_their_synodic_neighbourhood():
+    """Two humps 400 d apart (the Earth-Jupiter synodic period on a 10 d grid), one infeasible
+    date inside the first: one peak per hump, its 90 % width stops at the infeasible date."""
+    jds = 2460000.5 + 10.0 * np.arange(60)
+    t = np.arange(60)
+    pay = 3000.0 + 500.0 * np.cos(2.0 * np.pi * (t - 10) / 40.0)
+    feasible = np.ones(60, dtype=bool)
+    feasible[13] = False
+    m = window.Metrics(*([np.zeros(60)] * len(window.Metrics._fields)))._replace(payload_kg=pay)
+    peaks = window.peaks_of(window.WindowMap(jds, np.zeros((60, 3)), m, feasible), 10.0)
+    assert [p.jd for p in peaks] == [jds[10], jds[50]]
+    assert np.diff([p.jd for p in peaks]).tolist() == [400.0]
+    assert peaks[0].last_date == jd_tdb_to_iso(jds[12])
+    assert all(p.payload_kg == 3500.0 for p in peaks)

@@ -55,6 +55,12 @@ GENOMES_DIR = "window_genomes"
 SUMMARY = "window_summary.json"
 JD_YEAR_DAYS = 365.25
 JD_J2000 = 2451545.0
+# a peak of the map is the best feasible date within +-PEAK_SEPARATION_DAYS (half the 398.9 d
+# Earth-Jupiter synodic period, so one peak per synodic period at most; the measured spacing of
+# the peaks is not forced by it, only bounded below); its width is the run of feasible dates
+# around it with at least PEAK_FRACTION of its payload
+PEAK_SEPARATION_DAYS = 200.0
+PEAK_FRACTION = 0.9
 
 
 class IdealReference(NamedTuple):
@@ -74,6 +80,17 @@ class Opening(NamedTuple):
     best_date: str
     best_payload_kg: float
     best_jd: float
+
+
+class Peak(NamedTuple):
+    """A local maximum of the map's payload (PEAK_SEPARATION_DAYS) and its width."""
+
+    date: str  # ISO TDB
+    jd: float
+    payload_kg: float
+    first_date: str  # the run of feasible dates around it with >= PEAK_FRACTION of its payload
+    last_date: str
+    width_days: float  # last - first + step
 
 
 class WindowMap(NamedTuple):
@@ -221,6 +238,35 @@ def openings_of(wm: WindowMap, step_days: float) -> list[Opening]:
     return out
 
 
+def peaks_of(wm: WindowMap, step_days: float) -> list[Peak]:
+    """The map's peaks in date order: feasible dates that carry the most payload within
+    +-PEAK_SEPARATION_DAYS, each with its PEAK_FRACTION width."""
+    pay = np.where(wm.feasible, wm.metrics.payload_kg, -np.inf)
+    out = []
+    for i in np.flatnonzero(wm.feasible):
+        near = np.abs(wm.jds - wm.jds[i]) <= PEAK_SEPARATION_DAYS
+        if pay[i] < np.max(pay[near]):
+            continue
+        if np.any((pay[near] == pay[i]) & (np.flatnonzero(near) < i)):
+            continue  # a tie: the earlier date is the peak
+        lo = hi = i
+        while lo > 0 and pay[lo - 1] >= PEAK_FRACTION * pay[i]:
+            lo -= 1
+        while hi + 1 < len(pay) and pay[hi + 1] >= PEAK_FRACTION * pay[i]:
+            hi += 1
+        out.append(
+            Peak(
+                jd_tdb_to_iso(wm.jds[i]),
+                float(wm.jds[i]),
+                float(pay[i]),
+                jd_tdb_to_iso(wm.jds[lo]),
+                jd_tdb_to_iso(wm.jds[hi]),
+                float(wm.jds[hi] - wm.jds[lo] + step_days),
+            )
+        )
+    return out
+
+
 def write_outputs(
     ctx: optimize.RunContext, rs: optimize.RunState, wm: WindowMap, ideal: IdealReference, *,
     interrupted: bool,
@@ -249,7 +295,8 @@ def write_outputs(
     best = int(np.argmax(np.where(ok, pay, -np.inf))) if ok.any() else None
     step = float(cfg.window.step_days)
     openings = openings_of(wm, step)
-    spacing = np.diff([o.best_jd for o in openings])
+    peaks = peaks_of(wm, step)
+    spacing = np.diff([p.jd for p in peaks])
     wall = optimize.elapsed(ctx, rs)
     summary = {
         "case": cfg.case,
@@ -269,7 +316,9 @@ def write_outputs(
         "ideal_source": ideal.source,
         "best_to_ideal": None if best is None else float(pay[best]) / ideal.payload_kg,
         "openings": [o._asdict() for o in openings],
-        "opening_spacing_days": [float(x) for x in spacing],
+        "peaks": [p._asdict() for p in peaks],
+        "peak_spacing_days": [float(x) for x in spacing],
+        "period_days": float(np.mean(spacing)) if len(spacing) else None,
         "cost_s": wall,
         "evaluations": int(rs.evals) + len(wm.jds),
         "interrupted": bool(interrupted),
@@ -318,6 +367,14 @@ def _print_map(summary: dict, wm: WindowMap) -> None:
             f"best {o['best_date'][:10]} {o['best_payload_kg']:.1f} kg",
             flush=True,
         )
+    for p in summary["peaks"]:
+        print(
+            f"  peak {p['date'][:10]} {p['payload_kg']:.1f} kg, >= {PEAK_FRACTION:g} of it "
+            f"{p['first_date'][:10]} .. {p['last_date'][:10]} ({p['width_days']:g} d)",
+            flush=True,
+        )
+    if summary["period_days"] is not None:
+        print(f"  mean spacing of the peaks {summary['period_days']:.1f} d", flush=True)
     if summary["best_launch_date"] is not None:
         print(
             f"best launch {summary['best_launch_date']} TDB: {summary['best_payload_kg']:.1f} kg "
