@@ -12,7 +12,7 @@ import re
 from pathlib import Path
 
 import pytest
-from omegaconf import OmegaConf
+from omegaconf import ListConfig, OmegaConf
 
 import sombrero_jax
 from sombrero_jax import load_config
@@ -66,7 +66,8 @@ def _assignments(cell: str) -> dict[str, list[str]]:
     for part in cell.split(";"):
         key, _, values = part.partition("=")
         assert _, f"cannot read {part!r} (expected `key` = v1, v2, ...)"
-        out[key.strip()] = [v.strip() for v in values.split(",")]
+        # a bracketed list (`[a, b]`) is one value
+        out[key.strip()] = [v.strip() for v in re.split(r",(?![^\[]*\])", values)]
     return out
 
 
@@ -76,6 +77,8 @@ def _same(documented: str, actual) -> bool:
         return documented in ("null", "None")
     if isinstance(actual, bool):
         return documented.lower() == str(actual).lower()
+    if isinstance(actual, (list, ListConfig)):
+        return documented == "[" + ", ".join(str(a) for a in actual) + "]"
     try:
         return math.isclose(float(documented), float(actual), rel_tol=0, abs_tol=1e-12)
     except (TypeError, ValueError):

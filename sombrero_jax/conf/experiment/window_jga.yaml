@@ -1,0 +1,26 @@
+# @package _global_
+# JGA launch-window maps (issue 12 item 6, mode=window): launch dates 2030-01-01 .. 2042-12-31 (more than one
+# 11.86 yr Jupiter period) every 10 d, each date re-optimised (32 genomes x 300 generations per date, started from
+# the sky=ideal cold-start genome); C3 = 0 and C3 free, each without and with the exit within 20 deg of the
+# heliosphere's nose (255.8 deg): 4 maps of 475 dates.
+#   python -m sombrero_jax.run -m +experiment=window_jga
+# Cost, extrapolated from the measured 2030-2034 map (docs/results.md section 9: 92 dates x 32 x 300 = 0.44 M
+# evaluations): 2.3 M evaluations per map, about 5x that map's wall time on the same machine.
+defaults:
+  - /case: jga
+mode: window
+mission:
+  sky: real
+  launch_window: [2030-01-01, 2042-12-31]
+  exit_cone_deg: 20.0
+window:
+  step_days: 10.0
+  population: 32
+  generations: 300
+hydra:
+  sweep:
+    dir: multirun/window_jga/${now:%Y-%m-%d_%H-%M-%S}
+  sweeper:
+    params:
+      initial.c3: 0,null
+      mission.exit_longitude_deg: null,255.8
