@@ -170,7 +170,8 @@ def ideal_reference(cfg: DictConfig, evaluate=evaluate_batch) -> IdealReference:
     return IdealReference(
         pay,
         J >= FEASIBLE_J,
-        f"{path.name} under sky=ideal, rtol {float(cfg.solver.rtol):g}"
+        f"{path.name} under sky=ideal (C3 {float(m.c3_km2_s2[0]):g} km^2/s^2), rtol "
+        f"{float(cfg.solver.rtol):g}"
         + ("" if J >= FEASIBLE_J else f" (infeasible: J = {J:.4f})"),
     )
 
@@ -319,7 +320,7 @@ def write_outputs(
         "peaks": [p._asdict() for p in peaks],
         "peak_spacing_days": [float(x) for x in spacing],
         "period_days": float(np.mean(spacing)) if len(spacing) else None,
-        "cost_s": wall,
+        "cost_s": wall,  # the search: setup, compiles and generations, earlier processes included
         "evaluations": int(rs.evals) + len(wm.jds),
         "interrupted": bool(interrupted),
         "solver_rtol": float(cfg.solver.rtol),
