@@ -171,8 +171,7 @@ def ideal_reference(cfg: DictConfig, evaluate=evaluate_batch) -> IdealReference:
         pay,
         J >= FEASIBLE_J,
         f"{path.name} under sky=ideal (C3 {float(m.c3_km2_s2[0]):g} km^2/s^2), rtol "
-        f"{float(cfg.solver.rtol):g}"
-        + ("" if J >= FEASIBLE_J else f" (infeasible: J = {J:.4f})"),
+        f"{float(cfg.solver.rtol):g}" + ("" if J >= FEASIBLE_J else f" (infeasible: J = {J:.4f})"),
     )
 
 
