@@ -224,7 +224,7 @@ def test_exit_cone_applies_to_the_map(map_run):
     assert not np.any(np.asarray(cone.in_exit_cone))
 
 
-def test_ideal_reference_is_the_sky_ideal_model(cfg_jga):
+def test_ideal_reference_is_the_sky_ideal_model():
     """window.ideal_genome=published at C3 = 0 is the published JGA hot start under sky=ideal
     (3110.1 kg, MODEL.md's converged reference)."""
     cfg = load_config(
