@@ -494,7 +494,7 @@ def plot_window(
     if np.isfinite(ideal_kg):
         ax.axhline(ideal_kg, color="k", ls="--", lw=1.0, label=ideal_label)
     top = np.nanmax(np.concatenate([pay[ok], [ideal_kg if np.isfinite(ideal_kg) else 1.0]]))
-    ax.set_ylim(0.0, 1.15 * top)
+    ax.set_ylim(0.0, 1.3 * top)  # room for the legend above the data
     ax.set_xlabel("launch date (TDB)")
     ax.set_ylabel("payload to 200 AU [kg]")
     ax.grid(alpha=0.3)
