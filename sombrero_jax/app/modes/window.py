@@ -35,8 +35,9 @@ from ...model.metrics import Metrics
 from ...solve.batch import evaluate_batch
 from ..adapters import layout_of, make_params, static_of, window_dates_of, window_strategy_of
 from ..files import load_genome, read_csv, save_genome, write_json, write_table
+from ..paths import CONF_DIR
 from ..plots import plot_history, plot_window, plot_window_exit
-from ..schema import CONF_DIR, published_genome_path, resolve_genome_path
+from ..schema import published_genome_path, resolve_genome_path
 from . import optimize
 
 WINDOW_COLUMNS = (
