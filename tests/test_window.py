@@ -22,7 +22,7 @@ from sombrero_jax.app.adapters import (
     window_dates_of,
     window_strategy_of,
 )
-from sombrero_jax.app.modes import window
+from sombrero_jax.app.modes import optimize, window
 from sombrero_jax.app.schema import ConfigError
 from sombrero_jax.model.ephemeris import jd_tdb_to_iso
 from sombrero_jax.model.fitness import FEASIBLE_J
@@ -295,3 +295,9 @@ def test_peaks_are_the_best_dates_of_their_synodic_neighbourhood():
     assert np.diff([p.jd for p in peaks]).tolist() == [400.0]
     assert peaks[0].last_date == jd_tdb_to_iso(jds[12])
     assert all(p.payload_kg == 3500.0 for p in peaks)
+
+
+def test_a_window_run_is_not_resumed_as_an_optimisation(map_run):
+    _, run_dir, _ = map_run
+    with pytest.raises(ConfigError, match="mode=window run: resume it with mode=window"):
+        optimize.main(load_config("jga", [f"resume={run_dir}"]), run_dir / "unused")

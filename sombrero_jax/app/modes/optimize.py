@@ -581,6 +581,10 @@ def setup(
     resuming = cfg.resume is not None
     if resuming:
         run_dir, cfg = _resume_setup(cfg)
+        if cfg.mode == "window" and strategy_for is None:  # its islands are launch dates
+            raise ConfigError(
+                f"resume={str(run_dir)!r} is a mode=window run: resume it with mode=window"
+            )
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     evo = cfg.evolution
