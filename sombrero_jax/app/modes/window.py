@@ -29,7 +29,7 @@ import numpy as np
 from omegaconf import DictConfig, open_dict
 
 from ...model.constants import NOSE_LON_DEG
-from ...model.ephemeris import jd_tdb_to_iso
+from ...model.ephemeris import JD_J2000, jd_tdb_to_iso
 from ...model.fitness import FEASIBLE_J
 from ...model.metrics import Metrics
 from ...solve.batch import evaluate_batch
@@ -54,8 +54,7 @@ WINDOW_COLUMNS = (
 START_GENOME = "window_start_genome.json"
 GENOMES_DIR = "window_genomes"
 SUMMARY = "window_summary.json"
-JD_YEAR_DAYS = 365.25
-JD_J2000 = 2451545.0
+JD_YEAR_DAYS = 365.25  # a Julian year, for the decimal years of the polar plot
 # a peak of the map is the best feasible date within +-PEAK_SEPARATION_DAYS (half the 398.9 d
 # Earth-Jupiter synodic period, so one peak per synodic period at most; the measured spacing of
 # the peaks is not forced by it, only bounded below); its width is the run of feasible dates
@@ -143,8 +142,12 @@ def effective_config(cfg: DictConfig, run_dir: Path) -> DictConfig:
             genome,
             layout,
             case=cfg.case,
-            note=f"mode=window start genome: {path} (sky={meta.get('sky', 'ideal')}; mission "
-            f"genes r_p = {pad[1]:g} R_J, side +1 appended to a sky=ideal network)",
+            note=f"mode=window start genome: {path}"
+            + (
+                f" (a sky=ideal network; mission genes r_p = {pad[1]:g} R_J, side +1 appended)"
+                if meta.get("sky", "ideal") == "ideal"
+                else ""
+            ),
         )
         with open_dict(eff):
             eff.init.genome = str((run_dir / START_GENOME).resolve())
