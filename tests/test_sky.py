@@ -37,7 +37,7 @@ from sombrero_jax.model.constants import (
     YEAR,
 )
 from sombrero_jax.model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso
-from sombrero_jax.model.flyby import jupiter_flyby
+from sombrero_jax.model.flyby import jupiter_flyby, patched_conic
 from sombrero_jax.model.genome import N_MISSION, GenomeError
 from sombrero_jax.search import ga
 from sombrero_jax.solve.batch import evaluate_batch
@@ -98,15 +98,18 @@ def transfer_day(real_params):
 @pytest.fixture(scope="module")
 def batch(published_genomes, transfer_day):
     """Rows: the published JGA genome at the favourable day, at a miss, with the other turn side;
-    the unpowered transfer; seeded mutants of the favourable one."""
+    the unpowered transfer; a craft whose network never thrusts (no event in the thrust phase)."""
     g = published_genomes["jga"]
     unpowered = g.copy()
     unpowered[:3] = [C3_TRANSFER, 0.0, 0.75]  # mu_pp > 1 - mu_s: no power, thrust off
+    idle = g.copy()
+    idle[3:] = 0.0  # both raw outputs 0: throttle 0, the craft stays on Earth's orbit
     rows = [
         _with_mission(g, FAVOURABLE_DAY),
         _with_mission(g, MISS_DAY),
         _with_mission(g, FAVOURABLE_DAY, rp=3.0, side=-1.0),
         _with_mission(unpowered, transfer_day),
+        _with_mission(idle, FAVOURABLE_DAY),
     ]
     return np.stack(rows)
 
@@ -133,7 +136,7 @@ def test_flyby_keeps_v_inf_and_turns_by_the_patched_conic_angle(rng):
         v_jup = rng.normal(size=2) * 13e3
         rp = rng.uniform(1.1, 20.0) * R_JUPITER
         side = rng.choice([-1.0, 1.0])
-        fb = sky.real_flyby(jnp.asarray(v_in + v_jup), jnp.asarray(v_jup), rp, side)
+        fb = patched_conic(jnp.asarray(v_in + v_jup), jnp.asarray(v_jup), rp, side)
         a, b = np.asarray(fb.v_inf_in), np.asarray(fb.v_inf_out)
         assert np.linalg.norm(b) == pytest.approx(np.linalg.norm(a), rel=1e-14)
         turned = math.atan2(a[0] * b[1] - a[1] * b[0], a @ b)
@@ -148,7 +151,7 @@ def test_ideal_flyby_is_the_counter_clockwise_patched_conic_about_the_circular_j
     pos = jnp.asarray([3.0, 4.0]) / 5.0 * 5.2 * AU
     vel = jnp.asarray([-12e3, 35e3])
     v_jup = V_JUPITER * jnp.stack([-pos[1], pos[0]]) / jnp.linalg.norm(pos)
-    fb = sky.real_flyby(vel, v_jup, 1.34 * R_JUPITER, 1.0)
+    fb = patched_conic(vel, v_jup, 1.34 * R_JUPITER, 1.0)
     np.testing.assert_allclose(fb.vel_out, jupiter_flyby(pos, vel, 1.34 * R_JUPITER), rtol=1e-13)
 
 
@@ -232,6 +235,17 @@ def test_fast_and_published_paths_agree_under_real_sky(both_paths):
         "exit_longitude_deg",
     ):
         np.testing.assert_allclose(fast[key], slow[key], rtol=1e-6, atol=1e-9, err_msg=key)
+
+
+def test_a_batch_mixing_events_and_none_solves_on_both_paths(both_paths):
+    """Row 4 never thrusts, so no event fires in its thrust phase, beside rows that end on one:
+    under vmap the published path root-finds for it too (this raised before the fix)."""
+    for m in both_paths:
+        assert m["solver_ok"].all()
+        assert not m["sun_dive"][4] and m["fitness"][4] == 0.0
+        assert 0.98 < m["r_final_AU"][4] < 1.02  # still at Earth's distance after t_thrust
+        assert m["propellant_kg"][4] == 0.0
+    np.testing.assert_allclose(both_paths[0]["r_final_AU"][4], both_paths[1]["r_final_AU"][4])
 
 
 def test_published_jga_genome_meets_the_real_jupiter_at_a_favourable_date(both_paths):
@@ -366,6 +380,17 @@ def test_summary_of_a_real_sky_flyby(cfg_real_jga, batch):
             "mission.flyby_rp_min_RJ",
             "1.1",
         ),
+        (["initial.flyby_rp_RJ=2.0"], "initial.flyby_rp_RJ", "sky=real"),
+        (
+            ["mission.sky=real", "initial.launch_date=2031-03-01", "initial.flyby_rp_RJ=1.2"],
+            "initial.flyby_rp_RJ",
+            "1.34",
+        ),
+        (
+            ["mission.sky=real", "initial.launch_date=2031-03-01", "initial.flyby_side=2"],
+            "initial.flyby_side",
+            "-1",
+        ),
         (
             ["mission.sky=real", "initial.launch_date=2031-03-01", "mission.t_encounter_max_yr=3"],
             "mission.t_encounter_max_yr",
@@ -377,6 +402,23 @@ def test_real_sky_config_errors_name_the_field(overrides, field, text):
     with pytest.raises(ConfigError, match=re.escape(field)) as err:
         load_config("jga", overrides)
     assert text in str(err.value)
+
+
+def test_the_config_fixes_the_flyby_periapsis_and_side(cfg_real_jga, batch, both_paths):
+    """initial.flyby_rp_RJ / flyby_side override the genes: row 0 (r_p 1.34, side +1) flown with
+    r_p 3 and side -1 fixed is row 2; the search boxes shrink to the fixed values."""
+    fixed = _real("jga", "initial.flyby_rp_RJ=3.0", "initial.flyby_side=-1")
+    m = evaluate_batch(
+        static_of(fixed), make_params(fixed, rtol=SCREEN, atol=SCREEN), jnp.asarray(batch[:1])
+    )
+    for key in ("r_p_RJ", "turn_angle_deg", "payload_kg", "t_200AU_yr"):
+        assert float(getattr(m, key)[0]) == pytest.approx(both_paths[0][key][2], rel=1e-12), key
+    rp_box, side_box = spec_of(fixed).mission[1:]
+    assert (rp_box.lo, rp_box.hi, side_box.lo, side_box.hi) == (3.0, 3.0, -1.0, -1.0)
+    with pytest.raises(ConfigError, match=re.escape("initial.flyby_side")):
+        load_config(
+            "direct", ["mission.sky=real", "initial.launch_date=2031-03-01", "initial.flyby_side=1"]
+        )
 
 
 def test_a_launch_date_fixes_the_launch_gene(published_genomes):

@@ -78,12 +78,13 @@ def sky_params_of(cfg: DictConfig) -> SkyParams:
         return jnp.asarray(x, dtype=jnp.float64)
 
     lon = mi.exit_longitude_deg
+    rp, side = cfg.initial.flyby_rp_RJ, cfg.initial.flyby_side
     return SkyParams(
         eph=load_ephemeris(),
         jd_window_start=f(win.start_jd),
         window_days=f(win.days),
-        mission_fixed=f([1.0 if win.fixed else 0.0, 0.0, 0.0]),
-        mission_value=f([0.0, 0.0, 0.0]),
+        mission_fixed=f([float(win.fixed), float(rp is not None), float(side is not None)]),
+        mission_value=f([0.0, 0.0 if rp is None else float(rp), 0.0 if side is None else side]),
         rp_min_RJ=f(mi.flyby_rp_min_RJ),
         rp_max_RJ=f(mi.flyby_rp_max_RJ),
         r_soi_AU=f(mi.r_soi_AU),
@@ -96,18 +97,21 @@ def sky_params_of(cfg: DictConfig) -> SkyParams:
 def mission_boxes_of(cfg: DictConfig) -> tuple[MissionBox, ...]:
     """The search boxes of the mission genes (sky=real; () under sky=ideal): launch day in the
     window, r_p in [flyby_rp_min_RJ, flyby_rp_max_RJ] (initialised within 5 R_J of the minimum),
-    the side gene in [-1, 1]."""
+    the side gene in [-1, 1]; a gene the config fixes (initial.flyby_rp_RJ / flyby_side) has a box
+    of its value alone."""
     if sky_of(cfg) != "real":
         return ()
-    mi = cfg.mission
+    mi, ini = cfg.mission, cfg.initial
     win = launch_window_of(cfg)
     days = 0.0 if win.fixed else win.days
     rp_lo, rp_hi = float(mi.flyby_rp_min_RJ), float(mi.flyby_rp_max_RJ)
-    return (
-        MissionBox(0.0, days, 0.0, days, max(days / 20.0, 1.0)),
-        MissionBox(rp_lo, rp_hi, rp_lo, min(rp_hi, rp_lo + 5.0), 1.0),
-        MissionBox(-1.0, 1.0, -1.0, 1.0, 0.5),
-    )
+    rp = MissionBox(rp_lo, rp_hi, rp_lo, min(rp_hi, rp_lo + 5.0), 1.0)
+    if ini.flyby_rp_RJ is not None:
+        rp = MissionBox(*(float(ini.flyby_rp_RJ),) * 4, 1.0)
+    side = MissionBox(-1.0, 1.0, -1.0, 1.0, 0.5)
+    if ini.flyby_side is not None:
+        side = MissionBox(*(float(ini.flyby_side),) * 4, 0.5)
+    return (MissionBox(0.0, days, 0.0, days, max(days / 20.0, 1.0)), rp, side)
 
 
 class WindowDates(NamedTuple):

@@ -504,6 +504,12 @@ class InitialConfig:
     # mission.sky=real: ISO date or date-time, TDB (a bare date is 00:00); null = a launch-day gene
     # within mission.launch_window
     launch_date: Optional[str] = None
+    # mission.sky=real JGA: the flyby periapsis (R_J, in mission.flyby_rp_min_RJ .. flyby_rp_max_RJ)
+    # and turn side (+1 turns v_inf counter-clockwise, -1 clockwise); null = evolved genes
+    flyby_rp_RJ: Optional[float] = bounded(
+        None, "mission.flyby_rp_min_RJ", "mission.flyby_rp_max_RJ", lo_incl=True, hi_incl=True
+    )
+    flyby_side: Optional[int] = choice(None, (None, 1, -1))
 
 
 @dataclass
@@ -931,6 +937,8 @@ def _real_sky_is_consistent(cfg, prefix: str) -> None:
             ("initial.launch_date", date),
             ("mission.launch_window", window),
             ("mission.exit_longitude_deg", mi.exit_longitude_deg),
+            ("initial.flyby_rp_RJ", _lookup(ini, "flyby_rp_RJ")),
+            ("initial.flyby_side", _lookup(ini, "flyby_side")),
         ):
             if v is not None:
                 _fail(
@@ -941,6 +949,14 @@ def _real_sky_is_consistent(cfg, prefix: str) -> None:
                 )
         return
     jds = real_sky_dates(cfg, prefix)
+    for name in ("flyby_rp_RJ", "flyby_side"):
+        v = _lookup(ini, name)
+        if not bool(mi.flyby) and v not in (None, _MISSING):
+            _fail(
+                f"{prefix}initial.{name}",
+                v,
+                "null without a flyby (mission.flyby=false: the direct case has no flyby genes)",
+            )
     if bool(mi.flyby) and float(mi.t_encounter_max_yr) * YEAR_S < float(mi.t_thrust):
         _fail(
             f"{prefix}mission.t_encounter_max_yr",

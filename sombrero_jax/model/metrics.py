@@ -25,7 +25,7 @@ from .dynamics import (
     to_si,
 )
 from .fitness import REL_TOL_5P2, staged_fitness
-from .flyby import jupiter_flyby
+from .flyby import jupiter_flyby, patched_conic, turn_angle
 from .params import ModelParams
 from .sky import (
     angle_to_nose,
@@ -36,8 +36,6 @@ from .sky import (
     jd_at,
     min_parabolic,
     mission_genes,
-    real_flyby,
-    turn_angle,
 )
 from .thermal import array_T_K, celsius, r_limit_AU
 
@@ -292,14 +290,10 @@ def compute_metrics(
         reached = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
         do_flyby = reached & (params.flyby > 0.5)
         vel_fb = jupiter_flyby(pos, vel, params.flyby_rp_RJ * R_JUPITER)
-        vel_post = jnp.where(do_flyby, vel_fb, vel)
-        speed_pre = jnp.sqrt(jnp.sum(vel**2))
-        speed_post = jnp.sqrt(jnp.sum(vel_post**2))
-        energy_post = specific_energy(pos, vel_post)
-        hyperbolic = energy_post > 0.0
-        tof = hyperbolic_time_to_radius(pos, vel_post, params.r_target_AU * AU)
-        v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
-        t_coast0, speed_enc, pos_post, r_flyby_AU = tf, speed_pre, pos, r_f_AU
+        t_coast0, pos_post, vel_post = tf, pos, jnp.where(do_flyby, vel_fb, vel)
+        speed_enc, r_flyby_AU = None, r_f_AU
+        ideal = _ideal_flyby_report(params, yf, do_flyby)
+        exit_lon = ideal.pop("exit_lon")
         sky_extra = dict(
             launch_jd=nan,
             flyby_jd=nan,
@@ -307,33 +301,25 @@ def compute_metrics(
             jupiter_position_at_flyby_AU=jnp.where(do_flyby, yf[0:2], nan),
             closest_approach_jupiter_AU=nan,
             r_p_RJ=jnp.where(do_flyby, params.flyby_rp_RJ, nan),
-            v_inf_jupiter_ms=nan,
-            turn_angle_deg=nan,
+            **ideal,
         )
+        in_cone = jnp.asarray(True)
     else:
         real = _real_sky_flyby(params, genome, ts, ys, valid, out, tf, yf)
         reached, do_flyby = real.reached, real.do_flyby
         t_coast0, pos_post, vel_post = real.t_coast0, real.pos_post, real.vel_post
-        speed_pre = jnp.sqrt(jnp.sum(vel**2))
-        speed_enc = real.speed_enc
-        speed_post = jnp.sqrt(jnp.sum(vel_post**2))
-        energy_post = specific_energy(pos_post, vel_post)
-        hyperbolic = energy_post > 0.0
-        tof = hyperbolic_time_to_radius(pos_post, vel_post, params.r_target_AU * AU)
-        v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
-        sky_extra = real.extra
+        speed_enc, sky_extra = real.speed_enc, real.extra
         r_flyby_AU = jnp.sqrt(jnp.sum(pos_post**2)) / AU
-    if params.sky is None:
-        ideal = _ideal_flyby_report(params, yf, do_flyby)
-        exit_lon = ideal.pop("exit_lon")
-        sky_extra.update(ideal)
-    else:
         exit_lon = exit_longitude(pos_post, vel_post, GM_SUN)
-    if params.sky is None:
-        in_cone = jnp.asarray(True)
-    else:
         off = angular_distance(exit_lon, params.sky.exit_lon_rad)
         in_cone = jnp.isnan(params.sky.exit_lon_rad) | (off <= params.sky.exit_cone_rad)
+    speed_pre = jnp.sqrt(jnp.sum(vel**2))
+    speed_enc = speed_pre if speed_enc is None else speed_enc
+    speed_post = jnp.sqrt(jnp.sum(vel_post**2))
+    energy_post = specific_energy(pos_post, vel_post)
+    hyperbolic = energy_post > 0.0
+    tof = hyperbolic_time_to_radius(pos_post, vel_post, params.r_target_AU * AU)
+    v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
 
     # energy and delta-v bookkeeping
     pos0, vel0 = to_si(ys[0])
@@ -450,7 +436,7 @@ def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf
     vel_e = jnp.where(enc_coast, enc.vel, yf[2:4])
     jd_e = jd_at(jd0, t_e)
     pj, vj = body_state(sky, "jupiter", jd_e)
-    fb = real_flyby(vel_e * V_EARTH, vj * V_EARTH, mg.rp_RJ * R_JUPITER, mg.side)
+    fb = patched_conic(vel_e * V_EARTH, vj * V_EARTH, mg.rp_RJ * R_JUPITER, mg.side)
     # closest approach to Jupiter before the encounter: every CLOSEST_STRIDE-th point of the
     # thrust phase's save grid (Jupiter at the grid times), its end, and the coast's grid; the SOI
     # radius where it was entered

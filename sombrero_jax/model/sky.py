@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 
 from . import fastmath
-from .constants import GM_JUPITER, MU_SCALED, NOSE_LAT_DEG, NOSE_LON_DEG, TU, V_EARTH
+from .constants import MU_SCALED, NOSE_LAT_DEG, NOSE_LON_DEG, TU, V_EARTH
 from .ephemeris import DAY_S, planar, to_model_units
 from .genome import N_MISSION
 
@@ -210,30 +210,6 @@ def min_parabolic(d: jnp.ndarray) -> jnp.ndarray:
 
 
 # --- the flyby and the exit direction --------------------------------------------------------
-
-
-def turn_angle(v_inf2: jnp.ndarray, r_periapsis: jnp.ndarray) -> jnp.ndarray:
-    """Turn angle (rad) of a hyperbolic flyby of Jupiter: 2 asin(1 / (1 + r_p v_inf^2 / GM_J)),
-    SI (v_inf^2 m^2/s^2, r_p m)."""
-    return 2.0 * jnp.arcsin(1.0 / (1.0 + r_periapsis * v_inf2 / GM_JUPITER))
-
-
-class Flyby(NamedTuple):
-    """A patched-conic flyby about Jupiter's real velocity (SI)."""
-
-    vel_out: jnp.ndarray  # (2,) m/s heliocentric after the flyby
-    v_inf_in: jnp.ndarray  # (2,) m/s relative to Jupiter before
-    v_inf_out: jnp.ndarray  # (2,) m/s relative to Jupiter after
-    delta: jnp.ndarray  # rad, turn angle (unsigned)
-
-
-def real_flyby(vel: jnp.ndarray, v_jup: jnp.ndarray, r_periapsis: jnp.ndarray, side) -> Flyby:
-    """Turn v_inf = vel - v_jup (m/s) by side * delta (r_periapsis m); |v_inf| is kept."""
-    v_in = vel - v_jup
-    delta = turn_angle(jnp.sum(v_in**2), r_periapsis)
-    c, s = jnp.cos(side * delta), jnp.sin(side * delta)
-    v_out = jnp.stack([c * v_in[0] - s * v_in[1], s * v_in[0] + c * v_in[1]])
-    return Flyby(v_out + v_jup, v_in, v_out, delta)
 
 
 def exit_longitude(pos: jnp.ndarray, vel: jnp.ndarray, mu: float) -> jnp.ndarray:

@@ -6,9 +6,10 @@ terminal events on the MODEL.md right-hand side, one genome at a time (vmapped f
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import diffrax
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
@@ -23,7 +24,6 @@ from .static import DT0, Static
 
 if TYPE_CHECKING:
     from collections.abc import Callable
-    from typing import Any
 
     from ..model.dynamics import Craft
 
@@ -54,9 +54,55 @@ def _events(params: ModelParams):
 
     return diffrax.Event(
         lambda t, y, args, **kw: jnp.max(_real_terms(params, t, y, args[0])),
-        root_finder=optx.Bisection(rtol=1e-12, atol=1e-12),
+        root_finder=LaneBisection(rtol=1e-12, atol=1e-12),
         direction=True,
     )
+
+
+class _BisectState(eqx.Module):
+    lower: jax.Array
+    upper: jax.Array
+    falling: jax.Array  # f(lower) > f(upper): the root is where f stops being positive
+    value: jax.Array  # f at the last point tried
+
+
+class LaneBisection(optx.AbstractRootFinder):
+    """Bisection of a scalar f on [lower, upper] that orients itself per lane and never raises.
+
+    Under vmap diffrax root-finds every lane once any lane's event fired; a lane without one gets
+    f = t_end - t (falling, 0 at the upper end), which optimistix's Bisection refuses ("detect":
+    the root is not contained) or walks away from (a fixed flip). Here each lane takes the
+    orientation of its own bracket, so a fired lane finds its crossing and the others end at
+    their step's end, as without events.
+    """
+
+    rtol: float
+    atol: float
+    norm: ClassVar[Callable[[Any], jax.Array]] = jnp.abs
+
+    def init(self, fn, y, args, options, f_struct, aux_struct, tags):
+        del y, aux_struct, tags
+        lower = jnp.asarray(options["lower"], f_struct.dtype)
+        upper = jnp.asarray(options["upper"], f_struct.dtype)
+        f_lower, _ = fn(lower, args)
+        f_upper, _ = fn(upper, args)
+        return _BisectState(lower, upper, f_lower > f_upper, jnp.asarray(jnp.inf, f_struct.dtype))
+
+    def step(self, fn, y, args, options, state, tags):
+        del options, tags
+        value, aux = fn(y, args)
+        below = state.falling ^ (value < 0)  # the root lies above y
+        lower = jnp.where(below, y, state.lower)
+        upper = jnp.where(below, state.upper, y)
+        return lower + 0.5 * (upper - lower), _BisectState(lower, upper, state.falling, value), aux
+
+    def terminate(self, fn, y, args, options, state, tags):
+        del fn, args, options, tags
+        narrow = jnp.abs(state.upper - state.lower) < self.atol + self.rtol * jnp.abs(y)
+        return narrow & (jnp.abs(state.value) < self.atol), optx.RESULTS.successful
+
+    def postprocess(self, fn, y, aux, args, options, state, tags, result):
+        return y, aux, {}
 
 
 def _real_terms(params: ModelParams, t, y, craft) -> jax.Array:
