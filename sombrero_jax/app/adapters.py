@@ -16,7 +16,7 @@ import numpy as np
 
 from ..model.constants import YEAR
 from ..model.ephemeris import iso_to_jd_tdb
-from ..model.genome import N_MISSION, Layout, MissionBox
+from ..model.genome import INPUT_SETS, N_MISSION, Layout, MissionBox
 from ..model.params import ModelParams, SkyParams, r_min_band
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ALPHA_NET_DEFAULT, EPS_DEFAULT, kelvin, r_of_T
@@ -42,11 +42,17 @@ def sky_of(cfg: DictConfig) -> str:
     return str(getattr(cfg.mission, "sky", "ideal"))
 
 
+def inputs_of(cfg: DictConfig) -> str:
+    """``controller.inputs`` ("published" where absent: the saved config of an older run)."""
+    return str(getattr(cfg.controller, "inputs", "published"))
+
+
 def layout_of(cfg: DictConfig) -> Layout:
     """The genome layout of a config (``controller.*``; the mission genes under sky=real)."""
     return Layout(
         hidden_width=int(cfg.controller.hidden_width),
         n_hidden_layers=int(cfg.controller.n_hidden_layers),
+        n_inputs=INPUT_SETS[inputs_of(cfg)],
         n_mission=N_MISSION if sky_of(cfg) == "real" else 0,
     )
 

@@ -65,6 +65,9 @@ def dense_trajectory(
     craft, _ = make_craft(params, jnp.asarray(g))
     m0 = float(craft.m0)
     r_AU = np.hypot(ys[:, 0], ys[:, 1])
+    phasing = {}
+    if th.inputs.shape[1] > 4:  # controller.inputs=phasing
+        phasing = {"in_sin_jupiter": th.inputs[:, 4], "in_cos_jupiter": th.inputs[:, 5]}
     return {
         "t_yr": ts * TU / YEAR,
         "x_AU": ys[:, 0],
@@ -84,6 +87,7 @@ def dense_trajectory(
         "in_angle_rev": th.inputs[:, 1],
         "in_phi_rad": th.inputs[:, 2],
         "in_v_over_vE": th.inputs[:, 3],
+        **phasing,
         "dv_ms": ys[:, 5] * V_EARTH,
         "energy_gain_ep_J_per_kg": ys[:, 7] * V_EARTH**2,
     }

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..model.genome import GenomeError, Layout
+from ..model.genome import INPUT_SETS, N_INPUTS, GenomeError, Layout
 
 if TYPE_CHECKING:
     import jax
@@ -147,6 +147,15 @@ def load_genome(
         raise GenomeError(f"genome={str(path)!r}: not a genome file ({exc})") from None
     if genome.ndim != 1 or not np.all(np.isfinite(genome)):
         raise GenomeError(f"genome={str(path)!r}: 'genome' must be a flat list of finite numbers")
+    file_inputs = (data.get("layout") or {}).get("n_inputs", N_INPUTS)
+    if layout is not None and file_inputs != layout.n_inputs:
+        names = {v: k for k, v in INPUT_SETS.items()}
+        raise GenomeError(
+            f"genome={str(path)!r} is a network of {file_inputs} inputs "
+            f"(controller.inputs={names.get(file_inputs, '?')}) but the config has "
+            f"controller.inputs={layout.inputs} ({layout.n_inputs} inputs): use a genome of that "
+            "input set (a cold start: init.genome=null / window.start_genome=null)"
+        )
     file_sky = str(data.get("sky", "ideal"))
     if layout is not None and file_sky != genome_sky(layout):
         if file_sky == "ideal" and pad_mission is not None:

@@ -201,6 +201,9 @@ def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str =
     ax[1, 0].legend(fontsize=8)
     ax[1, 1].plot(t, traj["in_phi_rad"], label="flight-path angle phi [rad]")
     ax[1, 1].plot(t, traj["in_v_over_vE"], label="|v| / v_E")
+    if "in_sin_jupiter" in traj:  # controller.inputs=phasing
+        ax[1, 1].plot(t, traj["in_sin_jupiter"], label="sin(Jupiter lon - polar angle)")
+        ax[1, 1].plot(t, traj["in_cos_jupiter"], label="cos(Jupiter lon - polar angle)")
     ax[1, 1].set_ylabel("controller inputs")
     ax[1, 1].legend(fontsize=8)
     ax[2, 0].plot(t, np.degrees(traj["theta_rad"]), color="tab:purple")

@@ -33,7 +33,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ..model.constants import YEAR as YEAR_S
 from ..model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso
-from ..model.genome import LAUNCH_GENE_BOUNDS
+from ..model.genome import INPUT_SETS, LAUNCH_GENE_BOUNDS
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, T_of_r, celsius
 from ..search.ranking import RANKINGS
@@ -510,6 +510,9 @@ class InitialConfig:
 class ControllerConfig:
     hidden_width: int = integer(20, 1)
     n_hidden_layers: int = integer(0, 0)
+    # the network's inputs: "published" (r, polar angle, flight-path angle, |v|), "phasing" (those
+    # and sin, cos of Jupiter's longitude minus the craft's polar angle; mission.sky=real only)
+    inputs: str = choice("published", tuple(INPUT_SETS), joined=True)
 
 
 @dataclass
@@ -958,6 +961,19 @@ def _real_sky_is_consistent(cfg, prefix: str) -> None:
             f"launch dates from {jd_tdb_to_iso(lo)} to {jd_tdb_to_iso(hi - horizon / 86400.0)} "
             f"TDB (the DE421 excerpt covers {jd_tdb_to_iso(lo)} .. {jd_tdb_to_iso(hi)}, and the "
             f"trajectory's {horizon / YEAR_S:.3g} yr horizon must lie inside it)",
+        )
+
+
+@rule(Config)
+def _phasing_needs_the_real_sky(cfg, prefix: str) -> None:
+    """controller.inputs=phasing reads Jupiter's real longitude: mission.sky=real only."""
+    inputs, sky = _lookup(cfg, "controller.inputs"), _lookup(cfg, "mission.sky")
+    if inputs == "phasing" and sky is not _MISSING and sky != "real":
+        _fail(
+            f"{prefix}controller.inputs",
+            inputs,
+            f"'published' under mission.sky={sky} ('phasing' reads Jupiter's ephemeris longitude: "
+            "set mission.sky=real with a launch date or window, or controller.inputs=published)",
         )
 
 

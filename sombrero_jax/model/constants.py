@@ -19,6 +19,7 @@ GM_JUPITER = 1.26686534e17  # m^3 / s^2
 R_JUPITER = 71492e3  # m
 V_JUPITER = 13060.0  # m / s, Jupiter's circular speed
 R_JUPITER_ORBIT_AU = 5.2
+JUPITER_PERIOD_YR = 11.862  # sidereal period (yr): Jupiter's mean motion, 30.35 deg / yr
 
 # the solar arrays' radiative equilibrium (model/thermal.py)
 I0_SUN = 1361.0  # W / m^2, solar irradiance at 1 AU
@@ -29,6 +30,7 @@ TU = AU / V_EARTH  # s, the time unit of the scaled state
 MU_SCALED = GM_SUN / (AU * V_EARTH**2)  # GM_sun in AU^3 / TU^2 (about 1.00025)
 
 TWO_PI = 2.0 * math.pi
+JUPITER_MEAN_MOTION = TWO_PI * TU / (JUPITER_PERIOD_YR * YEAR)  # rad / TU
 
 # the heliosphere's nose (interstellar upwind direction), ecliptic J2000 (issue 12)
 NOSE_LON_DEG = 255.8

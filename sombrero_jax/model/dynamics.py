@@ -13,9 +13,9 @@ import jax.numpy as jnp
 
 from . import fastmath
 from . import sky as sky_model
-from .constants import AU, G0, MU_SCALED, TU, TWO_PI, V_EARTH
+from .constants import AU, G0, JUPITER_MEAN_MOTION, MU_SCALED, TU, TWO_PI, V_EARTH
 from .controller import Controller, output_law
-from .genome import Layout
+from .genome import N_INPUTS_PHASING, Layout
 from .launch import initial_state, launch_mass
 from .thermal import r_limit_AU
 
@@ -43,12 +43,15 @@ class Craft(NamedTuple):
     kappa: jnp.ndarray
     r_cut: jnp.ndarray  # AU
     launch_jd: jnp.ndarray | None = None  # JD TDB of the launch (sky=real; None under sky=ideal)
+    # rad, Jupiter's DE421 ecliptic longitude at the launch (sky=real; the phasing inputs)
+    jup_lon0: jnp.ndarray | None = None
 
 
 class Thrust(NamedTuple):
     """What the controller and the thruster do at one state."""
 
-    inputs: jnp.ndarray  # (4,) r (AU), angle / 2 pi, flight-path angle (rad), |v| / v_E
+    inputs: jnp.ndarray  # (4,) r (AU), angle / 2 pi, flight-path angle (rad), |v| / v_E;
+    # (6,) under controller.inputs=phasing: then sin, cos of (Jupiter's longitude - polar angle)
     theta: jnp.ndarray  # rad, relative to the velocity, 0 = prograde
     throttle: jnp.ndarray  # in [0, 1], after the cut-offs
     f: jnp.ndarray  # thrust in units of the full-throttle thrust at 1 AU
@@ -113,20 +116,49 @@ def make_craft(params: ModelParams, genome: jnp.ndarray) -> tuple[Craft, jnp.nda
         pv = initial_state(c3, angle)
     else:
         launch_jd = sky_model.mission_genes(params.sky, genome).launch_jd
-        craft = craft._replace(launch_jd=launch_jd)
+        pj, _ = sky_model.body_state(params.sky, "jupiter", launch_jd)
+        craft = craft._replace(launch_jd=launch_jd, jup_lon0=jnp.arctan2(pj[1], pj[0]))
         pv = sky_model.launch_state(params.sky, launch_jd, c3, angle)
     y0 = jnp.concatenate([pv, jnp.asarray([1.0, 0.0, 0.0, 0.0, 0.0])])
     return craft, y0
 
 
-def thrust(y: jnp.ndarray, craft: Craft, ctrl: Controller) -> Thrust:
-    """Controller inputs, steering and thrust magnitude at the scaled state y."""
+def _sincos_lib(a):
+    return jnp.sin(a), jnp.cos(a)
+
+
+def phasing_inputs(t, x, yy, r, craft: Craft, sincos=_sincos_lib):
+    """sin, cos of (Jupiter's ecliptic longitude at ODE time t (TU) - the craft's polar angle
+    atan2(y, x)), the controller.inputs=phasing inputs (sky=real).
+
+    Jupiter's longitude is modelled as linear in time from its DE421 longitude at the launch
+    (``craft.jup_lon0``) at the mean motion 2 pi / JUPITER_PERIOD_YR: a network input, not physics
+    (off by at most ~6 deg, Jupiter's equation of centre at e = 0.048). ``sincos``: the published
+    path's library functions, the fast path's fastmath.sincos.
+    """
+    if craft.jup_lon0 is None:
+        raise ValueError("controller.inputs=phasing needs mission.sky=real (Jupiter's longitude)")
+    lon = craft.jup_lon0 + JUPITER_MEAN_MOTION * t
+    s_j, c_j = sincos(jnp.mod(lon + jnp.pi, TWO_PI) - jnp.pi)
+    # sin(l - a) = sin l cos a - cos l sin a, cos(l - a) = cos l cos a + sin l sin a, with
+    # cos a = x / r and sin a = y / r
+    return (s_j * x - c_j * yy) / r, (c_j * x + s_j * yy) / r
+
+
+def thrust(
+    y: jnp.ndarray, craft: Craft, ctrl: Controller, t: float | jnp.ndarray | None = None
+) -> Thrust:
+    """Controller inputs, steering and thrust magnitude at the scaled state y (at ODE time t, TU,
+    which only the phasing inputs read)."""
     x, yy, vx, vy, m, _, ang = y[0], y[1], y[2], y[3], y[4], y[5], y[6]
     r = jnp.sqrt(x * x + yy * yy)
     v = jnp.sqrt(vx * vx + vy * vy)
     # signed angle from v_hat to r_hat; both vectors' lengths cancel in atan2
     phi = jnp.arctan2(vx * yy - vy * x, vx * x + vy * yy)
-    inputs = jnp.stack([r, ang / TWO_PI, phi, v])
+    if ctrl.layout.n_inputs == N_INPUTS_PHASING:
+        inputs = jnp.stack([r, ang / TWO_PI, phi, v, *phasing_inputs(t, x, yy, r, craft)])
+    else:
+        inputs = jnp.stack([r, ang / TWO_PI, phi, v])
     theta, u = ctrl(inputs)
     p_rel = jnp.minimum(r ** (-craft.kappa), craft.cap_rel)
     on = (r <= craft.r_cut) & (m >= craft.m_floor) & (p_rel >= craft.p_min_rel)
@@ -141,7 +173,7 @@ def rhs(t: float | jnp.ndarray, y: jnp.ndarray, args: tuple[Craft, Controller]) 
     """dy/dt of the scaled state; args = (craft, controller)."""
     craft, ctrl = args
     x, yy, vx, vy, m = y[0], y[1], y[2], y[3], y[4]
-    th = thrust(y, craft, ctrl)
+    th = thrust(y, craft, ctrl, t)
     r2 = x * x + yy * yy
     r = jnp.sqrt(r2)
     v = jnp.sqrt(vx * vx + vy * vy)
@@ -241,14 +273,19 @@ def _materialise(*xs):
     return tuple(stacked[i] for i in range(len(xs)))
 
 
-def _steer_lanes(y, craft: Craft, net: LaneNet):
-    """Everything the controller and thruster decide at the lane states y (9 x B)."""
+def _steer_lanes(y, craft: Craft, net: LaneNet, t=None):
+    """Everything the controller and thruster decide at the lane states y (9 x B) at the lane
+    times t (B, TU; only the phasing inputs read it)."""
     x, yy, vx, vy, m, ang = y[0], y[1], y[2], y[3], y[4], y[6]
     r2 = x * x + yy * yy
     r = jnp.sqrt(r2)
     v = jnp.sqrt(vx * vx + vy * vy)
     phi = fastmath.atan2(vx * yy - vy * x, vx * x + vy * yy)
-    inputs = _materialise(r, ang / TWO_PI, phi, v)
+    if net.weights[0].shape[1] == N_INPUTS_PHASING:
+        sc = phasing_inputs(t, x, yy, r, craft, fastmath.sincos)
+        inputs = _materialise(r, ang / TWO_PI, phi, v, *sc)
+    else:
+        inputs = _materialise(r, ang / TWO_PI, phi, v)
     o = _mlp_lanes(net, inputs)
     e, demand = output_law(o[0], o[1])  # theta = -pi e
     u = jnp.minimum(demand, 1.0)
@@ -260,9 +297,12 @@ def _steer_lanes(y, craft: Craft, net: LaneNet):
     )
 
 
-def thrust_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet) -> Thrust:
-    """`thrust` at lane states y (9 x B); Thrust fields have shape B (inputs (4, *B))."""
-    s = _steer_lanes(y, craft, net)
+def thrust_lanes(
+    y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None
+) -> Thrust:
+    """`thrust` at lane states y (9 x B) and times t (B); Thrust fields have shape B (inputs
+    (n_inputs, *B))."""
+    s = _steer_lanes(y, craft, net, t)
     return Thrust(
         jnp.stack(s["inputs"]),
         -jnp.pi * s["e"],
@@ -273,10 +313,11 @@ def thrust_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: Lane
     )
 
 
-def rhs_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet) -> tuple:
-    """dy/dt of the lane states y (9 x B) as a tuple of 9 arrays of shape B."""
+def rhs_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None) -> tuple:
+    """dy/dt of the lane states y (9 x B) at the lane times t (B, TU; read by the phasing inputs
+    only) as a tuple of 9 arrays of shape B."""
     x, yy, vx, vy, m = y[0], y[1], y[2], y[3], y[4]
-    s = _steer_lanes(y, craft, net)
+    s = _steer_lanes(y, craft, net, t)
     r, r2, v, f = s["r"], s["r2"], s["v"], s["f"]
     sin_a, c = fastmath.sincos(jnp.pi * s["e"])  # theta = -pi e: sin(theta) = -sin_a
     f, sin_a, c = _materialise(f, sin_a, c)
@@ -302,4 +343,4 @@ def rhs_fast(t: float | jnp.ndarray, y: jnp.ndarray, args: tuple[Craft, Controll
     """`rhs` through the fast kernels: a drop-in diffrax vector field; args =
     (craft, controller)."""
     craft, ctrl = args
-    return jnp.stack(rhs_lanes(y, craft, net_of_controller(ctrl)))
+    return jnp.stack(rhs_lanes(y, craft, net_of_controller(ctrl), t))

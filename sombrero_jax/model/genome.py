@@ -28,6 +28,11 @@ C3_MAX_KM2_S2 = 400.0  # largest launch C3 (km^2/s^2) a genome or config may ask
 LAUNCH_GENE_BOUNDS = ((0.0, C3_MAX_KM2_S2), (-math.pi, math.pi), (0.0, 1.0))
 N_INPUTS = 4
 N_OUTPUTS = 2
+# controller.inputs -> the network's number of inputs: "published" = r, polar angle / 2 pi,
+# flight-path angle, |v| / v_E; "phasing" (sky=real) appends sin and cos of Jupiter's ecliptic
+# longitude minus the craft's polar angle (model/dynamics.py phasing_inputs)
+INPUT_SETS = {"published": N_INPUTS, "phasing": N_INPUTS + 2}
+N_INPUTS_PHASING = INPUT_SETS["phasing"]
 # sky=real appends mission genes after the network genes (the network's offsets, and so the
 # sky=ideal genome files, are unchanged): launch day (days after mission.launch_window's start),
 # flyby periapsis (R_J) and flyby side (the sign of a gene in [-1, 1]: + turns v_inf
@@ -59,6 +64,11 @@ class Layout:
     n_inputs: int = N_INPUTS
     n_outputs: int = N_OUTPUTS
     n_mission: int = 0  # mission genes after the network (N_MISSION under sky=real, else 0)
+
+    @property
+    def inputs(self) -> str:
+        """The input set (controller.inputs) of n_inputs."""
+        return next(k for k, v in INPUT_SETS.items() if v == self.n_inputs)
 
     @property
     def layer_sizes(self) -> tuple[tuple[int, int], ...]:

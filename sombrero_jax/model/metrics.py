@@ -93,13 +93,13 @@ def _hermite_state(t0, t1, y0, y1, d0, d1, s):
     return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
 
 
-def _grid_thrust(ys, craft: Craft, ctrl, fast: bool):
-    """Thrust (N) at every save-grid state (n, 9)."""
+def _grid_thrust(ts, ys, craft: Craft, ctrl, fast: bool):
+    """Thrust (N) at every save-grid state (n, 9) at its time ts (n,)."""
     if not fast:
-        return jax.vmap(lambda y: thrust(y, craft, ctrl))(ys).thrust_N
+        return jax.vmap(lambda t, y: thrust(y, craft, ctrl, t))(ts, ys).thrust_N
     net = net_of_controller(ctrl)
     net = LaneNet(tuple(w[..., None] for w in net.weights), tuple(b[..., None] for b in net.biases))
-    return thrust_lanes(ys.T, craft, net).thrust_N
+    return thrust_lanes(ys.T, craft, net, ts).thrust_N
 
 
 class Metrics(NamedTuple):
@@ -273,8 +273,10 @@ def compute_metrics(
     peri = _perihelion(ts, ys, craft, ctrl, valid, r, rdot)
 
     # section 2: thrust diagnostics on the grid and at the interpolated perihelion
-    th_grid = _grid_thrust(jnp.where(valid[:, None], ys, ys[0]), craft, ctrl, fast)
-    th_p = thrust(peri.y_p, craft, ctrl)
+    th_grid = _grid_thrust(
+        jnp.where(valid, ts, ts[0]), jnp.where(valid[:, None], ys, ys[0]), craft, ctrl, fast
+    )
+    th_p = thrust(peri.y_p, craft, ctrl, peri.t_p)
     thrust_grid = jnp.where(valid, th_grid, 0.0)
     max_thrust = jnp.maximum(jnp.max(thrust_grid), jnp.where(peri.has_bracket, th_p.thrust_N, 0.0))
     p_rmin = craft.P0 * jnp.minimum(peri.r_min ** (-craft.kappa), craft.cap_rel)

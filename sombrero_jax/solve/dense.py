@@ -24,5 +24,6 @@ def dense_states(
     craft, ctrl, ts, ys, _sol = solve_thrust_phase(static, params, genome)
     valid = jnp.isfinite(ts)
     ys_safe = jnp.where(valid[:, None], ys, ys[0])
-    th = jax.vmap(lambda y: thrust(y, craft, ctrl))(ys_safe)
+    ts_safe = jnp.where(valid, ts, ts[0])
+    th = jax.vmap(lambda t, y: thrust(y, craft, ctrl, t))(ts_safe, ys_safe)
     return ts, ys, th

@@ -46,6 +46,7 @@ _TABLEAU = diffrax.Dopri5.tableau
 _A = tuple(tuple(float(v) for v in row) for row in _TABLEAU.a_lower)
 _B_ERR = tuple(float(v) for v in _TABLEAU.b_error)
 _C_MID = tuple(float(v) for v in diffrax.Dopri5.interpolation_cls.c_mid)
+_C = tuple(float(v) for v in _TABLEAU.c)  # stage times t0 + c_i h (c_i = 1: t1, as diffrax)
 _PID = diffrax.PIDController(rtol=1.0, atol=1.0)
 _ERROR_ORDER = float(diffrax.Dopri5().error_order(diffrax.ODETerm(lambda t, y, args: y)))
 STUCK_FRACTION = 1e-12  # of t_thrust: a smaller step means a NaN right-hand side
@@ -191,15 +192,18 @@ def _count_le(grid, t):
     return jnp.clip(k + 1, 0, n).astype(jnp.int32)
 
 
-def _stages(y0, f0, h, craft, net):
-    """The six new Dopri5 stages: (ks (9, 7, W) stage increments h f_i, f(t1, y1) (9, W))."""
+def _stages(y0, f0, t0, t1, craft, net):
+    """The six new Dopri5 stages of the steps t0 -> t1 (W,): (ks (9, 7, W) stage increments
+    h f_i, f(t1, y1) (9, W))."""
+    h = t1 - t0
     ks = [h * f0]
-    for row in _A:
+    for row, c_i in zip(_A, _C):
         yi = y0
         for a_ij, k in zip(row, ks):
             if a_ij != 0.0:
                 yi = yi + a_ij * k
-        f = jnp.stack(rhs_lanes(tuple(yi[c] for c in range(yi.shape[0])), craft, net))
+        ti = t1 if c_i == 1.0 else t0 + c_i * h
+        f = jnp.stack(rhs_lanes(tuple(yi[c] for c in range(yi.shape[0])), craft, net, ti))
         ks.append(h * f)
     return jnp.stack(ks, axis=1), f
 
@@ -238,7 +242,7 @@ def integrate_population(
     crafts, y0s = jax.vmap(make_craft, in_axes=(None, 0))(params, genomes)
     genes_all = genomes.T  # (L, N)
     y0s = y0s.T  # (9, N)
-    f0s = jnp.stack(rhs_lanes(y0s, crafts, lane_net(layout, genes_all)))
+    f0s = jnp.stack(rhs_lanes(y0s, crafts, lane_net(layout, genes_all), jnp.zeros(n)))
     ev0s = _event_values(params, jnp.zeros(n), y0s[0], y0s[1], crafts.launch_jd)
     queue = dict(y=y0s, f=f0s, ev=ev0s, genes=genes_all, craft=crafts)
     n_ev = ev0s.shape[0]
@@ -277,7 +281,9 @@ def integrate_population(
         active = lanes.gid < n
         h = lanes.t1 - lanes.t0
         y0 = lanes.y
-        ks, f1 = _stages(y0, lanes.f, h, lanes.craft, lane_net(layout, lanes.genes))
+        ks, f1 = _stages(
+            y0, lanes.f, lanes.t0, lanes.t1, lanes.craft, lane_net(layout, lanes.genes)
+        )
         y1 = y0 + _dot_rows(_A[-1], ks)  # the 5th-order solution (where f1 was evaluated: FSAL)
         y_err = _dot_rows(_B_ERR, ks)
 

@@ -42,6 +42,8 @@ class Static:
                 f"Static(sky={self.sky!r}) needs a layout with n_mission={want} "
                 f"(got {self.layout.n_mission}); sky is one of {SKIES}"
             )
+        if self.layout.inputs == "phasing" and self.sky != "real":
+            raise ValueError("Static: a controller.inputs=phasing layout needs sky='real'")
 
 
 def check_sky(static: Static, params) -> None:

@@ -164,6 +164,7 @@ def ideal_reference(cfg: DictConfig, evaluate=evaluate_batch) -> IdealReference:
     ideal = cfg.copy()
     with open_dict(ideal):
         ideal.mission.sky = "ideal"
+        ideal.controller.inputs = "published"  # the sky=ideal genomes' inputs (phasing: sky=real)
         ideal.mission.launch_window = None
         ideal.mission.exit_longitude_deg = None
         ideal.initial.launch_date = None
