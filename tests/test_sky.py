@@ -23,7 +23,7 @@ from sombrero_jax import load_config
 from sombrero_jax.app.adapters import layout_of, make_params, spec_of, static_of
 from sombrero_jax.app.files import load_genome, save_genome
 from sombrero_jax.app.report import summarize
-from sombrero_jax.app.schema import ConfigError
+from sombrero_jax.app.schema import ConfigError, published_genome_path
 from sombrero_jax.model import sky
 from sombrero_jax.model.constants import (
     AU,
@@ -36,9 +36,11 @@ from sombrero_jax.model.constants import (
     V_JUPITER,
     YEAR,
 )
+from sombrero_jax.model.controller import Controller
+from sombrero_jax.model.dynamics import lane_net, make_craft, phasing_inputs, thrust, thrust_lanes
 from sombrero_jax.model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso
 from sombrero_jax.model.flyby import jupiter_flyby
-from sombrero_jax.model.genome import N_MISSION, GenomeError
+from sombrero_jax.model.genome import N_MISSION, GenomeError, Layout
 from sombrero_jax.search import ga
 from sombrero_jax.solve.batch import evaluate_batch
 
@@ -356,6 +358,8 @@ def test_summary_of_a_real_sky_flyby(cfg_real_jga, batch):
         (["mission.sky=real", "initial.launch_date=31/03/2031"], "initial.launch_date", "ISO"),
         (["initial.launch_date=2031-03-01"], "initial.launch_date", "sky=real"),
         (["mission.exit_longitude_deg=255.8"], "mission.exit_longitude_deg", "sky=real"),
+        (["controller.inputs=phasing"], "controller.inputs", "mission.sky=real"),
+        (["controller.inputs=jupiter"], "controller.inputs", "published, phasing"),
         (
             ["mission.sky=real", "mission.launch_window=[2032-01-01,2031-01-01]"],
             "mission.launch_window",
@@ -419,3 +423,105 @@ def test_search_keeps_mission_genes_in_their_boxes_and_out_of_the_network(cfg_re
             assert np.all((tail[:, j] >= b.lo) & (tail[:, j] <= b.hi))
     days = np.asarray(pop[:, -N_MISSION])
     assert days.min() < 0.1 * spec.mission[0].hi and days.max() > 0.9 * spec.mission[0].hi
+
+
+# --- controller.inputs=phasing ------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cfg_phasing():
+    return _real("jga", "controller.inputs=phasing")
+
+
+def _widen(genome, extra):
+    """A published-input network (L,) with the input-layer weights ``extra`` (20, 2) of the two
+    phasing inputs inserted: (L + 40,), the same network where extra = 0."""
+    (n_in, n_out), off = Layout().layer_sizes[0], Layout().layer_offsets[0]
+    w = genome[off + n_out : off + n_out + n_out * n_in].reshape(n_out, n_in)
+    w6 = np.concatenate([w, extra], axis=1).ravel()
+    return np.concatenate([genome[: off + n_out], w6, genome[off + n_out + n_out * n_in :]])
+
+
+@pytest.fixture(scope="module")
+def phasing_batch(cfg_phasing, published_genomes):
+    """The published JGA network with phasing weights N(0, 0.3^2) (they steer) at the published
+    favourable day and at a miss."""
+    g = _widen(published_genomes["jga"], 0.3 * np.random.default_rng(3).standard_normal((20, 2)))
+    return np.stack([_with_mission(g, d) for d in (FAVOURABLE_DAY, MISS_DAY)])
+
+
+def test_phasing_inputs_are_jupiters_longitude_relative_to_the_craft(cfg_phasing, phasing_batch):
+    p = make_params(cfg_phasing)
+    layout = layout_of(cfg_phasing)
+    assert layout.n_inputs == 6 and layout.length == layout_of(_real("jga")).length + 40
+    g = jnp.asarray(phasing_batch[0])
+    craft, y0 = make_craft(p, g)
+    ctrl = Controller.from_genome(layout, g)
+    # at the launch the craft is at the Earth-Moon barycentre: the angle is lon_J - lon_E
+    pj, _ = sky.body_state(p.sky, "jupiter", craft.launch_jd)
+    pe, _ = sky.body_state(p.sky, "emb", craft.launch_jd)
+    s, c = (float(v) for v in thrust(y0, craft, ctrl, 0.0).inputs[4:])
+    assert s * s + c * c == pytest.approx(1.0, abs=1e-14)
+    expect = math.atan2(pj[1], pj[0]) - math.atan2(pe[1], pe[0])
+    assert float(sky.angular_distance(math.atan2(s, c), expect)) < 1e-12
+    # later in the thrust phase the longitude is the linear model's: within twice Jupiter's
+    # equation of centre (2 x 2e = 11 deg) of DE421's
+    for t_yr in (1.0, 2.5, 4.5):
+        t = t_yr * YEAR / TU
+        pj, _ = sky.body_state(p.sky, "jupiter", sky.jd_at(craft.launch_jd, t))
+        a = 0.7  # the craft at polar angle 0.7 rad, 2 AU
+        s, c = phasing_inputs(t, 2.0 * math.cos(a), 2.0 * math.sin(a), 2.0, craft)
+        lon_model = math.atan2(float(s), float(c)) + a
+        assert math.degrees(float(sky.angular_distance(lon_model, math.atan2(pj[1], pj[0])))) < 11.1
+    # the fast right-hand side's inputs at random states and times (both paths' code)
+    rng = np.random.default_rng(5)
+    ys = np.tile(np.asarray(y0), (64, 1))
+    ys[:, :4] = rng.normal(0.0, 2.0, (64, 4))
+    ts = rng.uniform(0.0, 30.0, 64)
+    slow = jax.vmap(lambda t, y: thrust(y, craft, ctrl, t).inputs)(ts, jnp.asarray(ys))
+    crafts = jax.tree.map(lambda a: jnp.full(64, a), craft)
+    fast = thrust_lanes(ys.T, crafts, lane_net(layout, jnp.tile(g[:, None], (1, 64))), ts).inputs
+    np.testing.assert_allclose(np.asarray(fast).T, slow, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(np.sum(np.asarray(slow)[:, 4:] ** 2, axis=1), 1.0, rtol=1e-14)
+
+
+def test_fast_and_published_paths_agree_with_phasing_inputs(cfg_phasing, phasing_batch):
+    static = static_of(cfg_phasing)
+    params = make_params(cfg_phasing, rtol=SCREEN, atol=SCREEN)
+    g = jnp.asarray(phasing_batch)
+    fast = evaluate_batch(static, params, g)
+    slow = dataclasses.replace(static, fast=False)
+    # the published path one genome at a time: its vmap of a batch mixing rows with and without
+    # the SOI event can stop on a failed event root (being fixed in solve/diffrax_path.py)
+    rows = [evaluate_batch(slow, params, g[i : i + 1]) for i in range(g.shape[0])]
+    np.testing.assert_array_equal(fast.n_steps, [int(r.n_steps[0]) for r in rows])
+    for key in ("jupiter_encounter", "hyperbolic", "solver_ok"):
+        np.testing.assert_array_equal(
+            getattr(fast, key), [bool(getattr(r, key)[0]) for r in rows], err_msg=key
+        )
+    for key in ("fitness", "payload_kg", "max_thrust_N", "flyby_jd", "closest_approach_jupiter_AU"):
+        np.testing.assert_allclose(
+            getattr(fast, key),
+            [float(getattr(r, key)[0]) for r in rows],
+            rtol=1e-6,
+            atol=1e-9,
+            err_msg=key,
+        )
+
+
+def test_genome_files_refuse_the_other_input_set(cfg_phasing, phasing_batch, tmp_path):
+    layout = layout_of(cfg_phasing)
+    path = tmp_path / "phasing.json"
+    save_genome(path, phasing_batch[0], layout, case="jga", note="test")
+    g, meta = load_genome(path, layout)
+    np.testing.assert_array_equal(g, phasing_batch[0])
+    assert meta["layout"]["n_inputs"] == 6
+    with pytest.raises(
+        GenomeError, match=r"controller\.inputs=phasing.*controller\.inputs=published"
+    ):
+        load_genome(path, layout_of(_real("jga")))
+    # the published (sky=ideal, 4-input) genome under phasing, even where mission genes are padded
+    with pytest.raises(
+        GenomeError, match=r"controller\.inputs=published.*controller\.inputs=phasing"
+    ):
+        load_genome(published_genome_path("jga"), layout, pad_mission=(0.0, 1.34, 1.0))

@@ -133,7 +133,8 @@ def phasing_inputs(t, x, yy, r, craft: Craft, sincos=_sincos_lib):
 
     Jupiter's longitude is modelled as linear in time from its DE421 longitude at the launch
     (``craft.jup_lon0``) at the mean motion 2 pi / JUPITER_PERIOD_YR: a network input, not physics
-    (off by at most ~6 deg, Jupiter's equation of centre at e = 0.048). ``sincos``: the published
+    (its error is the change of Jupiter's equation of centre since the launch: at most 2 x 2e =
+    11 deg at e = 0.048, 6.3 deg 4.5 yr after a 2039-12-27 launch). ``sincos``: the published
     path's library functions, the fast path's fastmath.sincos.
     """
     if craft.jup_lon0 is None:
