@@ -24,7 +24,8 @@ def output_law(o0: Array, o1: Array) -> tuple[Array, Array]:
 
 
 class Controller(eqx.Module):
-    """MLP: Linear(4 -> H) + tanh, n_hidden x (Linear(H -> H) + tanh), Linear(H -> 2).
+    """MLP: Linear(n_inputs -> H) + tanh, n_hidden x (Linear(H -> H) + tanh), Linear(H -> 2)
+    (n_inputs = 4, the published inputs, or 6 with controller.inputs=phasing).
 
     Leaves may carry a leading population axis (stacked controllers).
     """

@@ -68,7 +68,7 @@ class Layout:
     @property
     def inputs(self) -> str:
         """The input set (controller.inputs) of n_inputs."""
-        return next(k for k, v in INPUT_SETS.items() if v == self.n_inputs)
+        return next((k for k, v in INPUT_SETS.items() if v == self.n_inputs), "custom")
 
     @property
     def layer_sizes(self) -> tuple[tuple[int, int], ...]:
