@@ -113,6 +113,11 @@ class SmoothController(eqx.Module):
     gate: jax.Array
     width: float = eqx.field(static=True)
 
+    @property
+    def layout(self) -> Layout:
+        """The base controller's layout (its input set: model/dynamics.py thrust)."""
+        return self.base.layout
+
     def raw(self, inputs: jax.Array) -> jax.Array:
         """The network's raw outputs (as the base controller)."""
         return self.base.raw(inputs)
