@@ -64,3 +64,35 @@ def test_cold_start_under_the_published_setting_beats_the_published_jga_genome(t
     assert genome[0] == 0.0 and genome[1] == 0.0
     assert out["fitness"] >= 4.0 and out["payload_kg"] > 3110.08
     assert abs(out["payload_rel_diff_screen"]) < 1e-3  # the ranking tolerance is not fooling it
+
+
+def test_refinement_under_the_real_sky_keeps_the_encounter_and_never_loses_payload():
+    """Gradient refinement through the real-sky JGA (the SOI event's root in the published path):
+    at a fixed launch date the refined genome still meets Jupiter, has finite gradients (its
+    history) and at least the start's payload; the mission genes are not moved."""
+    from sombrero_jax.app.adapters import refine_problem_of
+    from sombrero_jax.search.refine import refine_genomes
+
+    cfg = load_config(
+        "jga",
+        [
+            "mission.sky=real",
+            "initial.launch_date=2039-12-27T14:24:00",
+            "refine.steps=3",
+            "refine.n_starts=1",
+            "refine.optimizer=adam",
+            "refine.learning_rate=1e-4",
+            "refine.progress_every=0",
+        ],
+    )
+    g = np.concatenate([load_genome(published_genome_path("jga"))[0], [0.0, 1.34, 1.0]])[None]
+    problem, p_refine, p_final = refine_problem_of(cfg)
+    refined, hist = refine_genomes(problem, g, p_refine, p_final)
+    np.testing.assert_array_equal(refined[:, -3:], g[:, -3:])
+    before = evaluate_population(cfg, g)
+    after = evaluate_population(cfg, refined)
+    assert bool(before.jupiter_encounter[0]) and bool(after.jupiter_encounter[0])
+    assert after.payload_kg[0] >= before.payload_kg[0] - 1e-6
+    assert after.t_200AU_yr[0] <= cfg.mission.t_target_yr
+    stepped = hist["step"] >= 1
+    assert np.isfinite(hist["grad_norm"][stepped]).all() and (hist["grad_norm"][stepped] > 0).all()
