@@ -532,22 +532,13 @@ def test_fast_and_published_paths_agree_with_phasing_inputs(cfg_phasing, phasing
     params = make_params(cfg_phasing, rtol=SCREEN, atol=SCREEN)
     g = jnp.asarray(phasing_batch)
     fast = evaluate_batch(static, params, g)
-    slow = dataclasses.replace(static, fast=False)
-    # the published path one genome at a time: its vmap of a batch mixing rows with and without
-    # the SOI event can stop on a failed event root (being fixed in solve/diffrax_path.py)
-    rows = [evaluate_batch(slow, params, g[i : i + 1]) for i in range(g.shape[0])]
-    np.testing.assert_array_equal(fast.n_steps, [int(r.n_steps[0]) for r in rows])
+    slow = evaluate_batch(dataclasses.replace(static, fast=False), params, g)
+    np.testing.assert_array_equal(fast.n_steps, slow.n_steps)
     for key in ("jupiter_encounter", "hyperbolic", "solver_ok"):
-        np.testing.assert_array_equal(
-            getattr(fast, key), [bool(getattr(r, key)[0]) for r in rows], err_msg=key
-        )
+        np.testing.assert_array_equal(getattr(fast, key), getattr(slow, key), err_msg=key)
     for key in ("fitness", "payload_kg", "max_thrust_N", "flyby_jd", "closest_approach_jupiter_AU"):
         np.testing.assert_allclose(
-            getattr(fast, key),
-            [float(getattr(r, key)[0]) for r in rows],
-            rtol=1e-6,
-            atol=1e-9,
-            err_msg=key,
+            getattr(fast, key), getattr(slow, key), rtol=1e-6, atol=1e-9, err_msg=key
         )
 
 

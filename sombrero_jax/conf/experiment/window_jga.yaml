@@ -4,8 +4,8 @@
 # the sky=ideal cold-start genome); C3 = 0 and C3 free, each without and with the exit within 20 deg of the
 # heliosphere's nose (255.8 deg): 4 maps of 475 dates.
 #   python -m sombrero_jax.run -m +experiment=window_jga
-# Cost, extrapolated from the measured 2030-2034 map (docs/results.md section 9: 92 dates x 32 x 300 = 0.44 M
-# evaluations): 2.3 M evaluations per map, about 5x that map's wall time on the same machine.
+# Cost, measured (docs/results.md section 9): 2.3 M evaluations and ~860 CPU-seconds per map, 14-16 min of wall
+# time at one core's worth; the four maps are about an hour on 2 cores.
 defaults:
   - /case: jga
 mode: window
