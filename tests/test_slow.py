@@ -94,5 +94,5 @@ def test_refinement_under_the_real_sky_keeps_the_encounter_and_never_loses_paylo
     assert bool(before.jupiter_encounter[0]) and bool(after.jupiter_encounter[0])
     assert after.payload_kg[0] >= before.payload_kg[0] - 1e-6
     assert after.t_200AU_yr[0] <= cfg.mission.t_target_yr
-    stepped = hist["step"] >= 1
+    stepped = hist["step"] < 3  # the rows of the 3 gradient steps (the last row: evaluation only)
     assert np.isfinite(hist["grad_norm"][stepped]).all() and (hist["grad_norm"][stepped] > 0).all()
