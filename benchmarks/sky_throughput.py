@@ -2,8 +2,11 @@
 
 N mutants of the published JGA genome (exploration mutation, seed 0), evaluated at the screening
 tolerance; under sky=real each gets a random launch day in a 12-year window (so most miss Jupiter
-and coast to the horizon in closed form, a few meet it). Prints trajectories per second (best of
-three after a compile). Usage: python benchmarks/sky_throughput.py [N]
+and coast to the horizon in closed form, a few meet it). Prints trajectories per second after a
+compile: the two evaluators are timed in alternation, ROUNDS times each (this machine's speed
+drifts by up to 2x from one second to the next, so a single best-of-three is not a ratio), and the
+median and best of each are shown, with the ratio of the medians and the median of the per-round
+ratios. Usage: python benchmarks/sky_throughput.py [N] [ROUNDS]
 """
 
 from __future__ import annotations
@@ -23,20 +26,22 @@ from sombrero_jax.search import ga
 from sombrero_jax.solve.batch import evaluate_batch
 
 
-def rate(cfg, genomes: np.ndarray) -> float:
+def evaluator(cfg, genomes: np.ndarray):
+    """A compiled evaluation of the population under cfg: a function returning its seconds."""
     static = static_of(cfg)
     params = make_params(cfg, rtol=cfg.evolution.screen_rtol, atol=cfg.evolution.screen_atol)
     g = jnp.asarray(genomes)
     jax.block_until_ready(evaluate_batch(static, params, g))  # compile
-    best = np.inf
-    for _ in range(3):
+
+    def seconds() -> float:
         t = time.perf_counter()
         jax.block_until_ready(evaluate_batch(static, params, g))
-        best = min(best, time.perf_counter() - t)
-    return len(genomes) / best
+        return time.perf_counter() - t
+
+    return seconds
 
 
-def main(n: int) -> None:
+def main(n: int, rounds: int = 9) -> None:
     sombrero_jax.configure_cpu_devices()
     ideal = load_config("jga")
     real = load_config("jga", ["mission.sky=real", "mission.launch_window=[2028-01-01,2040-01-01]"])
@@ -47,12 +52,25 @@ def main(n: int) -> None:
     mission = np.column_stack(
         [rng.uniform(0.0, 4383.0, n), np.full(n, 1.34), rng.choice([-1.0, 1.0], n)]
     )
-    r_ideal = rate(ideal, pop)
-    r_real = rate(real, np.concatenate([pop, mission], axis=1))
-    print(f"N = {n}, {jax.device_count()} CPU devices")
-    print(f"sky=ideal: {r_ideal:8.0f} trajectories/s")
-    print(f"sky=real:  {r_real:8.0f} trajectories/s  ({100 * r_real / r_ideal:.0f} % of ideal)")
+    runs = {
+        "sky=ideal": evaluator(ideal, pop),
+        "sky=real": evaluator(real, np.concatenate([pop, mission], axis=1)),
+    }
+    rates = {k: [] for k in runs}
+    for _ in range(rounds):
+        for k, seconds in runs.items():
+            rates[k].append(n / seconds())
+    print(f"N = {n}, {jax.device_count()} CPU devices, {rounds} alternating rounds")
+    for k, r in rates.items():
+        print(f"{k:10s} median {np.median(r):8.0f}  best {np.max(r):8.0f} trajectories/s")
+    ratio = np.asarray(rates["sky=real"]) / np.asarray(rates["sky=ideal"])
+    medians = {k: float(np.median(r)) for k, r in rates.items()}
+    print(
+        f"sky=real / sky=ideal: {100 * medians['sky=real'] / medians['sky=ideal']:.0f} %"
+        f" (medians); per round {100 * np.median(ratio):.0f} % median,"
+        f" {100 * ratio.min():.0f}-{100 * ratio.max():.0f} %"
+    )
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 1024)
+    main(*(int(a) for a in sys.argv[1:3])) if len(sys.argv) > 1 else main(1024)
