@@ -396,6 +396,11 @@ def test_summary_of_a_real_sky_flyby(cfg_real_jga, batch):
             "-1",
         ),
         (
+            ["mission.sky=real", "initial.launch_date=2031-03-01", "initial.flyby_side=0"],
+            "initial.flyby_side",
+            "-1 (clockwise)",
+        ),
+        (
             ["mission.sky=real", "initial.launch_date=2031-03-01", "mission.t_encounter_max_yr=3"],
             "mission.t_encounter_max_yr",
             "t_thrust",

@@ -509,7 +509,7 @@ class InitialConfig:
     flyby_rp_RJ: Optional[float] = bounded(
         None, "mission.flyby_rp_min_RJ", "mission.flyby_rp_max_RJ", lo_incl=True, hi_incl=True
     )
-    flyby_side: Optional[int] = choice(None, (None, 1, -1))
+    flyby_side: Optional[int] = integer(None, -1, max=1, note="(+1 or -1; 0 is refused)")
 
 
 @dataclass
@@ -952,6 +952,8 @@ def _real_sky_is_consistent(cfg, prefix: str) -> None:
                 )
         return
     jds = real_sky_dates(cfg, prefix)
+    if _lookup(ini, "flyby_side") == 0:
+        _fail(f"{prefix}initial.flyby_side", 0, "+1 (counter-clockwise), -1 (clockwise) or null")
     for name in ("flyby_rp_RJ", "flyby_side"):
         v = _lookup(ini, name)
         if not bool(mi.flyby) and v not in (None, _MISSING):
