@@ -359,6 +359,9 @@ def test_summary_of_a_real_sky_flyby(cfg_real_jga, batch):
 # --- config, genome files, search ---------------------------------------------------------------
 
 
+DATED = ("mission.sky=real", "initial.launch_date=2031-03-01")
+
+
 @pytest.mark.parametrize(
     ("overrides", "field", "text"),
     [
@@ -385,21 +388,9 @@ def test_summary_of_a_real_sky_flyby(cfg_real_jga, batch):
             "1.1",
         ),
         (["initial.flyby_rp_RJ=2.0"], "initial.flyby_rp_RJ", "sky=real"),
-        (
-            ["mission.sky=real", "initial.launch_date=2031-03-01", "initial.flyby_rp_RJ=1.2"],
-            "initial.flyby_rp_RJ",
-            "1.34",
-        ),
-        (
-            ["mission.sky=real", "initial.launch_date=2031-03-01", "initial.flyby_side=2"],
-            "initial.flyby_side",
-            "-1",
-        ),
-        (
-            ["mission.sky=real", "initial.launch_date=2031-03-01", "initial.flyby_side=0"],
-            "initial.flyby_side",
-            "-1 (clockwise)",
-        ),
+        ([*DATED, "initial.flyby_rp_RJ=1.2"], "initial.flyby_rp_RJ", "1.34"),
+        ([*DATED, "initial.flyby_side=2"], "initial.flyby_side", "-1"),
+        ([*DATED, "initial.flyby_side=0"], "initial.flyby_side", "-1 (clockwise)"),
         (
             ["mission.sky=real", "initial.launch_date=2031-03-01", "mission.t_encounter_max_yr=3"],
             "mission.t_encounter_max_yr",
@@ -439,12 +430,17 @@ def test_a_launch_date_fixes_the_launch_gene(published_genomes):
     assert (box.lo, box.hi) == (0.0, 0.0)
 
 
+def _round_trip(path, genome, layout):
+    """Save a genome file and load it back unchanged: (path, its metadata)."""
+    save_genome(path, genome, layout, case="jga", note="test")
+    g, meta = load_genome(path, layout)
+    np.testing.assert_array_equal(g, genome)
+    return path, meta
+
+
 def test_genome_files_record_the_sky_and_refuse_the_other(cfg_real_jga, tmp_path, batch):
     layout = layout_of(cfg_real_jga)
-    path = tmp_path / "real.json"
-    save_genome(path, batch[0], layout, case="jga", note="test")
-    g, meta = load_genome(path, layout)
-    np.testing.assert_array_equal(g, batch[0])
+    path, meta = _round_trip(tmp_path / "real.json", batch[0], layout)
     assert meta["sky"] == "real" and meta["layout"]["n_mission"] == N_MISSION
     ideal = layout_of(load_config("jga"))
     with pytest.raises(GenomeError, match="sky=real genome"):
@@ -549,10 +545,7 @@ def test_fast_and_published_paths_agree_with_phasing_inputs(cfg_phasing, phasing
 
 def test_genome_files_refuse_the_other_input_set(cfg_phasing, phasing_batch, tmp_path):
     layout = layout_of(cfg_phasing)
-    path = tmp_path / "phasing.json"
-    save_genome(path, phasing_batch[0], layout, case="jga", note="test")
-    g, meta = load_genome(path, layout)
-    np.testing.assert_array_equal(g, phasing_batch[0])
+    path, meta = _round_trip(tmp_path / "phasing.json", phasing_batch[0], layout)
     assert meta["layout"]["n_inputs"] == 6
     with pytest.raises(
         GenomeError, match=r"controller\.inputs=phasing.*controller\.inputs=published"
