@@ -41,7 +41,7 @@ def evaluator(cfg, genomes: np.ndarray):
     return seconds
 
 
-def main(n: int, rounds: int = 9) -> None:
+def main(n: int = 1024, rounds: int = 9) -> None:
     sombrero_jax.configure_cpu_devices()
     ideal = load_config("jga")
     real = load_config("jga", ["mission.sky=real", "mission.launch_window=[2028-01-01,2040-01-01]"])
@@ -73,4 +73,4 @@ def main(n: int, rounds: int = 9) -> None:
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:3])) if len(sys.argv) > 1 else main(1024)
+    main(*(int(a) for a in sys.argv[1:3]))

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from sombrero_jax import evaluate_population, load_config, load_genome
+from sombrero_jax.app.adapters import refine_problem_of
 from sombrero_jax.app.modes import optimize
 from sombrero_jax.app.schema import published_genome_path
+from sombrero_jax.search.refine import refine_genomes
 
 pytestmark = pytest.mark.slow
 
@@ -70,9 +72,6 @@ def test_refinement_under_the_real_sky_keeps_the_encounter_and_never_loses_paylo
     """Gradient refinement through the real-sky JGA (the SOI event's root in the published path):
     at a fixed launch date the refined genome still meets Jupiter, has finite gradients (its
     history) and at least the start's payload; the mission genes are not moved."""
-    from sombrero_jax.app.adapters import refine_problem_of
-    from sombrero_jax.search.refine import refine_genomes
-
     cfg = load_config(
         "jga",
         [

@@ -287,13 +287,14 @@ def compute_metrics(
 
     # sections 4 and 5: thrust-phase end state, flyby, coast
     pos, vel = to_si(yf)
+    speed_pre = jnp.sqrt(jnp.sum(vel**2))
     r_f_AU = jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
     if params.sky is None:
         reached = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
         do_flyby = reached & (params.flyby > 0.5)
         vel_fb = jupiter_flyby(pos, vel, params.flyby_rp_RJ * R_JUPITER)
         t_coast0, pos_post, vel_post = tf, pos, jnp.where(do_flyby, vel_fb, vel)
-        speed_enc, r_flyby_AU = None, r_f_AU
+        speed_enc, r_flyby_AU = speed_pre, r_f_AU
         ideal = _ideal_flyby_report(params, yf, do_flyby)
         exit_lon = ideal.pop("exit_lon")
         sky_extra = dict(
@@ -315,8 +316,6 @@ def compute_metrics(
         exit_lon = exit_longitude(pos_post, vel_post, GM_SUN)
         off = angular_distance(exit_lon, params.sky.exit_lon_rad)
         in_cone = jnp.isnan(params.sky.exit_lon_rad) | (off <= params.sky.exit_cone_rad)
-    speed_pre = jnp.sqrt(jnp.sum(vel**2))
-    speed_enc = speed_pre if speed_enc is None else speed_enc
     speed_post = jnp.sqrt(jnp.sum(vel_post**2))
     energy_post = specific_energy(pos_post, vel_post)
     hyperbolic = energy_post > 0.0
