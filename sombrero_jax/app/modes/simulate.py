@@ -20,14 +20,19 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
     pad = None
     if layout.n_mission:
         # a sky=ideal genome (e.g. the published one) runs under the real sky with explicit
-        # mission genes: the window's first day (or initial.launch_date), r_p at its minimum,
-        # the counter-clockwise turn of the published model
-        pad = (0.0, float(cfg.mission.flyby_rp_min_RJ), 1.0)
+        # mission genes: the window's first day (or initial.launch_date), r_p at its minimum and
+        # the counter-clockwise turn of the published model (or initial.flyby_rp_RJ / flyby_side)
+        rp, side = cfg.initial.flyby_rp_RJ, cfg.initial.flyby_side
+        pad = (
+            0.0,
+            float(cfg.mission.flyby_rp_min_RJ if rp is None else rp),
+            1.0 if side is None else float(side),
+        )
     genome, meta = load_genome(path, layout, pad_mission=pad)
     if pad is not None and meta.get("sky", "ideal") == "ideal":
         print(
             f"{path.name} is a sky=ideal genome: mission genes appended (launch day 0 of the "
-            f"window, r_p = {pad[1]:g} R_J, side +1)",
+            f"window, r_p = {pad[1]:g} R_J, side {pad[2]:+g})",
             flush=True,
         )
     validate_launch_genes(cfg, genome, source=f"genome={path.name}")
