@@ -41,7 +41,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results" / "optimisers"
-STRATEGIES = ("cmaes", "ga", "islands")
+STRATEGIES = ("cmaes", "portfolio", "ga", "islands")
 CASES = {
     "direct": ("direct", ["initial.c3=0", "initial.launch_angle=0"]),
     "jga": ("jga", ["initial.c3=0", "initial.launch_angle=0"]),

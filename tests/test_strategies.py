@@ -29,6 +29,7 @@ from sombrero_jax.model.genome import Layout
 from sombrero_jax.search import ga as ev
 from sombrero_jax.search.cmaes import CMAES, sigma_of
 from sombrero_jax.search.islands import Islands, migrate
+from sombrero_jax.search.portfolio import Portfolio, halve
 
 LAYOUT = Layout(hidden_width=3)
 SPEC = ev.GenomeSpec(LAYOUT, fixed=(True, True, False), fixed_value=(0.0, 0.0, 0.0))
@@ -147,6 +148,83 @@ def test_cmaes_state_round_trips_through_arrays_bitwise_after_a_restart():
     assert sigma_of(back) == sigma_of(st)
 
 
+# --- portfolio ----------------------------------------------------------------------------
+
+
+def smooth(genomes) -> np.ndarray:
+    """A smooth maximum of 100 at TARGET with no plateau (reachable from anywhere in the box)."""
+    return 100.0 - np.sum((np.asarray(genomes) - TARGET) ** 2, axis=-1)
+
+
+def _run_portfolio(p: Portfolio, generations: int, key=0, fitness=smooth):
+    st = p.init(jax.random.PRNGKey(key))
+    for _ in range(generations):
+        g, st = p.ask(st, SPEC, HYPER)
+        st = p.tell(st, g, fitness(g))
+    return st
+
+
+def test_portfolio_halves_at_its_budget_shares_keeping_the_runs_that_found_most():
+    """4 runs of lambda 8 over a 640-evaluation budget halved at 0.25 and 0.5: 4 runs until 160
+    evaluations, then the 2 whose best J is highest, then 1; the portfolio's best never
+    decreases and ends near the maximum."""
+    cma = CMAES(SPEC, popsize=8, sigma0=0.3, restarts="none")
+    p = Portfolio(cma, instances=4, halve_at=(0.25, 0.5), budget=640)
+    st = p.init(jax.random.PRNGKey(3))
+    sizes, best, steps = [], [], 0
+    while int(st.evaluations) < 640:
+        ids, run_best = np.asarray(st.ids), np.asarray(st.run_best)
+        g, st = p.ask(st, SPEC, HYPER)
+        assert g.shape == (8 * len(ids), LAYOUT.length)
+        f = smooth(g)
+        st = p.tell(st, g, f)
+        sizes.append(len(st.ids))
+        best.append(float(st.best_fitness))
+        if len(st.ids) < len(ids):  # the better half by the bests this generation included
+            steps += 1
+            now = np.maximum(run_best, f.reshape(len(ids), 8).max(axis=1))
+            want = np.sort(ids[np.argsort(-now)[: (len(ids) + 1) // 2]])
+            np.testing.assert_array_equal(np.asarray(st.ids), want)
+    assert sizes[:4] == [4] * 4 and sizes[5:9] == [2] * 4 and sizes[-1] == 1
+    assert steps == int(st.halvings) == 2 and int(st.evaluations) == 160 + 160 + 320
+    assert np.all(np.diff(best) >= 0.0) and best[-1] > 99.0
+
+
+def test_a_surviving_run_draws_the_samples_it_would_draw_alone():
+    """Run k's random stream depends on its index only: after run 0 is dropped, run 1's samples
+    are those it draws in a portfolio that keeps everyone."""
+    cma = CMAES(SPEC, popsize=6, sigma0=0.3, restarts="none")
+    p = Portfolio(cma, instances=3, halve_at=(), budget=10**6)
+    st = _run_portfolio(p, 3)
+    dropped = halve(st._replace(run_best=jnp.asarray([0.0, 2.0, 1.0])))
+    np.testing.assert_array_equal(np.asarray(dropped.ids), [1, 2])
+    g_all, _ = p.ask(st, SPEC, HYPER)
+    g_two, _ = p.ask(dropped, SPEC, HYPER)
+    np.testing.assert_array_equal(np.asarray(g_two), np.asarray(g_all)[6:])
+
+
+def test_portfolio_runs_start_from_different_means_inside_the_box_and_a_seed_repeats():
+    p = Portfolio(CMAES(SPEC, popsize=4, restarts="none"), instances=4)
+    m = np.asarray(p.init(jax.random.PRNGKey(1)).es.mean)
+    assert m.shape == (4, LAYOUT.length) and np.all(np.abs(m) <= 1.0)
+    assert np.abs(m[0] - m[1]).min() > 0.0
+    np.testing.assert_array_equal(m, np.asarray(p.init(jax.random.PRNGKey(1)).es.mean))
+    assert np.abs(m - np.asarray(p.init(jax.random.PRNGKey(2)).es.mean)).min() > 0.0
+
+
+def test_portfolio_state_round_trips_through_arrays_bitwise_after_a_halving():
+    cma = CMAES(SPEC, popsize=4, sigma0=0.3, restarts="none")
+    p = Portfolio(cma, instances=4, halve_at=(0.3,), budget=100)
+    st = _run_portfolio(p, 4)
+    assert len(st.ids) == 2
+    back = p.from_arrays(p.to_arrays(st))
+    for a, b in zip(jax.tree.leaves(st), jax.tree.leaves(back)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    g1, _ = p.ask(st, SPEC, HYPER)
+    g2, _ = p.ask(back, SPEC, HYPER)
+    np.testing.assert_array_equal(np.asarray(g1), np.asarray(g2))
+
+
 # --- islands ------------------------------------------------------------------------------
 
 
@@ -238,6 +316,14 @@ SMALL = {
         "evolution.budget_evals=96",
         "evolution.generations=12",
     ],
+    "portfolio": [
+        "evolution/strategy=portfolio",
+        "evolution.cmaes.popsize=4",
+        "evolution.portfolio.instances=2",
+        "evolution.portfolio.halve_at=[0.5]",
+        "evolution.budget_evals=96",
+        "evolution.generations=12",
+    ],
     "islands": [
         "evolution/strategy=islands",
         "evolution.population_size=16",
@@ -267,6 +353,8 @@ def test_each_strategy_counts_its_evaluations_and_never_loses_the_best(strategy_
     assert out["evaluations"] == int(hist["evaluations"][-1])
     if name == "cmaes":
         assert out["evaluations"] == 96  # 12 generations of lambda = 8, nothing before
+    elif name == "portfolio":  # 6 generations of 2 runs of 4, then 12 of the better one
+        assert out["evaluations"] == 96 and len(hist["evaluations"]) == 6 + 12
     else:
         assert out["evaluations"] == 16 + 10 * 8
     # with launch genes free the launch hold runs first: C3 = angle = 0 in its best genomes
@@ -290,11 +378,13 @@ def test_each_strategy_resumes_bitwise_after_ctrl_c(strategy_runs, name, tmp_pat
     )
 
 
-def test_cmaes_resumes_bitwise_after_sigkill(strategy_runs, tmp_path):
-    d0, _ = strategy_runs["cmaes"]
+@pytest.mark.parametrize("name", ["cmaes", "portfolio"])
+def test_evosax_strategies_resume_bitwise_after_sigkill(strategy_runs, name, tmp_path):
+    """(The GA's SIGKILL test is in test_optimize.py; islands share its state code.)"""
+    d0, _ = strategy_runs[name]
     env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(tmp_path / "jax_cache"))
     killed = tmp_path / "killed"
-    args = SMALL["cmaes"] + COMMON + [f"hydra.run.dir={killed}"]
+    args = SMALL[name] + COMMON + [f"hydra.run.dir={killed}"]
     cmd = [sys.executable, "-m", "sombrero_jax.run", "+case=direct", *args]
     with open(tmp_path / "killed.log", "w") as log:
         proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, env=env)

@@ -385,7 +385,7 @@ def strategy_of(cfg: DictConfig, spec: GenomeSpec):
     # evosax (the optional `cmaes` extra, ~3 s to import) is imported only when it is chosen
     cmaes = importlib.import_module("sombrero_jax.search.cmaes")
     c = evo.cmaes
-    return cmaes.CMAES(
+    cma = cmaes.CMAES(
         spec,
         popsize=int(c.popsize),
         sigma0=float(c.sigma0),
@@ -397,6 +397,15 @@ def strategy_of(cfg: DictConfig, spec: GenomeSpec):
         penalty_weight=float(c.penalty_weight),
         min_generations=int(c.min_generations),
         init_mean=str(c.init_mean),
+    )
+    if evo.strategy == "cmaes":
+        return cma
+    portfolio = importlib.import_module("sombrero_jax.search.portfolio")
+    return portfolio.Portfolio(
+        cma,
+        instances=int(evo.portfolio.instances),
+        halve_at=tuple(float(f) for f in evo.portfolio.halve_at),
+        budget=budget_of(evo),
     )
 
 

@@ -39,7 +39,7 @@ from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, 
 from ..search.ranking import RANKINGS
 from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
-from ..search.strategy import CMA_INIT_MEANS, RESTARTS, STRATEGIES
+from ..search.strategy import CMA_INIT_MEANS, EVOSAX_STRATEGIES, RESTARTS, STRATEGIES
 from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES, SKIES
 from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
 from .ephemeris_data import ephemeris_span
@@ -577,6 +577,25 @@ class CMAESConfig:
 
 
 @dataclass
+class PortfolioConfig:
+    """evolution.strategy=portfolio: ``instances`` CMA-ES runs of evolution.cmaes.popsize each
+    (its sigma0, separable and penalty_weight; no restarts), from random means, evaluated in one
+    batch; at each share of the budget in ``halve_at`` the worse half is dropped
+    (search/portfolio.py)."""
+
+    instances: int = integer(4, 2, max=64)
+    # shares of the budget, increasing; each halves the surviving runs
+    halve_at: list[float] = bounded([0.5, 0.75], 0.0, 1.0, each=True)
+
+
+@rule(PortfolioConfig)
+def _halvings_increase(po, prefix: str) -> None:
+    h = [float(x) for x in po.halve_at]
+    if any(b <= a for a, b in zip(h, h[1:])):
+        _fail(f"{prefix}halve_at", list(po.halve_at), "strictly increasing shares in (0, 1)")
+
+
+@dataclass
 class MemeticConfig:
     """A gradient polish of the elite inside the loop (any strategy): every ``every_evals``
     evaluations the best ``top_k`` distinct feasible genomes get ``steps`` L-BFGS steps of the
@@ -601,7 +620,7 @@ class EvolutionConfig:
 
     # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well
     # inside 15 minutes on 2 CPU cores (N/2 new genomes per generation)
-    # ga | islands | cmaes (search/strategy.py); the groups conf/evolution/strategy/*.yaml set a
+    # ga | islands | cmaes | portfolio (search/strategy.py); the groups conf/evolution/strategy/*.yaml set a
     # strategy together with its measured budget (`evolution/strategy=cmaes`)
     strategy: str = choice("ga", STRATEGIES)
     population_size: int = integer(
@@ -616,6 +635,7 @@ class EvolutionConfig:
     launch_hold_fraction: float = bounded(0.0, 0.0, 1.0, lo_incl=True)
     islands: IslandsConfig = field(default_factory=IslandsConfig)
     cmaes: CMAESConfig = field(default_factory=CMAESConfig)
+    portfolio: PortfolioConfig = field(default_factory=PortfolioConfig)
     memetic: MemeticConfig = field(default_factory=MemeticConfig)
     p_m: float = bounded(
         0.1, 0.0, 1.0, lo_incl=True, hi_incl=True
@@ -863,13 +883,13 @@ def _cmaes_is_installed(cfg, prefix: str) -> None:
     """optimize mode with the cmaes strategy needs the optional dependency evosax."""
     evo = cfg.evolution
     missing = importlib.util.find_spec("evosax") is None
-    if cfg.mode == "optimize" and evo.strategy == "cmaes" and missing:
+    if cfg.mode == "optimize" and evo.strategy in EVOSAX_STRATEGIES and missing:
         _fail(
             f"{prefix}evolution.strategy",
             evo.strategy,
-            f"one of {', '.join(s for s in STRATEGIES if s != 'cmaes')} (cmaes, the default, needs "
-            "the optional dependency evosax: pip install 'sombrero_jax[cmaes]'; or choose "
-            "another with evolution/strategy=ga)",
+            f"one of {', '.join(s for s in STRATEGIES if s not in EVOSAX_STRATEGIES)} "
+            f"({evo.strategy} needs the optional dependency evosax: "
+            "pip install 'sombrero_jax[cmaes]'; or choose another with evolution/strategy=ga)",
         )
 
 

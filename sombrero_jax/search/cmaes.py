@@ -144,6 +144,17 @@ class CMAES:
         centre, scale = (jnp.asarray(a) for a in self.frame)
         return (jnp.asarray(genomes) - centre) / scale
 
+    def ranks(self, x: np.ndarray, genomes, fit: np.ndarray) -> np.ndarray:
+        """Distinct ranks (0 = best, what evosax minimises) of samples x (M, L) whose repaired
+        genomes scored ``fit`` (M,): ``fit - penalty_weight * |x - x_repaired|^2``, ties broken
+        by sample order (the samples are i.i.d.)."""
+        penalty = np.sum((x - np.asarray(self.encode(genomes))) ** 2, axis=1)
+        value = fit - self.penalty_weight * penalty
+        order = np.lexsort((np.arange(fit.size), -value))
+        rank = np.empty(fit.size)
+        rank[order] = np.arange(fit.size)
+        return rank
+
     def _start_mean(self, key: jax.Array, g: int | jax.Array) -> jax.Array:
         """The mean a (re)start at generation g begins from: the middle of the box (x = 0), or
         (init_mean = random) a point drawn uniformly in the box (|x| <= 1), so that restarts and
@@ -210,14 +221,9 @@ class CMAES:
         """Update the distribution with the ranking values of the last ask's genomes; restart
         when evosax's criteria or the stall test say so."""
         es = _es(self.popsize_of(state), self.dims, self.separable)
-        fit = np.asarray(fitness, dtype=np.float64)
-        fit = np.where(np.isfinite(fit), fit, 0.0)
+        fit = finite_fitness(fitness)
         x = np.asarray(state.last_x)
-        penalty = np.sum((x - np.asarray(self.encode(genomes))) ** 2, axis=1)
-        value = fit - self.penalty_weight * penalty
-        order = np.lexsort((np.arange(fit.size), -value))  # best first; ties by sample order
-        rank = np.empty(fit.size)
-        rank[order] = np.arange(fit.size)
+        rank = self.ranks(x, genomes, fit)
         g = state.generation + 1
         k_tell = jax.random.fold_in(jax.random.fold_in(state.key, _TELL), g)
         es_state, _ = es.tell(k_tell, jnp.asarray(x), jnp.asarray(rank), state.es, state.es_params)
@@ -275,7 +281,7 @@ class CMAES:
     def inject(self, state: CMAState, genomes: jax.Array, fitness: jax.Array) -> CMAState:
         """Evaluated genomes from outside the distribution (a memetic polish): kept as the best
         when better; the distribution itself is not moved (its update assumes its own samples)."""
-        fit = np.where(np.isfinite(np.asarray(fitness)), np.asarray(fitness), 0.0)
+        fit = finite_fitness(fitness)
         i = int(np.argmax(fit))
         if fit[i] <= float(state.best_fitness):
             return state
@@ -306,6 +312,12 @@ class CMAES:
                 raise ValueError(f"{jax.tree_util.keystr(p)}: shape {np.shape(a)} != {np.shape(v)}")
             leaves.append(jnp.asarray(a, dtype=jnp.asarray(v).dtype))
         return jax.tree_util.tree_unflatten(tree, leaves)
+
+
+def finite_fitness(fitness) -> np.ndarray:
+    """Fitness as float64 with non-finite values (a failed individual) at 0."""
+    fit = np.asarray(fitness, dtype=np.float64)
+    return np.where(np.isfinite(fit), fit, 0.0)
 
 
 @partial(jax.jit, static_argnames=("spec",))

@@ -14,13 +14,15 @@ immutable NamedTuple state (evosax / optax style; evaluation stays with the call
 All of them share the evaluator, the ranking (search/ranking.py), the chromosome and its bounds
 (:func:`.ga.constrain`) and the continuation schedule (:class:`.ga.Schedule`); ``generational``
 says whether the schedule runs on their generations (ga, islands) or on the share of the
-evaluation budget spent (cmaes, whose generations change size with its restarts).
+evaluation budget spent (cmaes and portfolio, whose generations change size with their restarts
+and halving steps).
 """
 
 from __future__ import annotations
 
-STRATEGIES = ("ga", "islands", "cmaes")  # evolution.strategy
+STRATEGIES = ("ga", "islands", "cmaes", "portfolio")  # evolution.strategy
+EVOSAX_STRATEGIES = ("cmaes", "portfolio")  # those that need the optional dependency evosax
 RESTARTS = ("none", "ipop", "bipop")  # evolution.cmaes.restarts
 CMA_INIT_MEANS = ("centre", "random")  # evolution.cmaes.init_mean
 
-__all__ = ["CMA_INIT_MEANS", "RESTARTS", "STRATEGIES"]
+__all__ = ["CMA_INIT_MEANS", "EVOSAX_STRATEGIES", "RESTARTS", "STRATEGIES"]

@@ -1,4 +1,4 @@
-"""optimize mode: a strategy of search/ (evolution.strategy: ga, islands, cmaes) driving the
+"""optimize mode: a strategy of search/ (evolution.strategy: ga, islands, cmaes, portfolio) driving the
 batched evaluator, with checkpoints and resume.
 
 Writes into the run directory: best_genome.json (conf/genomes format; genes 0-2 are the
@@ -128,7 +128,7 @@ class RunContext(NamedTuple):
     progress: bool
     evaluate: Evaluator
     t0: float  # time.perf_counter() when this process started the run
-    strategy: Any  # search/strategy.py: ga.GA | islands.Islands | cmaes.CMAES
+    strategy: Any  # search/strategy.py: ga.GA | islands.Islands | cmaes.CMAES | portfolio.Portfolio
     budget: int  # evaluations the run may spend
     hold_spec: ev.GenomeSpec | None  # the chromosome while free C3 / angle are held at 0
     hold_until: int  # schedule generation from which they are free
@@ -647,11 +647,16 @@ def setup(
             nm for nm, f, h in zip(LAUNCH_GENES, spec.fixed, hold_spec.fixed) if h and not f
         )
         start += f", {held} held at 0 for the first {evo.launch_hold_fraction:g} of the budget"
-    what = (
-        f"population {n}, {G} generations ({n // 2} new genomes each)"
-        if strategy.generational
-        else f"lambda {strategy.popsize} ({evo.cmaes.restarts} restarts)"
-    )
+    if strategy.generational:
+        what = f"population {n}, {G} generations ({n // 2} new genomes each)"
+    elif evo.strategy == "portfolio":
+        halves = ", ".join(f"{f:g}" for f in evo.portfolio.halve_at) or "never"
+        what = (
+            f"{evo.portfolio.instances} CMA-ES runs of lambda {evo.cmaes.popsize}, the worse "
+            f"half dropped at {halves} of the budget"
+        )
+    else:
+        what = f"lambda {strategy.popsize} ({evo.cmaes.restarts} restarts)"
     print(
         f"optimize {cfg.case} ({evo.strategy}): {what}, budget {ctx.budget} evaluations, "
         f"seed {cfg.seed}, "

@@ -1,0 +1,14 @@
+# @package evolution
+# A portfolio of CMA-ES runs (search/portfolio.py): evolution.portfolio.instances runs of
+# lambda = evolution.cmaes.popsize from random means, one batch per generation, the worse half
+# dropped at each share of the budget in evolution.portfolio.halve_at. Free C3 / launch angle are
+# held at 0 for the first 30 % of the budget, as for cmaes.
+strategy: portfolio
+budget_evals: 640000
+continuation_fraction: 0.0
+launch_hold_fraction: 0.3
+cmaes:
+  popsize: 32
+portfolio:
+  instances: 4
+  halve_at: [0.5, 0.75]

@@ -1,0 +1,229 @@
+"""A portfolio of independent CMA-ES runs with successive halving, as init / ask / tell.
+
+K = ``instances`` CMA-ES runs (evosax, the coordinates, repair and ranking of
+:class:`.cmaes.CMAES`) of lambda = ``popsize`` each start from their own uniform random mean
+in the initialisation box. Their K * lambda samples of a generation are evaluated in one batch;
+each run is told only its own. When the evaluations told reach a share ``halve_at[i]`` of
+``budget``, the worse half of the surviving runs (by the best J each found) is dropped, so that
+the survivors get the rest of the budget.
+
+Why: a run's basin is decided early and by rounding-level differences (docs/results.md 3b), so
+one long run reaches the best basin in some seeds and not in others. Several short starts raise
+the odds that one of them does, and halving spends the budget on those that did.
+
+Random streams: run k (its index among the K started, ``ids[k]``) draws generation g's samples
+from ``fold_in(fold_in(fold_in(key, ASK), g), k)``, so a run draws the same samples whichever
+others survive, and a resumed portfolio draws what an uninterrupted one draws.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float, Int
+
+from .cmaes import _ASK, _MEAN, _RESTART, _TELL, CMAES, _es, finite_fitness
+from .ga import GenomeSpec, Hyper
+
+
+class PortfolioState(NamedTuple):
+    """The surviving runs' stacked evosax states (leading axis: run) and the portfolio's best."""
+
+    es: Any  # evosax CMA-ES states, every leaf (K, ...)
+    es_params: Any  # evosax params (shared by the runs)
+    key: jax.Array  # base key
+    generation: jax.Array  # generations told
+    evaluations: jax.Array  # genomes told so far
+    halvings: jax.Array  # halving steps done
+    ids: Int[Array, " K"]  # each surviving run's index among the runs started
+    run_best: Float[Array, " K"]  # the best J each surviving run found (-inf before a tell)
+    best_genome: Float[Array, " L"]
+    best_fitness: Float[Array, ""]
+    last_x: Float[Array, "K M D"]  # the last generation's samples (normalised), for tell
+
+
+@dataclass(frozen=True)
+class Portfolio:
+    """evolution.portfolio.* over the CMA-ES settings of ``cma`` (lambda per run, sigma0,
+    penalty, separable; its restarts are not used: halving replaces them)."""
+
+    cma: CMAES
+    instances: int = 4
+    halve_at: tuple[float, ...] = (0.5, 0.75)  # shares of the budget
+    budget: int = 640_000  # evaluations of the run (places the halving steps)
+
+    generational = False
+
+    @property
+    def spec(self) -> GenomeSpec:
+        return self.cma.spec
+
+    def _es(self):
+        return _es(self.cma.popsize, self.cma.dims, self.cma.separable)
+
+    def _keys(self, state: PortfolioState, stream: int, g) -> jax.Array:
+        k = jax.random.fold_in(jax.random.fold_in(state.key, stream), g)
+        return jax.vmap(jax.random.fold_in, in_axes=(None, 0))(k, state.ids)
+
+    def initial(self, state: PortfolioState) -> jax.Array:
+        return jnp.zeros((0, self.cma.dims))
+
+    def init(
+        self,
+        key: jax.Array,
+        warm: jax.Array | None = None,
+        release: float = 0.0,
+        spec: GenomeSpec | None = None,
+    ) -> PortfolioState:
+        """K runs, run k's mean uniform in the box (|x| <= 1); with ``warm``, run 0 starts there
+        at a tenth of sigma0 (the others stay random)."""
+        es = self._es()
+        params = self.cma._params(es)
+        key = jnp.asarray(key, dtype=jnp.uint32).reshape(2)
+        ids = jnp.arange(self.instances, dtype=jnp.int32)
+        k_mean = jax.random.fold_in(jax.random.fold_in(key, _MEAN), 0)
+        means = jax.vmap(
+            lambda i: jax.random.uniform(
+                jax.random.fold_in(k_mean, i), (self.cma.dims,), minval=-1.0, maxval=1.0
+            )
+        )(ids)
+        k_init = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(
+            jax.random.fold_in(key, _RESTART), ids
+        )
+        states = _batched(es, "init")(k_init, means, params)
+        if warm is not None:
+            states = states.replace(
+                mean=states.mean.at[0].set(self.cma.encode(warm)),
+                std=jnp.broadcast_to(jnp.asarray(self.cma.sigma0, jnp.float64), (self.instances,))
+                .at[0]
+                .set(self.cma.sigma0 / 10.0),
+            )
+        return PortfolioState(
+            es=states,
+            es_params=params,
+            key=key,
+            generation=jnp.asarray(0, dtype=jnp.int32),
+            evaluations=jnp.asarray(0, dtype=jnp.int64),
+            halvings=jnp.asarray(0, dtype=jnp.int32),
+            ids=ids,
+            run_best=jnp.full(self.instances, -jnp.inf, dtype=jnp.float64),
+            best_genome=self.cma.decode(means[:1], release, spec)[0],
+            best_fitness=jnp.asarray(-jnp.inf, dtype=jnp.float64),
+            last_x=jnp.zeros((self.instances, self.cma.popsize, self.cma.dims)),
+        )
+
+    def ask(
+        self, state: PortfolioState, spec: GenomeSpec, hyper: Hyper
+    ) -> tuple[jax.Array, PortfolioState]:
+        """The surviving runs' samples, repaired, run after run: (K * lambda, L)."""
+        es = self._es()
+        keys = self._keys(state, _ASK, state.generation + 1)
+        x, states = _batched(es, "ask")(keys, state.es, state.es_params)
+        genomes = self.cma.decode(x.reshape(-1, self.cma.dims), hyper.release, spec)
+        return genomes, state._replace(es=states, last_x=x)
+
+    def tell(self, state: PortfolioState, genomes: jax.Array, fitness: jax.Array) -> PortfolioState:
+        """Each run learns from its own samples; then the halving step that is due, if any."""
+        es = self._es()
+        K, M, D = state.last_x.shape
+        fit = finite_fitness(fitness).reshape(K, M)
+        x = np.asarray(state.last_x)
+        g_rows = np.asarray(genomes).reshape(K, M, -1)
+        rank = np.stack([self.cma.ranks(x[k], g_rows[k], fit[k]) for k in range(K)])
+        g = state.generation + 1
+        keys = self._keys(state, _TELL, g)
+        states, _ = _batched(es, "tell")(
+            keys, jnp.asarray(x), jnp.asarray(rank), state.es, state.es_params
+        )
+        run_best = np.maximum(np.asarray(state.run_best), fit.max(axis=1))
+        i = int(np.argmax(fit.reshape(-1)))
+        better = fit.reshape(-1)[i] > float(state.best_fitness)
+        state = state._replace(
+            es=states,
+            generation=jnp.asarray(g, dtype=jnp.int32),
+            evaluations=jnp.asarray(int(state.evaluations) + K * M, dtype=jnp.int64),
+            run_best=jnp.asarray(run_best, dtype=jnp.float64),
+            best_genome=jnp.asarray(np.asarray(genomes)[i]) if better else state.best_genome,
+            best_fitness=jnp.asarray(
+                fit.reshape(-1)[i] if better else state.best_fitness, dtype=jnp.float64
+            ),
+        )
+        due = sum(int(state.evaluations) >= f * self.budget for f in self.halve_at)
+        while int(state.halvings) < due and len(state.ids) > 1:
+            state = halve(state)
+        return state
+
+    def rebase(self, state: PortfolioState, spec: GenomeSpec, release: float) -> PortfolioState:
+        """A continuation step: the bests so far belong to the wider band and are forgotten."""
+        del spec, release
+        return state._replace(
+            best_fitness=jnp.asarray(-jnp.inf, dtype=jnp.float64),
+            run_best=jnp.full(len(state.ids), -jnp.inf, dtype=jnp.float64),
+        )
+
+    def population(self, state: PortfolioState) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(state.best_genome)[None], np.asarray(state.best_fitness)[None]
+
+    def inject(
+        self, state: PortfolioState, genomes: jax.Array, fitness: jax.Array
+    ) -> PortfolioState:
+        """Genomes evaluated outside the runs (a memetic polish): kept as the best when better."""
+        fit = finite_fitness(fitness)
+        i = int(np.argmax(fit))
+        if fit[i] <= float(state.best_fitness):
+            return state
+        return state._replace(
+            best_genome=jnp.asarray(genomes[i]),
+            best_fitness=jnp.asarray(fit[i], dtype=jnp.float64),
+        )
+
+    def to_arrays(self, state: PortfolioState) -> dict[str, np.ndarray]:
+        leaves = jax.tree_util.tree_flatten_with_path(state)[0]
+        return {jax.tree_util.keystr(p): np.asarray(v) for p, v in leaves}
+
+    def from_arrays(self, arrays: dict[str, np.ndarray]) -> PortfolioState:
+        """The state ``to_arrays`` saved (bitwise); KeyError / ValueError for a foreign one."""
+        k = int(np.shape(arrays[".ids"])[0])
+        template = self.init(jnp.zeros(2, dtype=jnp.uint32))
+        template = halve(template, keep=k) if k < self.instances else template
+        paths, tree = jax.tree_util.tree_flatten_with_path(template)
+        leaves = []
+        for p, v in paths:
+            a = arrays[jax.tree_util.keystr(p)]
+            if np.shape(a) != np.shape(v):
+                raise ValueError(f"{jax.tree_util.keystr(p)}: shape {np.shape(a)} != {np.shape(v)}")
+            leaves.append(jnp.asarray(a, dtype=jnp.asarray(v).dtype))
+        return jax.tree_util.tree_unflatten(tree, leaves)
+
+
+@lru_cache(maxsize=32)
+def _batched(es, method: str):
+    """evosax's ``init`` / ``ask`` / ``tell`` of ``es`` over the run axis, jitted once (the
+    params are shared)."""
+    f = getattr(es, method)
+    n_args = {"init": 3, "ask": 3, "tell": 5}[method]
+    return jax.jit(jax.vmap(f, in_axes=(0,) * (n_args - 1) + (None,)))
+
+
+def halve(state: PortfolioState, keep: int | None = None) -> PortfolioState:
+    """Keep the better ceil(K / 2) (or ``keep``) runs by their best J (ties: the earlier run)."""
+    K = len(state.ids)
+    keep = (K + 1) // 2 if keep is None else keep
+    best = np.asarray(state.run_best)
+    order = np.lexsort((np.asarray(state.ids), -best))[:keep]
+    rows = np.sort(order)  # survivors stay in their order
+    return state._replace(
+        es=jax.tree.map(lambda a: a[rows], state.es),  # every leaf has the run axis
+        ids=state.ids[rows],
+        run_best=state.run_best[rows],
+        last_x=state.last_x[rows],
+        halvings=state.halvings + 1,
+    )
+
+
+__all__ = ["Portfolio", "PortfolioState", "halve"]
