@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import itertools
 import math
 import typing
 from collections.abc import Callable
@@ -591,7 +592,7 @@ class PortfolioConfig:
 @rule(PortfolioConfig)
 def _halvings_increase(po, prefix: str) -> None:
     h = [float(x) for x in po.halve_at]
-    if any(b <= a for a, b in zip(h, h[1:])):
+    if any(b <= a for a, b in itertools.pairwise(h)):
         _fail(f"{prefix}halve_at", list(po.halve_at), "strictly increasing shares in (0, 1)")
 
 
@@ -620,8 +621,9 @@ class EvolutionConfig:
 
     # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well
     # inside 15 minutes on 2 CPU cores (N/2 new genomes per generation)
-    # ga | islands | cmaes | portfolio (search/strategy.py); the groups conf/evolution/strategy/*.yaml set a
-    # strategy together with its measured budget (`evolution/strategy=cmaes`)
+    # ga | islands | cmaes | portfolio (search/strategy.py); the groups
+    # conf/evolution/strategy/*.yaml set a strategy together with its measured budget
+    # (`evolution/strategy=cmaes`)
     strategy: str = choice("ga", STRATEGIES)
     population_size: int = integer(
         512, 4, even=True, note="(binary tournaments pair the population)"

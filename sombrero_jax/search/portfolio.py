@@ -130,7 +130,7 @@ class Portfolio:
     def tell(self, state: PortfolioState, genomes: jax.Array, fitness: jax.Array) -> PortfolioState:
         """Each run learns from its own samples; then the halving step that is due, if any."""
         es = self._es()
-        K, M, D = state.last_x.shape
+        K, M, _ = state.last_x.shape
         fit = finite_fitness(fitness).reshape(K, M)
         x = np.asarray(state.last_x)
         g_rows = np.asarray(genomes).reshape(K, M, -1)

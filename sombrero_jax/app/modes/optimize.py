@@ -1,5 +1,5 @@
-"""optimize mode: a strategy of search/ (evolution.strategy: ga, islands, cmaes, portfolio) driving the
-batched evaluator, with checkpoints and resume.
+"""optimize mode: a strategy of search/ (evolution.strategy: ga, islands, cmaes, portfolio)
+driving the batched evaluator, with checkpoints and resume.
 
 Writes into the run directory: best_genome.json (conf/genomes format; genes 0-2 are the
 C3 / launch angle / mu_pp actually used, so ``mode=simulate genome=.../best_genome.json``
