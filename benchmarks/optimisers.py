@@ -22,7 +22,8 @@ and case: median / best / worst payload, the basin each run ended in, the succes
 ladder of target payloads, the expected evaluations to each target (ERT: evaluations spent by
 all runs until they first reached the target at the screening tolerance, or their whole budget,
 divided by the number that reached it) and wall times; it writes ``optimisers.json`` (the rows
-and the runs) and ``optimisers.png`` (success rate vs evaluations).
+and the runs) and ``optimisers.png`` (the share of runs at the case's goal, 2,150 kg direct /
+3,500 kg JGA, vs evaluations).
 """
 
 from __future__ import annotations
@@ -253,26 +254,30 @@ def _ert(x: float) -> str:
     return "-" if not math.isfinite(x) else f"{x / 1e3:.0f}k"
 
 
+# the target each case's panel of the figure shows (the issue's goal)
+PLOT_TARGET_KG = {"direct": 2150.0, "direct_free": 2150.0, "jga": 3500.0}
+
+
 def plot(records: list[dict], path: Path) -> None:
-    """Success rate (screening payload >= target) vs evaluations, per case and target."""
+    """Share of runs whose screening payload reached the case's goal (PLOT_TARGET_KG) vs
+    evaluations: one panel per case, one line per strategy label (its run count in the legend)."""
     from matplotlib.figure import Figure
 
     cases = [c for c in CASES if any(r["case"] == c for r in records)]
-    fig = Figure(figsize=(5 * len(cases), 4), layout="constrained")
+    fig = Figure(figsize=(5.5 * len(cases), 4.2), layout="constrained")
     axes = fig.subplots(1, len(cases), squeeze=False)[0]
-    styles = ("-", "--", ":", "-.")
     for ax, case in zip(axes, cases):
+        target = PLOT_TARGET_KG[case]
         for strategy in sorted({r["strategy"] for r in records}):
             recs = [r for r in records if r["strategy"] == strategy and r["case"] == case]
             if not recs:
                 continue
             budget = recs[0]["budget"]
             grid = [budget * k / 200 for k in range(201)]
-            for target, ls in zip(TARGETS_KG[case], styles):
-                hits = [_evals_to(r["trace"], target) for r in recs]
-                rate = [sum(h is not None and h <= e for h in hits) / len(recs) for e in grid]
-                ax.plot(grid, rate, ls, label=f"{strategy} >= {target:.0f} kg")
-        ax.set_title(case)
+            hits = [_evals_to(r["trace"], target) for r in recs]
+            rate = [sum(h is not None and h <= e for h in hits) / len(recs) for e in grid]
+            ax.plot(grid, rate, label=f"{strategy} ({len(recs)} runs)")
+        ax.set_title(f"{case}: payload >= {target:.0f} kg")
         ax.set_xlabel("evaluations")
         ax.set_ylabel("share of runs at the target")
         ax.set_ylim(-0.02, 1.02)

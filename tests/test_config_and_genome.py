@@ -224,9 +224,8 @@ def _with(cfg, path, value):
     from omegaconf import OmegaConf
 
     out = copy.deepcopy(cfg)
-    OmegaConf.update(
-        out, path, [value] if path == "sensitivity.thresholds_kg" else value, merge=False
-    )
+    is_list = OmegaConf.is_list(OmegaConf.select(cfg, path))  # an `each` field: a one-element list
+    OmegaConf.update(out, path, [value] if is_list else value, merge=False)
     return out
 
 

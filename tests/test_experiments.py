@@ -171,7 +171,7 @@ def test_documented_mode_case_and_budget_match_the_composed_config(name):
     if cfg.mode == "optimize":
         evo = cfg.evolution
         assert strategy == evo.strategy, f"{name}: README says {strategy}, config {evo.strategy}"
-        if evo.strategy == "cmaes":
+        if evo.strategy in ("cmaes", "portfolio"):
             composed = f"{evo.budget_evals} evaluations"
         else:
             composed = f"{evo.population_size} x {evo.generations}"

@@ -264,10 +264,13 @@ def test_ring_migration_sends_each_best_to_the_next_islands_worst():
 
 
 def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_overrides_it():
-    """direct: CMA-ES at 640,000 evaluations; jga: the GA at 512 x 5000 (docs/results.md 3b);
-    a strategy group or name on the command line still wins over the case's choice."""
+    """direct: the CMA-ES portfolio (4 runs of lambda 64) at 640,000 evaluations; jga: the GA at
+    512 x 5000 (docs/results.md 3b); a strategy group or name on the command line still wins
+    over the case's choice."""
     direct, jga = load_config("direct", []).evolution, load_config("jga", []).evolution
-    assert (direct.strategy, direct.budget_evals) == ("cmaes", 640_000)
+    assert (direct.strategy, direct.budget_evals) == ("portfolio", 640_000)
+    assert (direct.cmaes.popsize, direct.portfolio.instances) == (64, 4)
+    assert list(direct.portfolio.halve_at) == [0.5, 0.75]
     assert (jga.strategy, jga.population_size, jga.generations) == ("ga", 512, 5000)
     assert load_config("jga", ["evolution/strategy=cmaes"]).evolution.budget_evals == 640_000
     assert load_config("jga", ["evolution.strategy=islands"]).evolution.strategy == "islands"
@@ -280,17 +283,27 @@ def test_strategy_settings_are_checked_before_anything_compiles(monkeypatch):
         load_config("direct", ["evolution/strategy=islands", "evolution.population_size=100"])
     with pytest.raises(ConfigError, match=r"evolution\.cmaes\.restarts='lpop'"):
         load_config("direct", ["evolution.cmaes.restarts=lpop"])
+    with pytest.raises(
+        ConfigError, match=r"evolution\.portfolio\.halve_at=\[0\.75, 0\.5\] .*increasing"
+    ):
+        load_config("direct", ["evolution.portfolio.halve_at=[0.75,0.5]"])
+    with pytest.raises(ConfigError, match=r"evolution\.portfolio\.halve_at.*1\.5"):
+        load_config("direct", ["evolution.portfolio.halve_at=[0.5,1.5]"])
+    with pytest.raises(ConfigError, match=r"evolution\.portfolio\.instances=1 "):
+        load_config("direct", ["evolution.portfolio.instances=1"])
     real = schema.importlib.util.find_spec
     monkeypatch.setattr(
         schema.importlib.util, "find_spec", lambda n: None if n == "evosax" else real(n)
     )
-    with pytest.raises(ConfigError, match=r"needs the optional dependency evosax"):
-        load_config("direct", ["evolution/strategy=cmaes"])
+    for name in ("cmaes", "portfolio"):
+        with pytest.raises(ConfigError, match=rf"{name} needs the optional dependency evosax"):
+            load_config("direct", [f"evolution/strategy={name}"])
 
 
 def test_strategy_groups_set_their_measured_budgets():
-    cma = load_config("direct", [])
+    cma = load_config("direct", ["evolution/strategy=cmaes"])
     assert cma.evolution.strategy == "cmaes" and cma.evolution.budget_evals == 640_000
+    assert cma.evolution.cmaes.popsize == 128
     ga = load_config("direct", ["evolution/strategy=ga"])
     assert (ga.evolution.population_size, ga.evolution.generations) == (512, 5000)
     assert ga.evolution.budget_evals == 0 and ga.evolution.continuation_fraction == 0.5

@@ -1,5 +1,6 @@
 # @package evolution
-# A portfolio of CMA-ES runs (search/portfolio.py): evolution.portfolio.instances runs of
+# A portfolio of CMA-ES runs (search/portfolio.py), the default optimiser of +case=direct (10 of 10
+# seeds of the main command at >= 2,150 kg, docs/results.md 3b): evolution.portfolio.instances runs of
 # lambda = evolution.cmaes.popsize from random means, one batch per generation, the worse half
 # dropped at each share of the budget in evolution.portfolio.halve_at. Free C3 / launch angle are
 # held at 0 for the first 30 % of the budget, as for cmaes.
@@ -8,7 +9,7 @@ budget_evals: 640000
 continuation_fraction: 0.0
 launch_hold_fraction: 0.3
 cmaes:
-  popsize: 32
+  popsize: 64
 portfolio:
   instances: 4
   halve_at: [0.5, 0.75]

@@ -24,9 +24,9 @@ template: |-
   == Modes (mode=...) ==
     simulate     hot-start a genome (the case's published one, or genome=PATH) and print the
                  results table next to the paper's; writes summary.json, trajectory.csv and plots
-    optimize     (default) a strategy (evolution/strategy=cmaes|ga|islands; default cmaes) at its
-                 evaluation budget, periodic checkpoints and resume=RUN_DIR; writes
-                 best_genome.json and the report
+    optimize     (default) a strategy (evolution/strategy=portfolio|cmaes|ga|islands; default
+                 portfolio, for +case=jga ga) at its evaluation budget, periodic checkpoints and
+                 resume=RUN_DIR; writes best_genome.json and the report
     sensitivity  closed-form payload maps over alpha_EPS x mu_s of a reference trajectory, with the
                  alpha_EPS thresholds of given payloads
     refine       gradient refinement (optax L-BFGS / Adam) of a genome (published, or genome=PATH);
