@@ -190,6 +190,26 @@ def test_portfolio_halves_at_its_budget_shares_keeping_the_runs_that_found_most(
     assert np.all(np.diff(best) >= 0.0) and best[-1] > 99.0
 
 
+def test_regrow_keeps_the_generation_size_and_round_trips_bitwise():
+    """regrow: 4 runs of 8, then 2 of 16, then 1 of 32, each still improving its own best; the
+    state after a halving comes back bitwise from its arrays."""
+    cma = CMAES(SPEC, popsize=8, sigma0=0.3, restarts="none")
+    p = Portfolio(cma, instances=4, halve_at=(0.25, 0.5), budget=640, regrow=True)
+    st = p.init(jax.random.PRNGKey(3))
+    shapes = []
+    while int(st.evaluations) < 640:
+        g, st = p.ask(st, SPEC, HYPER)
+        shapes.append((len(st.ids), g.shape[0]))
+        st = p.tell(st, g, smooth(g))
+        if len(shapes) == 8:
+            back = p.from_arrays(p.to_arrays(st))
+            for a, b in zip(jax.tree.leaves(st), jax.tree.leaves(back)):
+                np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert {n for _, n in shapes} == {32}
+    assert [k for k, _ in shapes] == [4] * 5 + [2] * 5 + [1] * 10
+    assert float(st.best_fitness) > 99.0
+
+
 def test_a_surviving_run_draws_the_samples_it_would_draw_alone():
     """Run k's random stream depends on its index only: after run 0 is dropped, run 1's samples
     are those it draws in a portfolio that keeps everyone."""

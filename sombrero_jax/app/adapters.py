@@ -405,6 +405,7 @@ def strategy_of(cfg: DictConfig, spec: GenomeSpec):
         cma,
         instances=int(evo.portfolio.instances),
         halve_at=tuple(float(f) for f in evo.portfolio.halve_at),
+        regrow=bool(evo.portfolio.regrow),
         budget=budget_of(evo),
     )
 

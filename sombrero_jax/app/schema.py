@@ -587,6 +587,9 @@ class PortfolioConfig:
     instances: int = integer(4, 2, max=64)
     # shares of the budget, increasing; each halves the surviving runs
     halve_at: list[float] = bounded([0.5, 0.75], 0.0, 1.0, each=True)
+    # grow the survivors' lambda at each halving so that a generation keeps its size (the same
+    # evaluations in fewer, equally wide batches: faster on the wall clock)
+    regrow: bool = False
 
 
 @rule(PortfolioConfig)

@@ -56,6 +56,10 @@ class Portfolio:
     instances: int = 4
     halve_at: tuple[float, ...] = (0.5, 0.75)  # shares of the budget
     budget: int = 640_000  # evaluations of the run (places the halving steps)
+    # at a halving the survivors' lambda grows so that a generation keeps its size (a batch's
+    # wall time is set by its slowest trajectory, so smaller batches cost nearly as much); the
+    # evosax state is kept and the learning rates follow the new lambda
+    regrow: bool = False
 
     generational = False
 
@@ -63,8 +67,16 @@ class Portfolio:
     def spec(self) -> GenomeSpec:
         return self.cma.spec
 
-    def _es(self):
-        return _es(self.cma.popsize, self.cma.dims, self.cma.separable)
+    def popsize_at(self, runs: int) -> int:
+        """lambda of each run while ``runs`` survive: the configured one, or (regrow) grown so
+        that a generation stays ``instances * popsize`` samples."""
+        if not self.regrow:
+            return self.cma.popsize
+        return (self.cma.popsize * self.instances) // runs
+
+    def _es(self, runs: int | None = None):
+        lam = self.popsize_at(self.instances if runs is None else runs)
+        return _es(lam, self.cma.dims, self.cma.separable)
 
     def _keys(self, state: PortfolioState, stream: int, g) -> jax.Array:
         k = jax.random.fold_in(jax.random.fold_in(state.key, stream), g)
@@ -121,7 +133,7 @@ class Portfolio:
         self, state: PortfolioState, spec: GenomeSpec, hyper: Hyper
     ) -> tuple[jax.Array, PortfolioState]:
         """The surviving runs' samples, repaired, run after run: (K * lambda, L)."""
-        es = self._es()
+        es = self._es(len(state.ids))
         keys = self._keys(state, _ASK, state.generation + 1)
         x, states = _batched(es, "ask")(keys, state.es, state.es_params)
         genomes = self.cma.decode(x.reshape(-1, self.cma.dims), hyper.release, spec)
@@ -129,7 +141,7 @@ class Portfolio:
 
     def tell(self, state: PortfolioState, genomes: jax.Array, fitness: jax.Array) -> PortfolioState:
         """Each run learns from its own samples; then the halving step that is due, if any."""
-        es = self._es()
+        es = self._es(len(state.ids))
         K, M, _ = state.last_x.shape
         fit = finite_fitness(fitness).reshape(K, M)
         x = np.asarray(state.last_x)
@@ -155,8 +167,20 @@ class Portfolio:
         )
         due = sum(int(state.evaluations) >= f * self.budget for f in self.halve_at)
         while int(state.halvings) < due and len(state.ids) > 1:
-            state = halve(state)
+            state = self.halve(state)
         return state
+
+    def halve(self, state: PortfolioState, keep: int | None = None) -> PortfolioState:
+        """:func:`halve`, with the survivors' lambda and evosax params regrown (``regrow``)."""
+        state = halve(state, keep)
+        if not self.regrow:
+            return state
+        K = len(state.ids)
+        es = self._es(K)
+        return state._replace(
+            es_params=self.cma._params(es),
+            last_x=jnp.zeros((K, self.popsize_at(K), self.cma.dims)),
+        )
 
     def rebase(self, state: PortfolioState, spec: GenomeSpec, release: float) -> PortfolioState:
         """A continuation step: the bests so far belong to the wider band and are forgotten."""
@@ -190,7 +214,7 @@ class Portfolio:
         """The state ``to_arrays`` saved (bitwise); KeyError / ValueError for a foreign one."""
         k = int(np.shape(arrays[".ids"])[0])
         template = self.init(jnp.zeros(2, dtype=jnp.uint32))
-        template = halve(template, keep=k) if k < self.instances else template
+        template = self.halve(template, keep=k) if k < self.instances else template
         paths, tree = jax.tree_util.tree_flatten_with_path(template)
         leaves = []
         for p, v in paths:
