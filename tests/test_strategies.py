@@ -54,6 +54,17 @@ def _run_cma(s: CMAES, generations: int, key=0, fitness=bump):
     return st, best
 
 
+def _assert_round_trips(strategy, state):
+    """The state comes back bitwise from its checkpoint arrays and asks for the same genomes."""
+    back = strategy.from_arrays(strategy.to_arrays(state))
+    for a, b in zip(jax.tree.leaves(state), jax.tree.leaves(back)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    g1, _ = strategy.ask(state, SPEC, HYPER)
+    g2, _ = strategy.ask(back, SPEC, HYPER)
+    np.testing.assert_array_equal(np.asarray(g1), np.asarray(g2))
+    return back
+
+
 # --- CMA-ES ------------------------------------------------------------------------------
 
 
@@ -139,12 +150,7 @@ def test_cmaes_state_round_trips_through_arrays_bitwise_after_a_restart():
     s = CMAES(SPEC, popsize=8, sigma0=0.3, restarts="ipop", stall_generations=4, stall_tol=1e9)
     st, _ = _run_cma(s, 7)
     assert s.popsize_of(st) > 8
-    back = s.from_arrays(s.to_arrays(st))
-    for a, b in zip(jax.tree.leaves(st), jax.tree.leaves(back)):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    g1, _ = s.ask(st, SPEC, HYPER)
-    g2, _ = s.ask(back, SPEC, HYPER)
-    np.testing.assert_array_equal(np.asarray(g1), np.asarray(g2))
+    back = _assert_round_trips(s, st)
     assert sigma_of(back) == sigma_of(st)
 
 
@@ -202,9 +208,7 @@ def test_regrow_keeps_the_generation_size_and_round_trips_bitwise():
         shapes.append((len(st.ids), g.shape[0]))
         st = p.tell(st, g, smooth(g))
         if len(shapes) == 8:
-            back = p.from_arrays(p.to_arrays(st))
-            for a, b in zip(jax.tree.leaves(st), jax.tree.leaves(back)):
-                np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+            _assert_round_trips(p, st)
     assert {n for _, n in shapes} == {32}
     assert [k for k, _ in shapes] == [4] * 5 + [2] * 5 + [1] * 10
     assert float(st.best_fitness) > 99.0
@@ -237,12 +241,7 @@ def test_portfolio_state_round_trips_through_arrays_bitwise_after_a_halving():
     p = Portfolio(cma, instances=4, halve_at=(0.3,), budget=100)
     st = _run_portfolio(p, 4)
     assert len(st.ids) == 2
-    back = p.from_arrays(p.to_arrays(st))
-    for a, b in zip(jax.tree.leaves(st), jax.tree.leaves(back)):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    g1, _ = p.ask(st, SPEC, HYPER)
-    g2, _ = p.ask(back, SPEC, HYPER)
-    np.testing.assert_array_equal(np.asarray(g1), np.asarray(g2))
+    _assert_round_trips(p, st)
 
 
 # --- islands ------------------------------------------------------------------------------

@@ -281,20 +281,12 @@ class CMAES:
     def inject(self, state: CMAState, genomes: jax.Array, fitness: jax.Array) -> CMAState:
         """Evaluated genomes from outside the distribution (a memetic polish): kept as the best
         when better; the distribution itself is not moved (its update assumes its own samples)."""
-        fit = finite_fitness(fitness)
-        i = int(np.argmax(fit))
-        if fit[i] <= float(state.best_fitness):
-            return state
-        return state._replace(
-            best_genome=jnp.asarray(genomes[i]),
-            best_fitness=jnp.asarray(fit[i], dtype=jnp.float64),
-        )
+        return keep_best(state, genomes, fitness)
 
     # --- checkpoints -----------------------------------------------------------------------
 
     def to_arrays(self, state: CMAState) -> dict[str, np.ndarray]:
-        leaves = jax.tree_util.tree_flatten_with_path(state)[0]
-        return {jax.tree_util.keystr(p): np.asarray(v) for p, v in leaves}
+        return state_arrays(state)
 
     def from_arrays(self, arrays: dict[str, np.ndarray]) -> CMAState:
         """The state ``to_arrays`` saved (bitwise); KeyError / ValueError for a foreign one."""
@@ -304,14 +296,39 @@ class CMAES:
         template = template._replace(
             es_params=self._params(es), last_x=jnp.zeros((popsize, self.dims))
         )
-        paths, tree = jax.tree_util.tree_flatten_with_path(template)
-        leaves = []
-        for p, v in paths:
-            a = arrays[jax.tree_util.keystr(p)]
-            if np.shape(a) != np.shape(v):
-                raise ValueError(f"{jax.tree_util.keystr(p)}: shape {np.shape(a)} != {np.shape(v)}")
-            leaves.append(jnp.asarray(a, dtype=jnp.asarray(v).dtype))
-        return jax.tree_util.tree_unflatten(tree, leaves)
+        return state_from_arrays(template, arrays)
+
+
+def keep_best(state, genomes, fitness):
+    """``state`` with ``best_genome`` / ``best_fitness`` taken from evaluated ``genomes`` (from
+    outside the distribution, e.g. a memetic polish) where one is better."""
+    fit = finite_fitness(fitness)
+    i = int(np.argmax(fit))
+    if fit[i] <= float(state.best_fitness):
+        return state
+    return state._replace(
+        best_genome=jnp.asarray(genomes[i]),
+        best_fitness=jnp.asarray(fit[i], dtype=jnp.float64),
+    )
+
+
+def state_arrays(state) -> dict[str, np.ndarray]:
+    """A state pytree as {key path: array} (a checkpoint's arrays)."""
+    leaves = jax.tree_util.tree_flatten_with_path(state)[0]
+    return {jax.tree_util.keystr(p): np.asarray(v) for p, v in leaves}
+
+
+def state_from_arrays(template, arrays: dict[str, np.ndarray]):
+    """The state :func:`state_arrays` saved, in the structure, shapes and dtypes of ``template``
+    (bitwise); KeyError / ValueError for arrays of another structure or shape."""
+    paths, tree = jax.tree_util.tree_flatten_with_path(template)
+    leaves = []
+    for p, v in paths:
+        a = arrays[jax.tree_util.keystr(p)]
+        if np.shape(a) != np.shape(v):
+            raise ValueError(f"{jax.tree_util.keystr(p)}: shape {np.shape(a)} != {np.shape(v)}")
+        leaves.append(jnp.asarray(a, dtype=jnp.asarray(v).dtype))
+    return jax.tree_util.tree_unflatten(tree, leaves)
 
 
 def finite_fitness(fitness) -> np.ndarray:

@@ -27,7 +27,18 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from .cmaes import _ASK, _MEAN, _RESTART, _TELL, CMAES, _es, finite_fitness
+from .cmaes import (
+    _ASK,
+    _MEAN,
+    _RESTART,
+    _TELL,
+    CMAES,
+    _es,
+    finite_fitness,
+    keep_best,
+    state_arrays,
+    state_from_arrays,
+)
 from .ga import GenomeSpec, Hyper
 
 
@@ -197,32 +208,17 @@ class Portfolio:
         self, state: PortfolioState, genomes: jax.Array, fitness: jax.Array
     ) -> PortfolioState:
         """Genomes evaluated outside the runs (a memetic polish): kept as the best when better."""
-        fit = finite_fitness(fitness)
-        i = int(np.argmax(fit))
-        if fit[i] <= float(state.best_fitness):
-            return state
-        return state._replace(
-            best_genome=jnp.asarray(genomes[i]),
-            best_fitness=jnp.asarray(fit[i], dtype=jnp.float64),
-        )
+        return keep_best(state, genomes, fitness)
 
     def to_arrays(self, state: PortfolioState) -> dict[str, np.ndarray]:
-        leaves = jax.tree_util.tree_flatten_with_path(state)[0]
-        return {jax.tree_util.keystr(p): np.asarray(v) for p, v in leaves}
+        return state_arrays(state)
 
     def from_arrays(self, arrays: dict[str, np.ndarray]) -> PortfolioState:
         """The state ``to_arrays`` saved (bitwise); KeyError / ValueError for a foreign one."""
         k = int(np.shape(arrays[".ids"])[0])
         template = self.init(jnp.zeros(2, dtype=jnp.uint32))
         template = self.halve(template, keep=k) if k < self.instances else template
-        paths, tree = jax.tree_util.tree_flatten_with_path(template)
-        leaves = []
-        for p, v in paths:
-            a = arrays[jax.tree_util.keystr(p)]
-            if np.shape(a) != np.shape(v):
-                raise ValueError(f"{jax.tree_util.keystr(p)}: shape {np.shape(a)} != {np.shape(v)}")
-            leaves.append(jnp.asarray(a, dtype=jnp.asarray(v).dtype))
-        return jax.tree_util.tree_unflatten(tree, leaves)
+        return state_from_arrays(template, arrays)
 
 
 @lru_cache(maxsize=32)
