@@ -199,6 +199,20 @@ def test_cold_start_genomes_beat_the_published_ones_under_the_published_setting(
     assert r["dv_ep_ms"] == pytest.approx(r["dv_tsiolkovsky_ms"], rel=1e-6)
 
 
+def test_the_main_commands_best_genome_beats_the_constrained_optimum(cfg_direct):
+    """conf/genomes/free_direct.json (the best benchmark run of the main command, the portfolio's
+    seed 10): launch genes free (C3 > 0), feasible at the converged tolerance with the payload
+    docs/results.md reports, above the C3 = 0 cold-start optimum (cold_direct.json)."""
+    from sombrero_jax.app.schema import resolve_genome_path
+
+    g, _ = load_genome(resolve_genome_path(cfg_direct, "free_direct.json"))
+    assert 2.0 < g[0] < 2.6 and g[2] == pytest.approx(0.566, abs=1e-3)
+    r = {k: v[0] for k, v in evaluate_population(cfg_direct, g[None, :])._asdict().items()}
+    assert r["fitness"] >= 4.0 and r["t_200AU_yr"] <= 25.0 and 0.25 < r["r_min_AU"] < 0.7
+    assert r["payload_kg"] == pytest.approx(2449.1, abs=0.05)
+    assert r["dv_ep_ms"] == pytest.approx(r["dv_tsiolkovsky_ms"], rel=1e-6)
+
+
 def test_string_keys_of_the_old_dict_results_still_work_with_a_warning(
     published_results, cfg_direct, published_genomes
 ):

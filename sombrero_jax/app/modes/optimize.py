@@ -723,9 +723,13 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
         ctx.spec.layout,
         case=cfg.case,
         note=(
-            f"sombrero_jax optimize: best of generation {gen} (seed {cfg.seed}, population "
-            f"{evo.population_size}, screening rtol {evo.screen_rtol:g}); genes 0-2 are the launch "
-            "conditions used"
+            f"sombrero_jax optimize ({evo.strategy}): best of generation {gen} (seed {cfg.seed}, "
+            + (
+                f"population {evo.population_size}"
+                if ctx.strategy.generational
+                else f"{rs.evals} evaluations"
+            )
+            + f", screening rtol {evo.screen_rtol:g}); genes 0-2 are the launch conditions used"
         ),
         extra={
             "fitness_screen": J,
