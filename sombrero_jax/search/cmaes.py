@@ -47,12 +47,12 @@ from jaxtyping import Array, Float
 from .ga import IC_RELEASE_HI, IC_RELEASE_LO, GenomeSpec, Hyper, constrain
 from .strategy import RESTARTS
 
-_ASK, _TELL, _RESTART, _MEAN = 0, 1, 2, 3
+ASK_STREAM, TELL_STREAM, RESTART_STREAM, MEAN_STREAM = 0, 1, 2, 3
 CHECK_EVERY = 10  # generations between evaluations of evosax's restart criteria
 
 
 @lru_cache(maxsize=64)
-def _es(popsize: int, dims: int, separable: bool):
+def evosax_cma(popsize: int, dims: int, separable: bool):
     """The evosax strategy for a population size (its jitted ask / tell compile once per size)."""
     cls = Sep_CMA_ES if separable else CMA_ES
     return cls(population_size=int(popsize), solution=jnp.zeros(dims))
@@ -108,7 +108,9 @@ class CMAES:
 
     def _new_controller(self):
         """A new evosax restart controller of these settings (cached per strategy below)."""
-        factory = lambda n: _es(min(int(n), self.max_popsize), self.dims, self.separable)  # noqa: E731
+        factory = lambda n: evosax_cma(  # noqa: E731
+            min(int(n), self.max_popsize), self.dims, self.separable
+        )
         if self.restarts == "bipop":
             return BIPOPRestart(
                 factory,
@@ -161,7 +163,7 @@ class CMAES:
         seeds do not all begin at the same point."""
         if self.init_mean == "centre":
             return jnp.zeros(self.dims)
-        k = jax.random.fold_in(jax.random.fold_in(key, _MEAN), g)
+        k = jax.random.fold_in(jax.random.fold_in(key, MEAN_STREAM), g)
         return jax.random.uniform(k, (self.dims,), minval=-1.0, maxval=1.0)
 
     # --- init / ask / tell -----------------------------------------------------------------
@@ -182,14 +184,14 @@ class CMAES:
     ) -> CMAState:
         """Nothing evaluated yet: the mean at the middle of the box (or at ``warm``, with a tenth
         of sigma0)."""
-        es = _es(self.popsize, self.dims, self.separable)
+        es = evosax_cma(self.popsize, self.dims, self.separable)
         params = self._params(es)
         key = jnp.asarray(key, dtype=jnp.uint32).reshape(2)
         mean = self._start_mean(key, 0)
         if warm is not None:
             mean = self.encode(warm)
             params = params.replace(std_init=jnp.asarray(self.sigma0 / 10.0, dtype=jnp.float64))
-        es_state = es.init(jax.random.fold_in(key, _RESTART), mean, params)
+        es_state = es.init(jax.random.fold_in(key, RESTART_STREAM), mean, params)
         return CMAState(
             es=es_state,
             es_params=params,
@@ -206,9 +208,9 @@ class CMAES:
     def ask(self, state: CMAState, spec: GenomeSpec, hyper: Hyper) -> tuple[jax.Array, CMAState]:
         """(repaired genomes (lambda, L) to evaluate, state); ``spec`` must be this strategy's
         chromosome with the launch bounds of this generation (a launch hold may fix more)."""
-        es = _es(self.popsize_of(state), self.dims, self.separable)
+        es = evosax_cma(self.popsize_of(state), self.dims, self.separable)
         g = state.generation + 1
-        k = jax.random.fold_in(jax.random.fold_in(state.key, _ASK), g)
+        k = jax.random.fold_in(jax.random.fold_in(state.key, ASK_STREAM), g)
         x, es_state = es.ask(k, state.es, state.es_params)
         return self.decode(x, hyper.release, spec), state._replace(es=es_state, last_x=x)
 
@@ -220,12 +222,12 @@ class CMAES:
     ) -> CMAState:
         """Update the distribution with the ranking values of the last ask's genomes; restart
         when evosax's criteria or the stall test say so."""
-        es = _es(self.popsize_of(state), self.dims, self.separable)
+        es = evosax_cma(self.popsize_of(state), self.dims, self.separable)
         fit = finite_fitness(fitness)
         x = np.asarray(state.last_x)
         rank = self.ranks(x, genomes, fit)
         g = state.generation + 1
-        k_tell = jax.random.fold_in(jax.random.fold_in(state.key, _TELL), g)
+        k_tell = jax.random.fold_in(jax.random.fold_in(state.key, TELL_STREAM), g)
         es_state, _ = es.tell(k_tell, jnp.asarray(x), jnp.asarray(rank), state.es, state.es_params)
         i = int(np.argmax(fit))
         better = fit[i] > float(state.best_fitness)
@@ -250,7 +252,7 @@ class CMAES:
         )
         if not (done or stall >= self.stall_generations):
             return state
-        k_re = jax.random.fold_in(jax.random.fold_in(state.key, _RESTART), g)
+        k_re = jax.random.fold_in(jax.random.fold_in(state.key, RESTART_STREAM), g)
         es_new, params, es_state, restart = _controller(self).restart(
             k_re, es, es_state, state.es_params, state.restart
         )
@@ -291,7 +293,7 @@ class CMAES:
     def from_arrays(self, arrays: dict[str, np.ndarray]) -> CMAState:
         """The state ``to_arrays`` saved (bitwise); KeyError / ValueError for a foreign one."""
         popsize = int(arrays[".restart.active_population_size"])
-        es = _es(popsize, self.dims, self.separable)
+        es = evosax_cma(popsize, self.dims, self.separable)
         template = self.init(jnp.zeros(2, dtype=jnp.uint32))
         template = template._replace(
             es_params=self._params(es), last_x=jnp.zeros((popsize, self.dims))

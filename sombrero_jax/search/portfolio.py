@@ -28,12 +28,12 @@ import numpy as np
 from jaxtyping import Array, Float, Int
 
 from .cmaes import (
-    _ASK,
-    _MEAN,
-    _RESTART,
-    _TELL,
+    ASK_STREAM,
     CMAES,
-    _es,
+    MEAN_STREAM,
+    RESTART_STREAM,
+    TELL_STREAM,
+    evosax_cma,
     finite_fitness,
     keep_best,
     state_arrays,
@@ -85,9 +85,9 @@ class Portfolio:
             return self.cma.popsize
         return (self.cma.popsize * self.instances) // runs
 
-    def _es(self, runs: int | None = None):
+    def _evosax(self, runs: int | None = None):
         lam = self.popsize_at(self.instances if runs is None else runs)
-        return _es(lam, self.cma.dims, self.cma.separable)
+        return evosax_cma(lam, self.cma.dims, self.cma.separable)
 
     def _keys(self, state: PortfolioState, stream: int, g) -> jax.Array:
         k = jax.random.fold_in(jax.random.fold_in(state.key, stream), g)
@@ -105,18 +105,18 @@ class Portfolio:
     ) -> PortfolioState:
         """K runs, run k's mean uniform in the box (|x| <= 1); with ``warm``, run 0 starts there
         at a tenth of sigma0 (the others stay random)."""
-        es = self._es()
+        es = self._evosax()
         params = self.cma._params(es)
         key = jnp.asarray(key, dtype=jnp.uint32).reshape(2)
         ids = jnp.arange(self.instances, dtype=jnp.int32)
-        k_mean = jax.random.fold_in(jax.random.fold_in(key, _MEAN), 0)
+        k_mean = jax.random.fold_in(jax.random.fold_in(key, MEAN_STREAM), 0)
         means = jax.vmap(
             lambda i: jax.random.uniform(
                 jax.random.fold_in(k_mean, i), (self.cma.dims,), minval=-1.0, maxval=1.0
             )
         )(ids)
         k_init = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(
-            jax.random.fold_in(key, _RESTART), ids
+            jax.random.fold_in(key, RESTART_STREAM), ids
         )
         states = _batched(es, "init")(k_init, means, params)
         if warm is not None:
@@ -144,22 +144,22 @@ class Portfolio:
         self, state: PortfolioState, spec: GenomeSpec, hyper: Hyper
     ) -> tuple[jax.Array, PortfolioState]:
         """The surviving runs' samples, repaired, run after run: (K * lambda, L)."""
-        es = self._es(len(state.ids))
-        keys = self._keys(state, _ASK, state.generation + 1)
+        es = self._evosax(len(state.ids))
+        keys = self._keys(state, ASK_STREAM, state.generation + 1)
         x, states = _batched(es, "ask")(keys, state.es, state.es_params)
         genomes = self.cma.decode(x.reshape(-1, self.cma.dims), hyper.release, spec)
         return genomes, state._replace(es=states, last_x=x)
 
     def tell(self, state: PortfolioState, genomes: jax.Array, fitness: jax.Array) -> PortfolioState:
         """Each run learns from its own samples; then the halving step that is due, if any."""
-        es = self._es(len(state.ids))
+        es = self._evosax(len(state.ids))
         K, M, _ = state.last_x.shape
         fit = finite_fitness(fitness).reshape(K, M)
         x = np.asarray(state.last_x)
         g_rows = np.asarray(genomes).reshape(K, M, -1)
         rank = np.stack([self.cma.ranks(x[k], g_rows[k], fit[k]) for k in range(K)])
         g = state.generation + 1
-        keys = self._keys(state, _TELL, g)
+        keys = self._keys(state, TELL_STREAM, g)
         states, _ = _batched(es, "tell")(
             keys, jnp.asarray(x), jnp.asarray(rank), state.es, state.es_params
         )
@@ -187,7 +187,7 @@ class Portfolio:
         if not self.regrow:
             return state
         K = len(state.ids)
-        es = self._es(K)
+        es = self._evosax(K)
         return state._replace(
             es_params=self.cma._params(es),
             last_x=jnp.zeros((K, self.popsize_at(K), self.cma.dims)),
