@@ -128,7 +128,8 @@ class CMAES:
             ),
         )
 
-    def _params(self, es) -> Any:
+    def params_of(self, es) -> Any:
+        """evosax params of ``es`` with this strategy's initial step size sigma0."""
         return es.default_params.replace(std_init=jnp.asarray(self.sigma0, dtype=jnp.float64))
 
     # --- genes <-> normalised coordinates --------------------------------------------------
@@ -185,7 +186,7 @@ class CMAES:
         """Nothing evaluated yet: the mean at the middle of the box (or at ``warm``, with a tenth
         of sigma0)."""
         es = evosax_cma(self.popsize, self.dims, self.separable)
-        params = self._params(es)
+        params = self.params_of(es)
         key = jnp.asarray(key, dtype=jnp.uint32).reshape(2)
         mean = self._start_mean(key, 0)
         if warm is not None:
@@ -296,7 +297,7 @@ class CMAES:
         es = evosax_cma(popsize, self.dims, self.separable)
         template = self.init(jnp.zeros(2, dtype=jnp.uint32))
         template = template._replace(
-            es_params=self._params(es), last_x=jnp.zeros((popsize, self.dims))
+            es_params=self.params_of(es), last_x=jnp.zeros((popsize, self.dims))
         )
         return state_from_arrays(template, arrays)
 

@@ -106,7 +106,7 @@ class Portfolio:
         """K runs, run k's mean uniform in the box (|x| <= 1); with ``warm``, run 0 starts there
         at a tenth of sigma0 (the others stay random)."""
         es = self._evosax()
-        params = self.cma._params(es)
+        params = self.cma.params_of(es)
         key = jnp.asarray(key, dtype=jnp.uint32).reshape(2)
         ids = jnp.arange(self.instances, dtype=jnp.int32)
         k_mean = jax.random.fold_in(jax.random.fold_in(key, MEAN_STREAM), 0)
@@ -164,18 +164,13 @@ class Portfolio:
             keys, jnp.asarray(x), jnp.asarray(rank), state.es, state.es_params
         )
         run_best = np.maximum(np.asarray(state.run_best), fit.max(axis=1))
-        i = int(np.argmax(fit.reshape(-1)))
-        better = fit.reshape(-1)[i] > float(state.best_fitness)
         state = state._replace(
             es=states,
             generation=jnp.asarray(g, dtype=jnp.int32),
             evaluations=jnp.asarray(int(state.evaluations) + K * M, dtype=jnp.int64),
             run_best=jnp.asarray(run_best, dtype=jnp.float64),
-            best_genome=jnp.asarray(np.asarray(genomes)[i]) if better else state.best_genome,
-            best_fitness=jnp.asarray(
-                fit.reshape(-1)[i] if better else state.best_fitness, dtype=jnp.float64
-            ),
         )
+        state = keep_best(state, np.asarray(genomes), fit.reshape(-1))
         due = sum(int(state.evaluations) >= f * self.budget for f in self.halve_at)
         while int(state.halvings) < due and len(state.ids) > 1:
             state = self.halve(state)
@@ -189,7 +184,7 @@ class Portfolio:
         K = len(state.ids)
         es = self._evosax(K)
         return state._replace(
-            es_params=self.cma._params(es),
+            es_params=self.cma.params_of(es),
             last_x=jnp.zeros((K, self.popsize_at(K), self.cma.dims)),
         )
 
