@@ -121,9 +121,7 @@ def run_one(
     if rc != 0:
         raise RuntimeError(f"{d.name} failed (exit {rc}); see {d / 'run.log'}")
     best = json.loads((d / "best_genome.json").read_text())
-    with open(d / "history.csv") as fh:
-        rows = list(csv.DictReader(fh))
-    trace = [(float(r["evaluations"]), float(r["best_payload_kg"])) for r in rows]
+    trace = _trace(d)
     rec = dict(
         strategy=label,
         base_strategy=strategy,
@@ -139,6 +137,21 @@ def run_one(
     )
     result.write_text(json.dumps(rec))
     return rec
+
+
+def _trace(run_dir: Path) -> list[tuple[float, float]]:
+    """(evaluations, best screening payload kg) per generation of a run's history.csv; NaN while
+    a continuation band is open (release > 0): those payloads are of a relaxed problem (C3 / angle
+    released), not of the case's."""
+    with open(run_dir / "history.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    return [
+        (
+            float(r["evaluations"]),
+            float(r["best_payload_kg"]) if float(r["release"]) == 0 else math.nan,
+        )
+        for r in rows
+    ]
 
 
 def _final_payloads(records: list[dict]) -> None:
@@ -311,7 +324,12 @@ def main() -> None:
                     f"{rec['wall_s']:.0f} s",
                     flush=True,
                 )
-    records = [json.loads(p.read_text()) for p in sorted(a.out.glob("runs/*/result.json"))]
+    records = []
+    for p in sorted(a.out.glob("runs/*/result.json")):
+        rec = json.loads(p.read_text())
+        if (p.parent / "history.csv").is_file():  # results written before _trace masked the band
+            rec["trace"] = _trace(p.parent)
+        records.append(rec)
     if not records:
         sys.exit(f"no finished runs under {a.out}")
     _final_payloads(records)

@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 from sombrero_jax import load_config
 from sombrero_jax.app.collect import collect
 from sombrero_jax.app.collect import main as collect_main
-from sombrero_jax.app.schema import ConfigError, published_genome_path
+from sombrero_jax.app.schema import ConfigError, best_genome_path, published_genome_path
 from sombrero_jax.app.sweep import choose_warm_start, find_candidates
 from sombrero_jax.model.reference import CONVERGED
 
@@ -240,6 +240,41 @@ def test_warm_start_picks_the_nearest_optimum_of_the_case(grid_sweep, tmp_path):
     # no JGA optimum in the sweep: the JGA published genome
     cfg = load_config("jga", ["spacecraft.alpha_EPS=150", f"sweep.warm_start={root}"])
     assert choose_warm_start(cfg) == published_genome_path("jga")
+
+
+def test_warm_start_origin_seeds_the_jobs_with_no_nearer_optimum(grid_sweep, tmp_path):
+    """sweep.origin=best: the case's best-known genome stands at the published point instead of
+    the published genome; a finished job nearer to the sweep point still wins."""
+    root, _ = grid_sweep
+    near_published = ["spacecraft.alpha_EPS=190", "spacecraft.mu_s=0.31"]
+    cfg = load_config("direct", [*near_published, f"sweep.warm_start={root}", "sweep.origin=best"])
+    assert choose_warm_start(cfg) == best_genome_path("direct")
+    assert best_genome_path("direct").name == "free_direct.json"
+    cfg = load_config(
+        "jga", ["spacecraft.alpha_EPS=150", f"sweep.warm_start={root}", "sweep.origin=best"]
+    )
+    assert choose_warm_start(cfg) == best_genome_path("jga")
+    cfg = load_config(
+        "direct",
+        [
+            "spacecraft.alpha_EPS=150",
+            "spacecraft.mu_s=0.25",
+            f"sweep.warm_start={root}",
+            "sweep.origin=best",
+        ],
+    )
+    assert choose_warm_start(cfg) == root / "0" / "best_genome.json"  # the job at (150, 0.25)
+    cfg = load_config(
+        "direct", [*near_published, f"sweep.warm_start={root}", "sweep.origin=cold_direct.json"]
+    )
+    assert choose_warm_start(cfg).name == "cold_direct.json"
+    cfg = load_config(
+        "direct", [*near_published, f"sweep.warm_start={root}", "sweep.origin=nope.json"]
+    )
+    with pytest.raises(ConfigError, match=r"sweep\.origin='nope\.json'"):
+        choose_warm_start(cfg)
+    with pytest.raises(ConfigError, match=r"sweep\.origin"):
+        load_config("direct", ["sweep.origin= "])
 
 
 def test_warm_start_modes(grid_sweep, tmp_path):

@@ -801,6 +801,10 @@ class SweepConfig:
     # a directory: the nearest best_genome.json under it (or the published genome); a file:
     # that genome
     warm_start: Optional[str] = None
+    # the genome that counts as an optimum at the published design point and seeds the jobs with
+    # no finished job nearer: "published" (the case's published genome), "best" (the project's
+    # best-known genome of the case, BEST_GENOMES) or a genome file
+    origin: str = "published"
     # distance between sweep points = sqrt(sum((difference / scale)^2))
     scale_alpha_EPS: float = bounded(50.0, 0.0, inf)  # W/kg
     scale_mu_s: float = bounded(0.05, 0.0, inf)
@@ -813,6 +817,8 @@ class SweepConfig:
 def _warm_start_not_blank(sw, prefix: str) -> None:
     if sw.warm_start is not None and not str(sw.warm_start).strip():
         _fail(f"{prefix}warm_start", sw.warm_start, "null, 'published', 'sweep' or a path")
+    if not str(sw.origin).strip():
+        _fail(f"{prefix}origin", sw.origin, "'published', 'best' or a genome file")
 
 
 # window.start_genome / window.ideal_genome: "cold" = conf/genomes/cold_<case>.json (the project's
@@ -1210,6 +1216,15 @@ def load_config(case: str | None = "direct", overrides: list[str] | None = None)
 
 def published_genome_path(case: str) -> Path:
     return CONF_DIR / "genomes" / f"genome_{case}.json"
+
+
+# the project's best-known genome of each case at the published design point, any launch genes
+# (conf/genomes/README.md): the main command's best run, and the best cold-start JGA run
+BEST_GENOMES = {"direct": "free_direct.json", "jga": "cold_jga.json"}
+
+
+def best_genome_path(case: str) -> Path:
+    return CONF_DIR / "genomes" / BEST_GENOMES[case]
 
 
 def resolve_genome_path(cfg: DictConfig, value: str | None = None) -> Path:

@@ -4,8 +4,9 @@ Each job of e.g. ``python -m sombrero_jax.run -m +case=direct mode=optimize
 spacecraft.alpha_EPS=200,150,100 sweep.warm_start=sweep`` re-optimises at its
 own parameters. Its first population is seeded from the nearest available
 optimum: a ``best_genome.json`` of a finished job whose sweep point
-(alpha_EPS, mu_s, r_SOM, t_target_yr, r_limit) is closest, or the case's published
-genome, which counts as an optimum at the default point. r_SOM is the effective target
+(alpha_EPS, mu_s, r_SOM, t_target_yr, r_limit) is closest, or the origin genome
+(``sweep.origin``: the case's published genome, or its best-known one), which counts as an
+optimum at the published design point. r_SOM is the effective target
 (r(T_max) under a hard array limit) and r_limit = max(r(T_max), r_SOM) the radius inside
 which the arrays' temperature limit acts (r_SOM without one).
 
@@ -27,7 +28,13 @@ from omegaconf import DictConfig, OmegaConf
 
 from ..model.reference import CONVERGED, PUBLISHED_DESIGN
 from .adapters import array_of, layout_of, r_SOM_of
-from .schema import CASES, ConfigError, published_genome_path, resolve_genome_path
+from .schema import (
+    CASES,
+    ConfigError,
+    best_genome_path,
+    published_genome_path,
+    resolve_genome_path,
+)
 
 GENOME_FILE = "best_genome.json"
 
@@ -150,25 +157,42 @@ def find_candidates(root: str | Path, *, exclude: Path | None = None) -> list[Ca
     return out
 
 
-def nearest(cfg: DictConfig, candidates: list[Candidate]) -> Candidate:
-    """The candidate of cfg.case closest to cfg's sweep point; the published genome unless one is
-    closer.
+def origin_path(cfg: DictConfig) -> Path:
+    """The genome file of sweep.origin for cfg.case."""
+    o = str(cfg.sweep.origin)
+    if o == "published":
+        return published_genome_path(cfg.case)
+    if o == "best":
+        return best_genome_path(cfg.case)
+    try:
+        return resolve_genome_path(cfg, o)
+    except ConfigError:
+        raise ConfigError(
+            f"sweep.origin={o!r}: no such genome file (allowed 'published', 'best' or a file)"
+        ) from None
 
-    Ties go to the fitter candidate, then to the published genome.
+
+def nearest(cfg: DictConfig, candidates: list[Candidate]) -> Candidate:
+    """The candidate of cfg.case closest to cfg's sweep point; the origin genome (sweep.origin,
+    placed at the published design point) unless one is closer.
+
+    Ties go to the fitter candidate, then to the origin.
     """
     here, sc = point_of(cfg), scales_of(cfg)
     n_genes = layout_of(cfg).length
-    pub_path = published_genome_path(cfg.case)
-    published = Candidate(
-        pub_path,
+    path = origin_path(cfg)
+    data = json.loads(path.read_text())
+    is_published = path.resolve() == published_genome_path(cfg.case).resolve()
+    origin = Candidate(
+        path,
         cfg.case,
         dict(PUBLISHED_POINT),
-        CONVERGED[cfg.case]["fitness"],
-        genome_length(json.loads(pub_path.read_text())),
+        CONVERGED[cfg.case]["fitness"] if is_published else _fitness(path, data),
+        genome_length(data),
     )
     pool = [c for c in candidates if c.case == cfg.case and c.n_genes in (None, n_genes)]
-    if n_genes == published.n_genes:
-        pool.append(published)
+    if n_genes == origin.n_genes:
+        pool.append(origin)
     if not pool:
         raise ConfigError(
             f"sweep.warm_start={cfg.sweep.warm_start!r}: no genome of case {cfg.case!r} with "
@@ -177,7 +201,7 @@ def nearest(cfg: DictConfig, candidates: list[Candidate]) -> Candidate:
 
     def key(c: Candidate):
         f = c.fitness if math.isfinite(c.fitness) else -math.inf
-        return (round(distance(here, c.point, sc), 9), -f, c is not published)
+        return (round(distance(here, c.point, sc), 9), -f, c is not origin)
 
     return min(pool, key=key)
 
@@ -187,8 +211,8 @@ def choose_warm_start(cfg: DictConfig, run_dir: str | Path | None = None) -> Pat
 
     ``init.genome`` set: that file. Otherwise by ``sweep.warm_start``: null -> None;
     "published" -> the case's published genome; "sweep" -> the nearest finished job of
-    this multirun (run_dir's parent) or the published genome; a directory -> the nearest
-    best_genome.json under it or the published genome; a file -> that file.
+    this multirun (run_dir's parent) or the origin genome (sweep.origin); a directory -> the
+    nearest best_genome.json under it or the origin genome; a file -> that file.
     """
     if cfg.init.genome is not None:
         return resolve_genome_path(cfg, cfg.init.genome)

@@ -91,6 +91,10 @@ class CMAES:
 
     generational = False  # the schedule runs on evaluations, not generations
 
+    def describe(self) -> str:
+        """The settings, for the start line of a run."""
+        return f"lambda {self.popsize} ({self.restarts} restarts)"
+
     @property
     def dims(self) -> int:
         return self.spec.length

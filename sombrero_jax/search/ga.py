@@ -489,6 +489,10 @@ class GA:
 
     generational = True  # the schedule runs on generations
 
+    def describe(self) -> str:
+        """The settings, for the start line of a run."""
+        return f"population {self.n}"
+
     def init(
         self,
         key: jax.Array,

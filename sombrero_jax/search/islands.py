@@ -75,6 +75,13 @@ class Islands:
 
     generational = True
 
+    def describe(self) -> str:
+        """The settings, for the start line of a run."""
+        return (
+            f"{self.n_islands} islands of {self.island_size}, {self.migrants} migrant(s) every "
+            f"{self.migrate_every} generations"
+        )
+
     def init(
         self,
         key: jax.Array,

@@ -74,6 +74,18 @@ class Portfolio:
 
     generational = False
 
+    def describe(self) -> str:
+        """The settings, for the start line of a run."""
+        halves = ", ".join(f"{f:g}" for f in self.halve_at) or "never"
+        what = (
+            f"{self.instances} CMA-ES runs of lambda {self.cma.popsize}, the worse half dropped "
+            f"at {halves} of the budget"
+        )
+        if self.regrow:
+            batch = self.instances * self.cma.popsize
+            what += f", the survivors' lambda grown to keep {batch} samples per generation"
+        return what
+
     @property
     def spec(self) -> GenomeSpec:
         return self.cma.spec

@@ -647,16 +647,9 @@ def setup(
             nm for nm, f, h in zip(LAUNCH_GENES, spec.fixed, hold_spec.fixed) if h and not f
         )
         start += f", {held} held at 0 for the first {evo.launch_hold_fraction:g} of the budget"
+    what = strategy.describe()
     if strategy.generational:
-        what = f"population {n}, {G} generations ({n // 2} new genomes each)"
-    elif evo.strategy == "portfolio":
-        halves = ", ".join(f"{f:g}" for f in evo.portfolio.halve_at) or "never"
-        what = (
-            f"{evo.portfolio.instances} CMA-ES runs of lambda {evo.cmaes.popsize}, the worse "
-            f"half dropped at {halves} of the budget"
-        )
-    else:
-        what = f"lambda {strategy.popsize} ({evo.cmaes.restarts} restarts)"
+        what += f", {G} generations ({n // 2} new genomes each)"
     print(
         f"optimize {cfg.case} ({evo.strategy}): {what}, budget {ctx.budget} evaluations, "
         f"seed {cfg.seed}, "
