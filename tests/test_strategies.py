@@ -329,6 +329,26 @@ def test_strategy_groups_set_their_measured_budgets():
     assert isinstance(strategy_of(ga, spec_of(ga)), ev.GA)
 
 
+def test_start_line_describes_each_strategys_settings():
+    """The run's first line names what the config built (strategy.describe())."""
+    texts = {}
+    for name, extra in (
+        ("ga", []),
+        ("islands", []),
+        ("cmaes", ["evolution.cmaes.restarts=none"]),
+        ("portfolio", ["evolution.portfolio.regrow=true"]),
+    ):
+        cfg = load_config("direct", [f"evolution/strategy={name}", *extra])
+        texts[name] = strategy_of(cfg, spec_of(cfg)).describe()
+    assert texts["ga"] == "population 512"
+    assert texts["islands"].startswith("4 islands of 128")
+    assert texts["cmaes"] == "lambda 128 (no restarts)"
+    assert texts["portfolio"] == (
+        "4 CMA-ES runs of lambda 64, the worse half dropped at 0.5, 0.75 of the budget, the "
+        "survivors' lambda grown to keep 256 samples per generation"
+    )
+
+
 def test_launch_hold_fixes_free_c3_and_angle_at_zero_only():
     free = load_config("direct", [])
     held = hold_spec_of(free, spec_of(free))

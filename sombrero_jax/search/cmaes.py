@@ -93,7 +93,8 @@ class CMAES:
 
     def describe(self) -> str:
         """The settings, for the start line of a run."""
-        return f"lambda {self.popsize} ({self.restarts} restarts)"
+        restarts = "no restarts" if self.restarts == "none" else f"{self.restarts.upper()} restarts"
+        return f"lambda {self.popsize} ({restarts})"
 
     @property
     def dims(self) -> int:
