@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from conftest import interrupted_at_call
 
-from sombrero_jax import load_config, load_genome
+from sombrero_jax import evaluate_population, load_config, load_genome
 from sombrero_jax.app import schema
 from sombrero_jax.app.adapters import hold_spec_of, spec_of, strategy_of
 from sombrero_jax.app.files import read_csv
@@ -415,6 +415,24 @@ def test_each_strategy_counts_its_evaluations_and_never_loses_the_best(strategy_
     after_hold = hist["best_rank"][np.argmax(hist["evaluations"] >= 0.3 * out["evaluations"]) :]
     assert np.all(np.diff(after_hold) >= 0.0)
     assert genome.shape == (spec_of(load_config("direct")).length,)
+
+
+@pytest.mark.parametrize("name", ["cmaes", "portfolio"])
+def test_a_warm_started_evosax_run_never_ends_below_its_start(name, tmp_path):
+    """cmaes / portfolio sample around a warm start without evaluating it; the run evaluates it
+    once (counted) and keeps it, so a few generations at the warm start's small step cannot end
+    below the best single run they start from (free_direct.json, 2,449.1 kg)."""
+    ov = [o for o in SMALL[name] if not o.startswith("evolution.budget_evals")]
+    cfg = load_config(
+        "direct", [*ov, "evolution.budget_evals=16", "init.genome=free_direct.json", *COMMON]
+    )
+    out = optimize.main(cfg, tmp_path)
+    assert out["evaluations"] == 16 + 1
+    genome = load_genome(schema.best_genome_path("direct"))[0][None]
+    rtol = cfg.evolution.screen_rtol
+    warm = evaluate_population(cfg, genome, rtol=rtol, atol=cfg.evolution.screen_atol)
+    assert out["payload_screen_kg"] >= float(warm.payload_kg[0]) - 1e-6
+    assert out["payload_screen_kg"] > 2440.0
 
 
 @pytest.mark.parametrize("name", sorted(SMALL))

@@ -523,6 +523,18 @@ def _polish(ctx: RunContext, rs: RunState) -> RunState:
     return rs._replace(search=state, best=best, evals=evals, polished_at=evals)
 
 
+def _keep_warm(ctx: RunContext, rs: RunState, genome) -> RunState:
+    """cmaes / portfolio sample around a warm start but never evaluate the genome itself: evaluate
+    it (one evaluation, counted) and keep it as the best so far, so that a warm-started run never
+    ends below its start. The distributions are not moved."""
+    f, e = _evaluate(ctx, np.asarray(genome))
+    prev = float(rs.search.best_fitness)
+    state = ctx.strategy.inject(rs.search, np.asarray(genome), f)
+    return rs._replace(
+        search=state, best=_best_extra(prev, state, f, e, rs.best), evals=rs.evals + 1
+    )
+
+
 def generation(ctx: RunContext, rs: RunState) -> RunState:
     """The next generation: its continuation step (when the band narrows there), ask, evaluate the
     genomes asked for, tell; prints the progress line, adds the history row, checkpoints every
@@ -688,6 +700,8 @@ def setup(
         rs = _advance(
             ctx, rs, state, pop, f0, e0, time.perf_counter() - ctx.t0, ev.hyper_at(schedule, 0)
         )
+    elif warm is not None:
+        rs = _keep_warm(ctx, rs, ev.constrain(spec_at(ctx, 1), jnp.asarray(warm)[None], w0))
     checkpoint(ctx, rs)
     return ctx, rs
 
