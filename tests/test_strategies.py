@@ -289,7 +289,7 @@ def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_o
     direct, jga = load_config("direct", []).evolution, load_config("jga", []).evolution
     assert (direct.strategy, direct.budget_evals) == ("portfolio", 640_000)
     assert (direct.cmaes.popsize, direct.portfolio.instances) == (64, 4)
-    assert list(direct.portfolio.halve_at) == [0.5, 0.75]
+    assert list(direct.portfolio.halve_at) == [0.5, 0.75] and direct.portfolio.regrow
     assert (jga.strategy, jga.population_size, jga.generations) == ("ga", 512, 5000)
     assert load_config("jga", ["evolution/strategy=cmaes"]).evolution.budget_evals == 640_000
     assert load_config("jga", ["evolution.strategy=islands"]).evolution.strategy == "islands"
@@ -336,7 +336,7 @@ def test_start_line_describes_each_strategys_settings():
         ("ga", []),
         ("islands", []),
         ("cmaes", ["evolution.cmaes.restarts=none"]),
-        ("portfolio", ["evolution.portfolio.regrow=true"]),
+        ("portfolio", []),
     ):
         cfg = load_config("direct", [f"evolution/strategy={name}", *extra])
         texts[name] = strategy_of(cfg, spec_of(cfg)).describe()
@@ -405,8 +405,8 @@ def test_each_strategy_counts_its_evaluations_and_never_loses_the_best(strategy_
     assert out["evaluations"] == int(hist["evaluations"][-1])
     if name == "cmaes":
         assert out["evaluations"] == 96  # 12 generations of lambda = 8, nothing before
-    elif name == "portfolio":  # 6 generations of 2 runs of 4, then 12 of the better one
-        assert out["evaluations"] == 96 and len(hist["evaluations"]) == 6 + 12
+    elif name == "portfolio":  # 6 generations of 2 runs of 4, then 6 of the better one at 8
+        assert out["evaluations"] == 96 and len(hist["evaluations"]) == 6 + 6
     else:
         assert out["evaluations"] == 16 + 10 * 8
     # with launch genes free the launch hold runs first: C3 = angle = 0 in its best genomes

@@ -588,8 +588,8 @@ class PortfolioConfig:
     # shares of the budget, increasing; each halves the surviving runs
     halve_at: list[float] = bounded([0.5, 0.75], 0.0, 1.0, each=True)
     # grow the survivors' lambda at each halving so that a generation keeps its size (the same
-    # evaluations in fewer, equally wide batches: faster on the wall clock)
-    regrow: bool = False
+    # evaluations in fewer, equally wide batches: faster on the wall clock; false = lambda stays)
+    regrow: bool = True
 
 
 @rule(PortfolioConfig)

@@ -13,3 +13,7 @@ cmaes:
 portfolio:
   instances: 4
   halve_at: [0.5, 0.75]
+  # the survivors' lambda grows at each halving (64 -> 128 -> 256) so that every generation keeps
+  # 256 samples: a generation's wall time is set by its slowest trajectory, so the main command
+  # takes 4 min 7 s instead of 6 min 26 s on 2 cores at the same payloads (docs/results.md 3b)
+  regrow: true
