@@ -509,30 +509,27 @@ def _polish(ctx: RunContext, rs: RunState) -> RunState:
     cost = k * int(mem.steps) * int(mem.step_cost_evals) + 2 * k
     if genome is None:  # nothing feasible to polish yet: nothing spent
         return rs._replace(polished_at=rs.evals)
-    f, e = _evaluate(ctx, np.asarray(genome)[None])
-    prev = float(rs.search.best_fitness)
-    state = ctx.strategy.inject(rs.search, np.asarray(genome)[None], f)
-    best = _best_extra(prev, state, f, e, rs.best)
-    evals = rs.evals + cost + 1
+    rs, e = _inject(ctx, rs, np.asarray(genome)[None], charged=cost + 1)
     if ctx.progress:
         print(
             f"memetic polish of the top {k} ({mem.steps} steps, {cost + 1} evaluations "
-            f"charged): {_fmt_J(float(e[0, 1]))} (best J {_fmt_J(float(best[1]))})",
+            f"charged): {_fmt_J(float(e[0, 1]))} (best J {_fmt_J(float(rs.best[1]))})",
             flush=True,
         )
-    return rs._replace(search=state, best=best, evals=evals, polished_at=evals)
+    return rs._replace(polished_at=rs.evals)
 
 
-def _keep_warm(ctx: RunContext, rs: RunState, genome) -> RunState:
-    """cmaes / portfolio sample around a warm start but never evaluate the genome itself: evaluate
-    it (one evaluation, counted) and keep it as the best so far, so that a warm-started run never
-    ends below its start. The distributions are not moved."""
-    f, e = _evaluate(ctx, np.asarray(genome))
+def _inject(
+    ctx: RunContext, rs: RunState, genomes: np.ndarray, charged: int
+) -> tuple[RunState, np.ndarray]:
+    """Evaluate genomes from outside the strategy's own samples (a memetic polish, a warm start)
+    and keep the best of them where it is better; ``charged`` evaluations are counted. Returns
+    the state and the genomes' extras (payload kg, published J)."""
+    f, e = _evaluate(ctx, genomes)
     prev = float(rs.search.best_fitness)
-    state = ctx.strategy.inject(rs.search, np.asarray(genome), f)
-    return rs._replace(
-        search=state, best=_best_extra(prev, state, f, e, rs.best), evals=rs.evals + 1
-    )
+    state = ctx.strategy.inject(rs.search, genomes, f)
+    best = _best_extra(prev, state, f, e, rs.best)
+    return rs._replace(search=state, best=best, evals=rs.evals + charged), e
 
 
 def generation(ctx: RunContext, rs: RunState) -> RunState:
@@ -701,7 +698,10 @@ def setup(
             ctx, rs, state, pop, f0, e0, time.perf_counter() - ctx.t0, ev.hyper_at(schedule, 0)
         )
     elif warm is not None:
-        rs = _keep_warm(ctx, rs, ev.constrain(spec_at(ctx, 1), jnp.asarray(warm)[None], w0))
+        # cmaes / portfolio sample around a warm start but never evaluate it: evaluate and keep
+        # it (one evaluation), so that a warm-started run never ends below its start
+        genome = np.asarray(ev.constrain(spec_at(ctx, 1), jnp.asarray(warm)[None], w0))
+        rs, _ = _inject(ctx, rs, genome, charged=1)
     checkpoint(ctx, rs)
     return ctx, rs
 
