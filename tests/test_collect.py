@@ -254,6 +254,7 @@ def test_warm_start_origin_seeds_the_jobs_with_no_nearer_optimum(grid_sweep, tmp
         "jga", ["spacecraft.alpha_EPS=150", f"sweep.warm_start={root}", "sweep.origin=best"]
     )
     assert choose_warm_start(cfg) == best_genome_path("jga")
+    assert best_genome_path("jga").name == "portfolio_jga.json"
     cfg = load_config(
         "direct",
         [

@@ -213,6 +213,22 @@ def test_the_main_commands_best_genome_beats_the_constrained_optimum(cfg_direct)
     assert r["dv_ep_ms"] == pytest.approx(r["dv_tsiolkovsky_ms"], rel=1e-6)
 
 
+def test_the_jga_portfolios_best_genome_beats_the_refined_best_known(cfg_jga):
+    """conf/genomes/portfolio_jga.json (the best benchmark run of +case=jga's default, the wide
+    portfolio, under the published setting): C3 = 0 and angle = 0 in the genome, feasible at the
+    converged tolerance with the payload docs/results.md reports, above the gradient-refined
+    cold-start GA genome (3,537.5 kg) and the published genome."""
+    from sombrero_jax.app.schema import resolve_genome_path
+
+    g, _ = load_genome(resolve_genome_path(cfg_jga, "portfolio_jga.json"))
+    assert g[0] == 0.0 and g[1] == 0.0
+    r = {k: v[0] for k, v in evaluate_population(cfg_jga, g[None, :])._asdict().items()}
+    assert r["fitness"] >= 4.0 and r["t_200AU_yr"] <= 25.0 and 0.25 < r["r_min_AU"] < 0.7
+    assert r["payload_kg"] == pytest.approx(3699.2, abs=0.05) and r["payload_kg"] > 3537.5
+    assert r["payload_kg"] > CONVERGED["jga"]["payload_kg"]
+    assert r["dv_ep_ms"] == pytest.approx(r["dv_tsiolkovsky_ms"], rel=1e-6)
+
+
 def test_string_keys_of_the_old_dict_results_still_work_with_a_warning(
     published_results, cfg_direct, published_genomes
 ):

@@ -196,21 +196,31 @@ def test_portfolio_halves_at_its_budget_shares_keeping_the_runs_that_found_most(
     assert np.all(np.diff(best) >= 0.0) and best[-1] > 99.0
 
 
-def test_regrow_keeps_the_generation_size_and_round_trips_bitwise():
-    """regrow: 4 runs of 8, then 2 of 16, then 1 of 32, each still improving its own best; the
-    state after a halving comes back bitwise from its arrays."""
-    cma = CMAES(SPEC, popsize=8, sigma0=0.3, restarts="none")
-    p = Portfolio(cma, instances=4, halve_at=(0.25, 0.5), budget=640, regrow=True)
+@pytest.mark.parametrize(
+    "instances, popsize, halve_at, runs",
+    [
+        (4, 8, (0.25, 0.5), [4] * 5 + [2] * 5 + [1] * 10),  # portfolio.yaml's shape
+        (8, 4, (0.25, 0.5, 0.75), [8] * 5 + [4] * 5 + [2] * 5 + [1] * 5),  # portfolio_wide.yaml's
+    ],
+)
+def test_regrow_keeps_the_generation_size_and_round_trips_bitwise(
+    instances, popsize, halve_at, runs
+):
+    """regrow: K runs of lambda, then K / 2 of 2 lambda, ... down to one run of K lambda, each
+    still improving its own best; the state after each halving comes back bitwise from its
+    arrays."""
+    cma = CMAES(SPEC, popsize=popsize, sigma0=0.3, restarts="none")
+    p = Portfolio(cma, instances=instances, halve_at=halve_at, budget=640, regrow=True)
     st = p.init(jax.random.PRNGKey(3))
     shapes = []
     while int(st.evaluations) < 640:
         g, st = p.ask(st, SPEC, HYPER)
         shapes.append((len(st.ids), g.shape[0]))
         st = p.tell(st, g, smooth(g))
-        if len(shapes) == 8:
+        if len(shapes) % 5 == 3 and len(st.ids) > 1:
             _assert_round_trips(p, st)
-    assert {n for _, n in shapes} == {32}
-    assert [k for k, _ in shapes] == [4] * 5 + [2] * 5 + [1] * 10
+    assert {n for _, n in shapes} == {instances * popsize}
+    assert [k for k, _ in shapes] == runs
     assert float(st.best_fitness) > 99.0
 
 
@@ -283,14 +293,18 @@ def test_ring_migration_sends_each_best_to_the_next_islands_worst():
 
 
 def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_overrides_it():
-    """direct: the CMA-ES portfolio (4 runs of lambda 64) at 640,000 evaluations; jga: the GA at
-    512 x 5000 (docs/results.md 3b); a strategy group or name on the command line still wins
-    over the case's choice."""
+    """direct: the CMA-ES portfolio (4 runs of lambda 64) at 640,000 evaluations; jga: the wide
+    portfolio (8 runs of lambda 32, three halvings) at the same budget (docs/results.md 3b); a
+    strategy group or name on the command line still wins over the case's choice."""
     direct, jga = load_config("direct", []).evolution, load_config("jga", []).evolution
     assert (direct.strategy, direct.budget_evals) == ("portfolio", 640_000)
     assert (direct.cmaes.popsize, direct.portfolio.instances) == (64, 4)
     assert list(direct.portfolio.halve_at) == [0.5, 0.75] and direct.portfolio.regrow
-    assert (jga.strategy, jga.population_size, jga.generations) == ("ga", 512, 5000)
+    assert (jga.strategy, jga.budget_evals, jga.launch_hold_fraction) == ("portfolio", 640_000, 0.3)
+    assert (jga.cmaes.popsize, jga.portfolio.instances) == (32, 8)
+    assert list(jga.portfolio.halve_at) == [0.25, 0.5, 0.75] and jga.portfolio.regrow
+    ga = load_config("jga", ["evolution/strategy=ga"]).evolution
+    assert (ga.strategy, ga.population_size, ga.generations) == ("ga", 512, 5000)
     assert load_config("jga", ["evolution/strategy=cmaes"]).evolution.budget_evals == 640_000
     assert load_config("jga", ["evolution.strategy=islands"]).evolution.strategy == "islands"
 
@@ -337,8 +351,11 @@ def test_start_line_describes_each_strategys_settings():
         ("islands", []),
         ("cmaes", ["evolution.cmaes.restarts=none"]),
         ("portfolio", []),
+        ("portfolio_wide", []),
+        ("portfolio_kept", ["evolution.portfolio.halve_at=[]", "evolution.portfolio.regrow=false"]),
     ):
-        cfg = load_config("direct", [f"evolution/strategy={name}", *extra])
+        group = name.replace("_kept", "")
+        cfg = load_config("direct", [f"evolution/strategy={group}", *extra])
         texts[name] = strategy_of(cfg, spec_of(cfg)).describe()
     assert texts["ga"] == "population 512"
     assert texts["islands"].startswith("4 islands of 128")
@@ -347,6 +364,11 @@ def test_start_line_describes_each_strategys_settings():
         "4 CMA-ES runs of lambda 64, the worse half dropped at 0.5, 0.75 of the budget, the "
         "survivors' lambda grown to keep 256 samples per generation"
     )
+    assert texts["portfolio_wide"] == (
+        "8 CMA-ES runs of lambda 32, the worse half dropped at 0.25, 0.5, 0.75 of the budget, "
+        "the survivors' lambda grown to keep 256 samples per generation"
+    )
+    assert texts["portfolio_kept"] == "4 CMA-ES runs of lambda 64, none dropped"
 
 
 def test_launch_hold_fixes_free_c3_and_angle_at_zero_only():

@@ -1219,8 +1219,8 @@ def published_genome_path(case: str) -> Path:
 
 
 # the project's best-known genome of each case at the published design point, any launch genes
-# (conf/genomes/README.md): the main command's best run, and the best cold-start JGA run
-BEST_GENOMES = {"direct": "free_direct.json", "jga": "cold_jga.json"}
+# (conf/genomes/README.md): the main command's best run, and the JGA case's default's best run
+BEST_GENOMES = {"direct": "free_direct.json", "jga": "portfolio_jga.json"}
 
 
 def best_genome_path(case: str) -> Path:

@@ -2,7 +2,7 @@
 # Every field is typed by the structured schema in sombrero_jax/app/schema.py.
 defaults:
   - sombrero_schema
-  - evolution/strategy: portfolio  # portfolio | cmaes | ga | islands (conf/evolution/strategy/)
+  - evolution/strategy: portfolio  # portfolio | portfolio_wide | cmaes | ga | islands (conf/evolution/strategy/)
   - _self_
   - override hydra/help: sombrero  # `--help`: conf/hydra/help/sombrero.yaml
 

@@ -76,11 +76,9 @@ class Portfolio:
 
     def describe(self) -> str:
         """The settings, for the start line of a run."""
-        halves = ", ".join(f"{f:g}" for f in self.halve_at) or "never"
-        what = (
-            f"{self.instances} CMA-ES runs of lambda {self.cma.popsize}, the worse half dropped "
-            f"at {halves} of the budget"
-        )
+        halves = ", ".join(f"{f:g}" for f in self.halve_at)
+        dropped = f"the worse half dropped at {halves} of the budget" if halves else "none dropped"
+        what = f"{self.instances} CMA-ES runs of lambda {self.cma.popsize}, {dropped}"
         if self.regrow:
             batch = self.instances * self.cma.popsize
             what += f", the survivors' lambda grown to keep {batch} samples per generation"

@@ -9,6 +9,11 @@
 defaults:
   - /case: jga
 mode: window
+# the GA group's continuation, which these maps were made with (+case=jga chose the GA until
+# session 9; mode=window takes the continuation and the launch hold from evolution.*)
+evolution:
+  continuation_fraction: 0.5
+  launch_hold_fraction: 0.0
 mission:
   sky: real
   launch_window: [2030-01-01, 2042-12-31]

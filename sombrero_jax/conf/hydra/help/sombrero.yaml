@@ -24,8 +24,8 @@ template: |-
   == Modes (mode=...) ==
     simulate     hot-start a genome (the case's published one, or genome=PATH) and print the
                  results table next to the paper's; writes summary.json, trajectory.csv and plots
-    optimize     (default) a strategy (evolution/strategy=portfolio|cmaes|ga|islands; default
-                 portfolio, for +case=jga ga) at its evaluation budget, periodic checkpoints and
+    optimize     (default) a strategy (evolution/strategy=portfolio|portfolio_wide|cmaes|ga|islands;
+                 default portfolio, for +case=jga portfolio_wide) at its evaluation budget, checkpoints and
                  resume=RUN_DIR; writes best_genome.json and the report
     sensitivity  closed-form payload maps over alpha_EPS x mu_s of a reference trajectory, with the
                  alpha_EPS thresholds of given payloads
