@@ -51,7 +51,7 @@ CASES = {
 TARGETS_KG = {
     "direct": (1551.0, 2000.0, 2150.0, 2180.0),
     "direct_free": (1551.0, 2000.0, 2150.0, 2180.0),
-    "jga": (3110.0, 3400.0, 3500.0),
+    "jga": (3110.0, 3400.0, 3500.0, 3600.0),
 }
 # basins seen in the runs so far, by final payload (kg) at rtol 1e-9 (lower edges, best first);
 # mu_pp and C3 are printed beside them
