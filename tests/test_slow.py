@@ -17,11 +17,12 @@ pytestmark = pytest.mark.slow
 
 
 def test_optimize_with_refinement_stage_never_loses_payload(tmp_path):
-    """A warm-started optimisation that ends with refine.top_k=1: the refined genome is feasible
-    and carries at least the GA's best payload under the exact model."""
+    """A warm-started optimisation (the GA, 32 x 4) that ends with refine.top_k=1: the refined
+    genome is feasible and carries at least the GA's best payload under the exact model."""
     cfg = load_config(
         "direct",
         [
+            "evolution/strategy=ga",
             f"init.genome={published_genome_path('direct')}",
             "evolution.population_size=32",
             "evolution.generations=4",
@@ -46,8 +47,8 @@ def test_optimize_with_refinement_stage_never_loses_payload(tmp_path):
 
 
 def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
-    """The README's default run (+case=direct, seed 0: CMA-ES, 640,000 evaluations, launch genes
-    free and held at 0 for the first 30 %) reaches J >= 4 (5-6 minutes on a free core)."""
+    """The README's default run (+case=direct, seed 0: the portfolio, 640,000 evaluations, launch
+    genes free and held at 0 for the first 30 %) reaches J >= 4 (about 4 minutes on 2 cores)."""
     cfg = load_config("direct", [])
     out = optimize.main(cfg, tmp_path)
     assert out["fitness"] >= 4.0
@@ -56,15 +57,16 @@ def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
 
 def test_cold_start_under_the_published_setting_beats_the_published_jga_genome(tmp_path):
     """The README's JGA cold start under the published setting (C3 = 0, angle = 0, seed 1, the
-    default strategy and budget: CMA-ES, 640,000 evaluations) ends feasible above the published
-    genome's 3,110 kg (5-6 minutes on a free core; at 409,600 evaluations it was at 3,199 kg)."""
+    default strategy and budget: the wide portfolio, 640,000 evaluations) ends feasible above
+    the issue's 3,500 kg and so above the published genome's 3,110 kg (10 of 10 benchmark seeds
+    did, docs/results.md 3b; 5-6 minutes on 2 cores)."""
     cfg = load_config(
         "jga", ["initial.c3=0", "initial.launch_angle=0", "seed=1", "evolution.progress=false"]
     )
     out = optimize.main(cfg, tmp_path)
     genome, _ = load_genome(tmp_path / "best_genome.json")
     assert genome[0] == 0.0 and genome[1] == 0.0
-    assert out["fitness"] >= 4.0 and out["payload_kg"] > 3110.08
+    assert out["fitness"] >= 4.0 and out["payload_kg"] > 3500.0
     assert abs(out["payload_rel_diff_screen"]) < 1e-3  # the ranking tolerance is not fooling it
 
 
