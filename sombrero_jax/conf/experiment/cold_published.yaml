@@ -1,6 +1,6 @@
 # @package _global_
 # Cold starts under the published model settings (C3 = 0, launch angle = 0; mu_pp evolved), seeds 1-3,
-# at the default strategy and budget (direct: portfolio, 640,000 evaluations; jga: the GA, 512 x 5000;
+# at the default strategy and budget (direct: portfolio, jga: portfolio_wide, 640,000 evaluations each;
 # continuation and the shaped ranking as by default).
 #   python -m sombrero_jax.run -m +case=direct +experiment=cold_published
 #   python -m sombrero_jax.collect multirun/cold_published/direct_<time>    (median / best over the seeds)
