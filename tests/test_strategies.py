@@ -346,15 +346,15 @@ def test_strategy_groups_set_their_measured_budgets():
 def test_start_line_describes_each_strategys_settings():
     """The run's first line names what the config built (strategy.describe())."""
     texts = {}
-    for name, extra in (
-        ("ga", []),
-        ("islands", []),
-        ("cmaes", ["evolution.cmaes.restarts=none"]),
-        ("portfolio", []),
-        ("portfolio_wide", []),
-        ("portfolio_kept", ["evolution.portfolio.halve_at=[]", "evolution.portfolio.regrow=false"]),
+    kept = ["evolution.portfolio.halve_at=[]", "evolution.portfolio.regrow=false"]
+    for name, group, extra in (
+        ("ga", "ga", []),
+        ("islands", "islands", []),
+        ("cmaes", "cmaes", ["evolution.cmaes.restarts=none"]),
+        ("portfolio", "portfolio", []),
+        ("portfolio_wide", "portfolio_wide", []),
+        ("portfolio_kept", "portfolio", kept),
     ):
-        group = name.replace("_kept", "")
         cfg = load_config("direct", [f"evolution/strategy={group}", *extra])
         texts[name] = strategy_of(cfg, spec_of(cfg)).describe()
     assert texts["ga"] == "population 512"
