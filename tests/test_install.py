@@ -1,6 +1,9 @@
 """The package installs like any other: a wheel built from this repo, installed (non-editable)
-into a fresh virtual environment, runs the CLI from an empty directory (configs and published
-genomes shipped as package data) and explains itself with ``--help``.
+into a fresh virtual environment, runs the CLI and its console scripts (``sombrero``,
+``sombrero-collect``) from an empty directory (configs and published genomes shipped as package
+data), runs the main command's default optimiser, and explains itself with ``--help``; every
+module the modes import comes from the wheel's core dependencies, so a plain ``pip install`` with
+no extra runs them.
 
 Offline: the wheel is built with the test environment's setuptools (``--no-build-isolation``,
 ``--no-index``; ``pip install -e ".[test]"`` provides setuptools >= 77) from a copy of the
@@ -12,6 +15,8 @@ sources, so nothing is written into the repo. The fresh venv has no pip and gets
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import shutil
 import subprocess
@@ -149,6 +154,14 @@ def installed(tmp_path_factory, wheel):
     return py, env, empty, tmp / "venv"
 
 
+def test_wheel_declares_the_console_scripts(wheel):
+    zf = zipfile.ZipFile(wheel)
+    (ep,) = [n for n in zf.namelist() if n.endswith(".dist-info/entry_points.txt")]
+    text = zf.read(ep).decode()
+    assert "sombrero = sombrero_jax.app.cli:main" in text, text
+    assert "sombrero-collect = sombrero_jax.app.collect:main" in text, text
+
+
 def test_wheel_ships_the_configs(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     expected = _conf_files()
@@ -234,3 +247,101 @@ def test_help_explains_the_cli(installed):
         assert cmd in text, f"{cmd!r} not in --help"
     # hydra's generated parts: the config groups and the composed config
     assert "case: direct, jga" in text and "spacecraft:" in text and "alpha_EPS: 200.0" in text
+
+
+def _script(root: Path, name: str) -> Path:
+    """A console script of the fresh venv."""
+    return (
+        root
+        / ("Scripts" if os.name == "nt" else "bin")
+        / (name + (".exe" if os.name == "nt" else ""))
+    )
+
+
+def test_console_script_runs_the_main_command_from_an_empty_dir(installed):
+    """``sombrero +case=direct`` (= ``python -m sombrero_jax.run +case=direct``) runs the default
+    optimiser of the case, the evosax CMA-ES portfolio, at a small budget; its report balances
+    the launch mass."""
+    _, env, empty, root = installed
+    run_dir = empty.parent / "main"
+    proc = _check(
+        _run(
+            [
+                _script(root, "sombrero"),
+                "+case=direct",
+                "evolution.budget_evals=2048",
+                f"hydra.run.dir={run_dir}",
+            ],
+            cwd=empty,
+            env=env,
+            timeout=600,
+        ),
+        "sombrero +case=direct",
+    )
+    assert "portfolio" in proc.stdout, proc.stdout[:2000]
+    assert "best J" in proc.stdout and "after" in proc.stdout, proc.stdout[-2000:]
+    s = json.loads((run_dir / "summary.json").read_text())
+    parts = [s[k] for k in ("payload_kg", "propellant_kg", "structure_mass_kg", "eps_mass_kg")]
+    assert s["fitness"] > 0 and all(math.isfinite(x) and x >= 0 for x in parts), s
+    assert math.isclose(sum(parts), s["launch_mass_kg"], rel_tol=1e-9), s
+    # the propellant spent gives the thrust's delta-v (rocket equation at the model's Isp)
+    assert math.isclose(s["dv_ep_ms"], s["dv_tsiolkovsky_ms"], rel_tol=1e-3), s
+    assert (run_dir / "best_genome.json").is_file()
+    assert list(empty.iterdir()) == [], "the run wrote into the working directory"
+
+
+def test_collect_console_script_reports_a_bad_dir_with_status_2(installed):
+    _, env, empty, root = installed
+    proc = _run([_script(root, "sombrero-collect"), str(empty / "nope")], cwd=empty, env=env)
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    assert "sombrero_jax.collect: error" in proc.stderr, proc.stderr
+    proc = _check(_run([_script(root, "sombrero-collect"), "--help"], cwd=empty, env=env), "--help")
+    assert "multirun_dir" in proc.stdout
+
+
+_CLOSURE = r"""
+import importlib, importlib.metadata as md, json, sys
+from packaging.requirements import Requirement
+from packaging.markers import default_environment
+mods = [
+    "sombrero_jax.app.cli", "sombrero_jax.app.collect", "sombrero_jax.app.export",
+    "sombrero_jax.search.cmaes", "sombrero_jax.search.portfolio", "sombrero_jax.search.islands",
+    "sombrero_jax.search.refine", "sombrero_jax.app.plots",
+]
+from sombrero_jax.app.cli import MODE_DRIVERS
+mods += list(MODE_DRIVERS.values())
+for m in mods:
+    importlib.import_module(m)
+env = default_environment(); env["extra"] = ""
+def closure(name, seen):
+    key = name.lower().replace("_", "-")
+    if key in seen:
+        return
+    seen.add(key)
+    for r in md.requires(name) or ():
+        req = Requirement(r)
+        if req.marker is None or req.marker.evaluate(env):
+            try:
+                closure(req.name, seen)
+            except md.PackageNotFoundError:
+                pass
+seen = set()
+closure("sombrero_jax", seen)
+dists = md.packages_distributions()
+top = sorted({m.split(".")[0] for m in sys.modules} - set(sys.stdlib_module_names))
+used = {t: sorted({d.lower().replace("_", "-") for d in dists.get(t, ())}) for t in top}
+missing = {t: d for t, d in used.items() if d and not set(d) & seen}
+print(json.dumps({"missing": missing, "closure": sorted(seen)}))
+"""
+
+
+def test_every_module_the_modes_import_comes_from_a_core_dependency(installed):
+    """A plain install (no extra) suffices: each third-party module imported by the CLI, its
+    modes, the collector, the exporter and every strategy belongs to a distribution in the
+    wheel's core requirement closure (markers evaluated without an extra)."""
+    py, env, empty, _ = installed
+    proc = _check(_run([py, "-c", _CLOSURE], cwd=empty, env=env, timeout=300), "import closure")
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["missing"] == {}, f"imported from outside the core dependencies: {out['missing']}"
+    for dep in ("evosax", "oem", "spiceypy", "jax", "diffrax", "hydra-core"):
+        assert dep in out["closure"], dep

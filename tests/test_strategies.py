@@ -309,7 +309,7 @@ def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_o
     assert load_config("jga", ["evolution.strategy=islands"]).evolution.strategy == "islands"
 
 
-def test_strategy_settings_are_checked_before_anything_compiles(monkeypatch):
+def test_strategy_settings_are_checked_before_anything_compiles():
     with pytest.raises(ConfigError, match=r"^evolution\.strategy='de' is invalid: allowed"):
         load_config("direct", ["evolution.strategy=de"])
     with pytest.raises(ConfigError, match=r"evolution\.population_size=100 .*multiple of 2 \* "):
@@ -324,13 +324,6 @@ def test_strategy_settings_are_checked_before_anything_compiles(monkeypatch):
         load_config("direct", ["evolution.portfolio.halve_at=[0.5,1.5]"])
     with pytest.raises(ConfigError, match=r"evolution\.portfolio\.instances=1 "):
         load_config("direct", ["evolution.portfolio.instances=1"])
-    real = schema.importlib.util.find_spec
-    monkeypatch.setattr(
-        schema.importlib.util, "find_spec", lambda n: None if n == "evosax" else real(n)
-    )
-    for name in ("cmaes", "portfolio"):
-        with pytest.raises(ConfigError, match=rf"{name} needs the optional dependency evosax"):
-            load_config("direct", [f"evolution/strategy={name}"])
 
 
 def test_strategy_groups_set_their_measured_budgets():

@@ -21,8 +21,7 @@ and halving steps).
 from __future__ import annotations
 
 STRATEGIES = ("ga", "islands", "cmaes", "portfolio")  # evolution.strategy
-EVOSAX_STRATEGIES = ("cmaes", "portfolio")  # those that need the optional dependency evosax
 RESTARTS = ("none", "ipop", "bipop")  # evolution.cmaes.restarts
 CMA_INIT_MEANS = ("centre", "random")  # evolution.cmaes.init_mean
 
-__all__ = ["CMA_INIT_MEANS", "EVOSAX_STRATEGIES", "RESTARTS", "STRATEGIES"]
+__all__ = ["CMA_INIT_MEANS", "RESTARTS", "STRATEGIES"]
