@@ -172,7 +172,7 @@ def _final_payloads(records: list[dict]) -> None:
             feasible = bool(m.fitness[i] >= 4.0)
             r["payload_kg"] = float(m.payload_kg[i]) if feasible else None
             r["t_200AU_yr"] = float(m.t_200AU_yr[i])
-            # the trajectory's shape tells the basins apart (docs/results.md 3b): the first
+            # the trajectory's shape tells the basins apart (docs/optimiser.md): the first
             # aphelion and the perihelion time
             r["r_aphelion_AU"] = float(m.r_aphelion_AU[i])
             r["t_perihelion_yr"] = float(m.t_perihelion_yr[i])
@@ -267,7 +267,7 @@ def _ert(x: float) -> str:
     return "-" if not math.isfinite(x) else f"{x / 1e3:.0f}k"
 
 
-# the target each case's panel of the figure shows (the goal)
+# the target each case's panel of the figure shows (the case's payload goal)
 PLOT_TARGET_KG = {"direct": 2150.0, "direct_free": 2150.0, "jga": 3500.0}
 
 

@@ -1,4 +1,4 @@
-"""sky=real vs sky=ideal evaluator throughput on the fast path (issue 12: real >= 70 % of ideal).
+"""sky=real vs sky=ideal evaluator throughput on the fast path (the goal: real >= 70 % of ideal).
 
 N mutants of the published JGA genome (exploration mutation, seed 0), evaluated at the screening
 tolerance; under sky=real each gets a random launch day in a 12-year window (so most miss Jupiter

@@ -3,7 +3,7 @@
 The two new input columns of the input layer get small weights N(0, sigma^2) (seeded); the rest of
 the network is the file's, and the mission genes are appended as mode=window pads a sky=ideal
 genome (launch day 0, r_p = mission.flyby_rp_min_RJ, side +1). Zero weights would stay zero: the
-GA's mutation is multiplicative (search/ga.py mutate). Used by docs/results.md section 9 (phasing
+GA's mutation is multiplicative (search/ga.py mutate). Used by docs/windows.md (phasing
 inputs) to start a phasing map from the same network as a published-input one:
 
     python experiments/phasing_start_genome.py OUT.json [--genome cold_jga.json] [--sigma 0.01]

@@ -2,8 +2,8 @@
 
 Importing the package only enables float64 (MODEL.md section 10: the dynamics need it, and it
 must be set before any array is made). The CPU device count is set by the entry points (the
-CLI, the benchmarks) through :func:`configure_cpu_devices`; a script that wants the population
-split over all cores calls it first (see the README, "Performance").
+CLI, the benchmarks) through ``configure_cpu_devices``; a script that wants the population
+split over all cores calls it first (see docs/performance.md, "CPU devices").
 """
 
 import jax

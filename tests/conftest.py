@@ -1,4 +1,4 @@
-"""Shared fixtures: configs and published-genome results are built once per session
+"""Shared fixtures: configs and published-genome results are built once per test run
 so that the (slow) JAX compiles are shared across tests."""
 
 from __future__ import annotations

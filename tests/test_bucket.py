@@ -144,7 +144,7 @@ def test_bucket_is_split_over_two_devices(by_size, setup):
     """Device d holds genomes d, d + 2, ...: a last bucket with one genome leaves device 1 idle,
     and the lane-steps of a population are those of its buckets."""
     if len(batch.host_devices(setup[0], BUCKET)) < 2:
-        pytest.skip("one CPU device (the test session configures one per core)")
+        pytest.skip("one CPU device (the test run configures one per core)")
     static, params, pop = setup
     n = BUCKET + 1
     _, ls = evaluate_batch_stats(static, params, jnp.asarray(pop[:n]))

@@ -202,7 +202,7 @@ def test_cold_start_genomes_beat_the_published_ones_under_the_published_setting(
 def test_the_main_commands_best_genome_beats_the_constrained_optimum(cfg_direct):
     """conf/genomes/free_direct.json (the best benchmark run of the main command, the portfolio's
     seed 10): launch genes free (C3 > 0), feasible at the converged tolerance with the payload
-    docs/results.md reports, above the C3 = 0 cold-start optimum (cold_direct.json)."""
+    docs/optimiser.md reports, above the C3 = 0 cold-start optimum (cold_direct.json)."""
     from sombrero_jax.app.schema import resolve_genome_path
 
     g, _ = load_genome(resolve_genome_path(cfg_direct, "free_direct.json"))
@@ -216,7 +216,7 @@ def test_the_main_commands_best_genome_beats_the_constrained_optimum(cfg_direct)
 def test_the_jga_portfolios_best_genome_beats_the_refined_best_known(cfg_jga):
     """conf/genomes/portfolio_jga.json (the best benchmark run of +case=jga's default, the wide
     portfolio, under the published setting): C3 = 0 and angle = 0 in the genome, feasible at the
-    converged tolerance with the payload docs/results.md reports, above the gradient-refined
+    converged tolerance with the payload docs/optimiser.md reports, above the gradient-refined
     cold-start GA genome (3,537.5 kg) and the published genome."""
     from sombrero_jax.app.schema import resolve_genome_path
 

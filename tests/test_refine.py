@@ -1,4 +1,4 @@
-"""Gradient refinement (issue 5): smoothed right-hand side, penalties,
+"""Gradient refinement: smoothed right-hand side, penalties,
 jax gradients vs finite differences."""
 
 from __future__ import annotations

@@ -58,8 +58,8 @@ def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
 def test_cold_start_under_the_published_setting_beats_the_published_jga_genome(tmp_path):
     """The README's JGA cold start under the published setting (C3 = 0, angle = 0, seed 1, the
     default strategy and budget: the wide portfolio, 640,000 evaluations) ends feasible above
-    the issue's 3,500 kg and so above the published genome's 3,110 kg (10 of 10 benchmark seeds
-    did, docs/results.md 3b; 5-6 minutes on 2 cores)."""
+    the 3,500 kg goal and so above the published genome's 3,110 kg (10 of 10 benchmark seeds
+    did, docs/optimiser.md; 5-6 minutes on 2 cores)."""
     cfg = load_config(
         "jga", ["initial.c3=0", "initial.launch_angle=0", "seed=1", "evolution.progress=false"]
     )

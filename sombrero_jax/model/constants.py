@@ -32,6 +32,6 @@ MU_SCALED = GM_SUN / (AU * V_EARTH**2)  # GM_sun in AU^3 / TU^2 (about 1.00025)
 TWO_PI = 2.0 * math.pi
 JUPITER_MEAN_MOTION = TWO_PI * TU / (JUPITER_PERIOD_YR * YEAR)  # rad / TU
 
-# the heliosphere's nose (interstellar upwind direction), ecliptic J2000 (issue 12)
+# the heliosphere's nose (interstellar upwind direction), ecliptic J2000 (mission.sky=real)
 NOSE_LON_DEG = 255.8
 NOSE_LAT_DEG = 5.2

@@ -7,7 +7,7 @@ each run is told only its own. When the evaluations told reach a share ``halve_a
 ``budget``, the worse half of the surviving runs (by the best J each found) is dropped, so that
 the survivors get the rest of the budget.
 
-Why: a run's basin is decided early and by rounding-level differences (docs/results.md 3b), so
+Why: a run's basin is decided early and by rounding-level differences (docs/optimiser.md), so
 one long run reaches the best basin in some seeds and not in others. Several short starts raise
 the odds that one of them does, and halving spends the budget on those that did.
 

@@ -1,4 +1,4 @@
-"""Gradient refinement of genomes (issue 5): optax on a smooth, penalised payload, exact
+"""Gradient refinement of genomes: optax on a smooth, penalised payload, exact
 re-evaluation.
 
 The objective of one genome is its payload (t) minus quadratic penalties on

@@ -10,7 +10,7 @@ from ..model.genome import N_MISSION, Layout
 SKIES = ("ideal", "real")  # mission.sky
 
 DEFAULT_LANES = 128  # lane-pool width per CPU device (solver.lanes)
-DEFAULT_BUCKET = 1024  # genomes per compiled evaluator call (solver.bucket; docs/results.md 7)
+DEFAULT_BUCKET = 1024  # genomes per compiled evaluator call (solver.bucket; docs/performance.md)
 DT0 = 1e-3  # TU, the first step both solver paths try
 
 

@@ -3,7 +3,7 @@
 # Each job is a local CMA-ES search (evolution.strategy=cmaes, lambda 64, no restarts, 51,200
 # evaluations) around its warm start: the nearest finished job of the multirun, else the case's
 # best-known genome (sweep.origin=best: free_direct.json, 2,449 kg direct; portfolio_jga.json, 3,699 kg JGA),
-# so that the job at the reference point starts from the best single run there (docs/results.md 5).
+# so that the job at the reference point starts from the best single run there (docs/sweeps.md).
 defaults:
   - override /evolution/strategy: cmaes
 mode: optimize

@@ -1,6 +1,6 @@
 # @package _global_
 # Direct-case launch-window maps with the exit within 20 deg of the heliosphere's nose (255.8 deg), C3 = 0 and free
-# (issue 12 item 6, mode=window): launch dates 2030-01-01 .. 2042-12-31 every 10 d, 32 genomes x 300
+# (mode=window): launch dates 2030-01-01 .. 2042-12-31 every 10 d, 32 genomes x 300
 # generations per date from the sky=ideal cold-start direct genome. Without a flyby the exit direction is set by
 # the launch date and the steering alone (the orbit's orientation follows Earth's longitude at launch), so the
 # map shows the yearly launch season that points the escape asymptote at the nose.

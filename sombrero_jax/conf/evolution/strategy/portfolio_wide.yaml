@@ -3,7 +3,7 @@
 # the lambda: 8 CMA-ES runs of lambda 32 from random means, the worse half dropped at 25 %, 50 %
 # and 75 % of the budget (8 -> 4 -> 2 -> 1), the survivors' lambda regrown to keep 256 samples per
 # generation. The default of +case=jga, where four runs of lambda 64 often all settle in a worse
-# basin (docs/results.md 3b).
+# basin (docs/optimiser.md).
 defaults:
   - portfolio
   - _self_
