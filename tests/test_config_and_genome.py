@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import jax
 import jax.numpy as jnp
@@ -152,7 +153,7 @@ def test_r_min_tol_holds_the_window_around_r_som():
         load_config("direct", ["mission.r_min_tol_AU=0.2"])
 
 
-# --- the schema declares each field's allowed values once (app/schema.py) ----------------------
+# --- the schema declares each field's allowed values once (app/schema.py, app/schema_modes.py) ---
 
 
 def _numeric_fields():
@@ -218,7 +219,13 @@ def _edges(d):
     return outside, inside
 
 
+# the mode that reads a section only some modes read (schema.USED_BY); every other field: optimize,
+# the default mode of cfg_direct (it reads the optimiser's sections)
+MODE_READING = {"refine": "refine", "sensitivity": "sensitivity", "window": "window"}
+
+
 def _with(cfg, path, value):
+    """A copy of cfg with path = value, under a mode that reads path."""
     import copy
 
     from omegaconf import OmegaConf
@@ -226,6 +233,8 @@ def _with(cfg, path, value):
     out = copy.deepcopy(cfg)
     is_list = OmegaConf.is_list(OmegaConf.select(cfg, path))  # an `each` field: a one-element list
     OmegaConf.update(out, path, [value] if is_list else value, merge=False)
+    if path != "mode" and path != "refine.top_k":  # optimize reads refine.top_k
+        out.mode = MODE_READING.get(path.split(".")[0], out.mode)
     return out
 
 
@@ -306,3 +315,85 @@ def test_schema_default_mode_is_the_config_yaml_default():
 
     assert Config().mode == OmegaConf.load(CONF_DIR / "config.yaml").mode == "optimize"
     assert Config().mode in MODES and load_config("direct").mode == Config().mode
+
+
+# --- a setting is checked where it is used: under the modes that read it (schema.USED_BY) --------
+
+# settings only the optimiser reads (mode=optimize, mode=window), each invalid: the message that
+# mode=optimize (the default mode) refuses it with
+OPTIMISER_ONLY = [
+    (
+        ["evolution/strategy=islands", "evolution.population_size=100"],
+        "evolution.population_size=100 is invalid: allowed a multiple of 2 * "
+        "evolution.islands.n_islands = 8 (even islands)",
+    ),
+    (["evolution.population_size=3"], "evolution.population_size=3 is invalid: allowed an even"),
+    (["init.copy_fraction=2"], "init.copy_fraction=2.0 is invalid: allowed [0.0, 1.0]"),
+    (["sweep.scale_r_SOM=-1"], "sweep.scale_r_SOM=-1.0 is invalid: allowed (0.0, inf)"),
+    (["checkpoint_every=0"], "checkpoint_every=0 is invalid: allowed an integer >= 1"),
+]
+
+
+@pytest.mark.parametrize("overrides, message", OPTIMISER_ONLY)
+def test_simulating_ignores_an_invalid_optimiser_setting_that_optimizing_refuses(
+    overrides, message
+):
+    for mode in ("simulate", "sensitivity", "refine"):
+        cfg = load_config("direct", [f"mode={mode}", *overrides])
+        assert cfg.mode == mode  # composed with the setting, which this mode never reads
+    for ov in (overrides, ["mode=optimize", *overrides]):  # load_config's default mode: optimize
+        with pytest.raises(ConfigError, match="^" + re.escape(message)):
+            load_config("direct", ov)
+
+
+def test_the_refinement_settings_are_checked_where_the_refinement_runs():
+    bad = "refine.steps=0"
+    for ov in (["mode=simulate"], ["mode=optimize"], ["mode=sensitivity"]):  # no refinement
+        assert load_config("direct", [*ov, bad]).refine.steps == 0
+    # mode=refine, and mode=optimize with its refinement stage or its memetic polish
+    for ov in (["mode=refine"], ["refine.top_k=2"], ["evolution.memetic.every_evals=1000"]):
+        with pytest.raises(ConfigError, match=r"^refine\.steps=0 is invalid: allowed an integer"):
+            load_config("direct", [*ov, bad])
+    with pytest.raises(ConfigError, match=r"^refine\.top_k=-1 is invalid"):  # optimize reads it
+        load_config("direct", ["refine.top_k=-1"])
+    assert load_config("direct", ["mode=refine", "refine.top_k=-1"]).mode == "refine"
+
+
+@pytest.mark.parametrize(
+    "override, mode, message",
+    [
+        ("sensitivity.n_alpha=1", "sensitivity", r"sensitivity\.n_alpha=1 is invalid"),
+        ("window.step_days=0", "window", r"window\.step_days=0\.0 is invalid: allowed \(0\.0"),
+    ],
+)
+def test_a_mode_section_is_checked_only_under_its_mode(override, mode, message):
+    for other in ("simulate", "optimize", "refine"):
+        assert load_config("direct", [f"mode={other}", override]).mode == other
+    with pytest.raises(ConfigError, match="^" + message):
+        load_config("direct", [f"mode={mode}", override])
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("spacecraft.alpha_EPS=-1", "spacecraft.alpha_EPS=-1.0 is invalid: allowed (0.0, inf)"),
+        ("solver.rtol=1", "solver.rtol=1.0 is invalid: allowed (0.0, 0.01)"),
+        ("mission.r_SOM=0.1", "mission.r_SOM=0.1 is invalid: allowed (0.15, 5.2)"),
+    ],
+)
+def test_a_setting_every_mode_reads_is_refused_in_every_mode(override, message):
+    from sombrero_jax.app.schema import MODES
+
+    for mode in MODES:
+        with pytest.raises(ConfigError, match="^" + re.escape(message)):
+            load_config("direct", [f"mode={mode}", override])
+
+
+def test_the_mode_gated_entries_name_fields_or_sections_of_the_schema():
+    import dataclasses
+
+    from sombrero_jax.app.schema import FIELDS, USED_BY, Config
+
+    top_level = {f.name for f in dataclasses.fields(Config)}  # sections and checkpoint_every
+    assert set(USED_BY) <= set(FIELDS) | top_level
+    assert {"evolution", "init", "refine", "sensitivity", "sweep", "window"} <= set(USED_BY)

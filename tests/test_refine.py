@@ -144,7 +144,7 @@ def test_free_genes_follow_the_config(cfg_direct):
 )
 def test_bad_refine_settings_are_rejected(override):
     with pytest.raises(ConfigError, match=override.split("=")[0]):
-        load_config("direct", [override])
+        load_config("direct", ["mode=refine", override])
 
 
 @pytest.fixture(scope="module")

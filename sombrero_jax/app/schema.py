@@ -1,28 +1,24 @@
-"""Typed structured configs (registered with hydra's ConfigStore) and their validation.
+"""Typed structured configs (registered with hydra's ConfigStore), their validation and loading.
 
 Every field here can be overridden on the command line with the same dotted
 path, e.g. ``spacecraft.alpha_EPS=150`` or ``mission.r_SOM=0.4``.
 Validation runs on the composed config before anything is traced or compiled.
 
-Each field declares its allowed values once, next to the field, with one of the helpers
-:func:`bounded` (an interval), :func:`integer`, :func:`choice` (an enumeration) or
-:func:`unbounded` (explicitly any value); :func:`validate` walks the dataclasses and checks
-the composed config against those declarations.  An interval bound is a number or a
-reference to other fields: a dotted path (``"mission.r_sundive_AU"``), a difference of two
-terms (``"1.0 - spacecraft.mu_s"``) or a :class:`Derived` value computed from the config (e.g. the
-effective r_SOM); a field is checked after the fields it refers to.
-The few checks that are not a range of one field are small rules registered with
-:func:`rule` right after their dataclass.
+This module declares the sections that every mode reads (spacecraft, launcher, mission, cutoffs,
+initial, controller, solver) and the root :class:`Config`; the sections that only some modes read
+(evolution, init, refine, sensitivity, sweep, window) are declared in app/schema_modes.py and
+checked only under the modes that read them (:data:`USED_BY`).
+Each field declares its allowed values once, next to the field, with :func:`bounded` (an
+interval), :func:`integer`, :func:`choice` (an enumeration) or :func:`unbounded` (explicitly any
+value) of app/_checks.py; an interval bound may refer to other fields (a dotted path, ``"a - b"``
+or a :class:`Derived` value such as the effective r_SOM). The few checks that are not a range of
+one field are small rules registered with :func:`rule` right after their dataclass.
+:func:`validate` checks a composed config, :func:`load_config` composes and checks one.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import importlib.util
-import itertools
 import math
-import typing
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional
@@ -37,257 +33,52 @@ from ..model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso
 from ..model.genome import INPUT_SETS, LAUNCH_GENE_BOUNDS
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, T_of_r, celsius
-from ..search.ranking import RANKINGS
-from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
-from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
-from ..search.strategy import CMA_INIT_MEANS, EVOSAX_STRATEGIES, RESTARTS, STRATEGIES
 from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES, SKIES
+from ._checks import (  # noqa: F401  (CHECK, Choice, Integer, Range, Unbounded: re-exported)
+    CHECK,
+    Choice,
+    ConfigError,
+    Declared,
+    Derived,
+    Integer,
+    Range,
+    Unbounded,
+    bounded,
+    check_config,
+    check_declared,
+    choice,
+    integer,
+    ordered,
+    rule,
+    unbounded,
+    walk,
+)
+from ._checks import MISSING as _MISSING
+from ._checks import fail as _fail
+from ._checks import lookup as _lookup
 from .adapters import array_of, band_of, r_SOM_follows_limit, r_SOM_of
 from .ephemeris_data import ephemeris_span
 from .paths import CONF_DIR
+from .schema_modes import (  # noqa: F401  (the section classes and constants: re-exported)
+    SENSITIVITY_REFERENCES,
+    WINDOW_GENOMES,
+    CMAESConfig,
+    EvolutionConfig,
+    InitConfig,
+    IslandsConfig,
+    MemeticConfig,
+    PortfolioConfig,
+    RefineConfig,
+    SensitivityConfig,
+    SweepConfig,
+    WindowConfig,
+)
 
 if TYPE_CHECKING:
     import jax
     import numpy as np
 
 inf = math.inf
-
-
-class ConfigError(ValueError):
-    """An invalid configuration value: names the field, the value and the allowed range."""
-
-
-def _fail(path: str, value: Any, allowed: str) -> None:
-    raise ConfigError(f"{path}={value!r} is invalid: allowed {allowed}")
-
-
-# --- declarations of the allowed values ---------------------------------------------------------
-
-CHECK = "check"  # metadata key of a field's declaration (Range | Integer | Choice | Unbounded)
-_MISSING = object()
-
-
-@dataclass(frozen=True)
-class Derived:
-    """A bound computed from the config, ``fn(cfg) -> number``,
-    checked after the fields ``refs``."""
-
-    fn: Callable
-    refs: tuple
-
-    def __call__(self, cfg) -> float | None:
-        try:
-            v = self.fn(cfg)
-        except (
-            AttributeError,
-            KeyError,
-        ):  # a section absent from the config: nothing to compare with
-            return None
-        return None if v is None else float(v)
-
-
-Bound = typing.Union[
-    float, str, Derived
-]  # a number, a dotted field path, "a - b" of those, or Derived
-
-
-def _terms(bound: Bound) -> tuple:
-    if isinstance(bound, Derived):
-        return (bound,)
-    if not isinstance(bound, str):
-        return (float(bound),)
-    out = []
-    for t in bound.split(" - "):
-        t = t.strip()
-        try:
-            out.append(float(t))
-        except ValueError:
-            out.append(t)
-    return tuple(out)
-
-
-def _resolve(bound: Bound, cfg) -> float | None:
-    """The value of a bound in a config; None where a referenced field is null or absent."""
-    vals = []
-    for t in _terms(bound):
-        v = t if isinstance(t, float) else (t(cfg) if isinstance(t, Derived) else _lookup(cfg, t))
-        if v is None or v is _MISSING:
-            return None
-        vals.append(float(v))
-    out = vals[0]
-    for v in vals[1:]:
-        out = out - v
-    return out
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not math.isnan(value)
-
-
-class _Spec:
-    """What a field's metadata[CHECK] holds: ``check(path, value, cfg)`` raises ConfigError."""
-
-    def refs(self) -> tuple[str, ...]:
-        """The fields that this declaration's bounds refer to."""
-        return ()
-
-
-@dataclass(frozen=True)
-class Range(_Spec):
-    """An interval: ``(lo, hi)``, ``[lo, hi)``, ... (bounds may refer to other fields); ``note``
-    (text, or ``cfg -> text``) follows the range in the message."""
-
-    lo: Bound
-    hi: Bound
-    lo_incl: bool = False
-    hi_incl: bool = False
-    note: Any = ""
-
-    def refs(self) -> tuple[str, ...]:
-        out = []
-        for b in (self.lo, self.hi):
-            for t in _terms(b):
-                out += [t] if isinstance(t, str) else list(t.refs) if isinstance(t, Derived) else []
-        return tuple(dict.fromkeys(out))
-
-    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
-        lo, hi = _resolve(self.lo, cfg), _resolve(self.hi, cfg)
-        if lo is None or hi is None:
-            return  # a referenced field is null / absent: nothing to compare with
-        ok = (
-            _is_number(value)
-            and (value >= lo if self.lo_incl else value > lo)
-            and (value <= hi if self.hi_incl else value < hi)
-        )
-        if not ok:
-            note = self.note(cfg) if callable(self.note) else self.note
-            interval = f"{'[' if self.lo_incl else '('}{lo}, {hi}{']' if self.hi_incl else ')'}"
-            _fail(path, value, f"{interval} {note}" if note else interval)
-
-
-@dataclass(frozen=True)
-class Integer(_Spec):
-    """An integer ``>= min`` (and ``<= max`` where given; even where ``even``);
-    ``note`` explains it."""
-
-    min: int
-    max: Optional[int] = None
-    even: bool = False
-    note: str = ""
-
-    def allowed(self) -> str:
-        if self.max is not None:
-            text = f"an integer in [{self.min}, {self.max}]"
-        else:
-            text = f"an {'even ' if self.even else ''}integer >= {self.min}"
-        return f"{text} {self.note}" if self.note else text
-
-    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int)
-            or value < self.min
-            or (self.max is not None and value > self.max)
-            or (self.even and value % 2)
-        ):
-            _fail(path, value, self.allowed())
-
-
-@dataclass(frozen=True)
-class Choice(_Spec):
-    """One of ``options`` (``joined``: the message lists them comma-separated instead of as a
-    tuple)."""
-
-    options: tuple
-    joined: bool = False
-
-    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
-        if value not in self.options:
-            _fail(path, value, f"one of {', '.join(self.options) if self.joined else self.options}")
-
-
-@dataclass(frozen=True)
-class Unbounded(_Spec):
-    """Explicitly any value (``why`` says so), e.g. a PRNG seed."""
-
-    why: str
-
-    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
-        return None
-
-
-def _declared(
-    default,
-    spec,
-    *,
-    each: bool = False,
-    value: Callable | None = None,
-    after: tuple = (),
-    gene: tuple | None = None,
-):
-    md = {CHECK: spec, "each": each, "value": value, "after": tuple(after), "gene": gene}
-    if isinstance(default, list):
-        return field(default_factory=lambda: list(default), metadata=md)
-    return field(default=default, metadata=md)
-
-
-def bounded(
-    default: Any,
-    lo: Bound,
-    hi: Bound,
-    *,
-    lo_incl: bool = False,
-    hi_incl: bool = False,
-    each: bool = False,
-    value: Callable | None = None,
-    after: tuple = (),
-    gene: tuple | None = None,
-    note: Any = "",
-) -> Any:
-    """A number in an interval (null passes where the field is Optional).
-
-    each: the field is a list and every element must lie in the interval; value: ``cfg -> number``,
-    the effective value to check instead of the field's own (checked after the fields named in
-    ``after``); gene: ``(index, label)`` of the genome gene that this field fixes
-    (validate_launch_genes); note: text (or ``cfg -> text``) after the allowed range in the error
-    message.
-    """
-    return _declared(
-        default,
-        Range(lo, hi, lo_incl, hi_incl, note),
-        each=each,
-        value=value,
-        after=after,
-        gene=gene,
-    )
-
-
-def integer(
-    default: int, min: int, *, max: int | None = None, even: bool = False, note: str = ""
-) -> Any:
-    return _declared(default, Integer(min, max, even, note))
-
-
-def choice(default: Any, options: tuple, *, joined: bool = False) -> Any:
-    return _declared(default, Choice(tuple(options), joined))
-
-
-def unbounded(default: Any, why: str) -> Any:
-    return _declared(default, Unbounded(why))
-
-
-_RULES: dict[type, list[Callable]] = {}
-
-
-def rule(cls: type) -> Callable[[Callable], Callable]:
-    """Register ``fn(section, prefix)``: a check of ``cls`` that is not one field's range
-    (runs after the ranges)."""
-
-    def register(fn):
-        _RULES.setdefault(cls, []).append(fn)
-        return fn
-
-    return register
 
 
 # --- the schema -----------------------------------------------------------------------------------
@@ -452,7 +243,7 @@ class MissionConfig:
         ),
     )
 
-    # --- the real sky (issue 12; model/sky.py) ---
+    # --- the real sky (model/sky.py) ---
     # ideal: the published model (Earth at (1, 0) AU, Jupiter wherever the craft crosses 5.2 AU);
     # real: launch from Earth's DE421 state at initial.launch_date (or a launch-day gene within
     # mission.launch_window), the flyby where the craft enters Jupiter's real SOI
@@ -548,317 +339,6 @@ class SolverConfig:
     bucket: int = integer(DEFAULT_BUCKET, 1)
 
 
-@dataclass
-class IslandsConfig:
-    """evolution.strategy=islands: the published GA on n_islands populations of
-    population_size / n_islands each, ring migration (search/islands.py)."""
-
-    n_islands: int = integer(4, 2)
-    migrate_every: int = integer(50, 0, note="(generations; 0 = never)")
-    migrants: int = integer(1, 1)
-
-
-@dataclass
-class CMAESConfig:
-    """evolution.strategy=cmaes: evosax CMA-ES with restarts in normalised coordinates
-    (search/cmaes.py; needs the optional dependency evosax, ``pip install sombrero_jax[cmaes]``)."""
-
-    popsize: int = integer(128, 4)  # initial lambda
-    sigma0: float = bounded(0.5, 0.0, 10.0)  # initial step, in units of the init box half-width
-    restarts: str = choice("ipop", RESTARTS)
-    separable: bool = False  # Sep-CMA-ES: a diagonal covariance
-    max_popsize: int = integer(4096, 4)  # restarts stop growing lambda here
-    stall_generations: int = integer(300, 1)  # restart when the best J of a restart ...
-    stall_tol: float = bounded(1e-4, 0.0, 1.0, lo_incl=True)  # ... gained less than this
-    penalty_weight: float = bounded(1e-2, 0.0, inf, lo_incl=True)  # J per squared repair distance
-    min_generations: int = integer(50, 0)  # evosax restart criteria wait this long
-    # the mean of the start and of every restart: the middle of the init box, or a point drawn
-    # uniformly in it (a new one for every restart)
-    init_mean: str = choice("centre", CMA_INIT_MEANS)
-
-
-@dataclass
-class PortfolioConfig:
-    """evolution.strategy=portfolio: ``instances`` CMA-ES runs of evolution.cmaes.popsize each
-    (its sigma0, separable and penalty_weight; no restarts), from random means, evaluated in one
-    batch; at each share of the budget in ``halve_at`` the worse half is dropped
-    (search/portfolio.py)."""
-
-    instances: int = integer(4, 2, max=64)
-    # shares of the budget, increasing; each halves the surviving runs
-    halve_at: list[float] = bounded([0.5, 0.75], 0.0, 1.0, each=True)
-    # grow the survivors' lambda at each halving so that a generation keeps its size (the same
-    # evaluations in fewer, equally wide batches: faster on the wall clock; false = lambda stays)
-    regrow: bool = True
-
-
-@rule(PortfolioConfig)
-def _halvings_increase(po, prefix: str) -> None:
-    h = [float(x) for x in po.halve_at]
-    if any(b <= a for a, b in itertools.pairwise(h)):
-        _fail(f"{prefix}halve_at", list(po.halve_at), "strictly increasing shares in (0, 1)")
-
-
-@dataclass
-class MemeticConfig:
-    """A gradient polish of the elite inside the loop (any strategy): every ``every_evals``
-    evaluations the best ``top_k`` distinct feasible genomes get ``steps`` L-BFGS steps of the
-    refinement objective (``refine.*``); the best result replaces the population's worst (ga,
-    islands) or the best so far (cmaes). Its cost enters the budget: ``step_cost_evals``
-    evaluations per genome and step (a value-and-gradient step through diffeqsolve measured
-    against one lane-pool evaluation), plus its exact re-evaluations."""
-
-    every_evals: int = integer(0, 0, note="(0 = off)")
-    top_k: int = integer(1, 1)
-    steps: int = integer(10, 1)
-    # one L-BFGS step of one genome (value and gradient through diffeqsolve, plus its exact
-    # check) costs ~0.1 s on 2 cores (docs/results.md section 6: 150 steps x 4 starts in ~1 min)
-    # against ~6,600 evaluations/s: ~660 evaluations at rtol 1e-9; the polish runs at the
-    # screening tolerance, so less (an estimate, not a measurement)
-    step_cost_evals: int = integer(500, 1)
-
-
-@dataclass
-class EvolutionConfig:
-    """The GA of MODEL.md section 7 (a vectorised population)."""
-
-    # default budget: `python -m sombrero_jax.run +case=direct` reaches J >= 4 (feasible) well
-    # inside 15 minutes on 2 CPU cores (N/2 new genomes per generation)
-    # ga | islands | cmaes | portfolio (search/strategy.py); the groups
-    # conf/evolution/strategy/*.yaml set a strategy together with its measured budget
-    # (`evolution/strategy=cmaes`)
-    strategy: str = choice("ga", STRATEGIES)
-    population_size: int = integer(
-        512, 4, even=True, note="(binary tournaments pair the population)"
-    )
-    generations: int = integer(5000, 0)
-    # evaluations the run may spend (every strategy stops there; ga / islands also after
-    # `generations`); 0 = population_size + generations * population_size / 2, the GA's
-    budget_evals: int = integer(0, 0, note="(0 = population_size * (1 + generations / 2))")
-    # free C3 and launch angle are held at 0 (the published launch) for this share of the
-    # budget, then evolved: the constrained problem's basin first (0 = off)
-    launch_hold_fraction: float = bounded(0.0, 0.0, 1.0, lo_incl=True)
-    islands: IslandsConfig = field(default_factory=IslandsConfig)
-    cmaes: CMAESConfig = field(default_factory=CMAESConfig)
-    portfolio: PortfolioConfig = field(default_factory=PortfolioConfig)
-    memetic: MemeticConfig = field(default_factory=MemeticConfig)
-    p_m: float = bounded(
-        0.1, 0.0, 1.0, lo_incl=True, hi_incl=True
-    )  # exploration: per-gene mutation probability
-    sigma_m: float = bounded(
-        0.1, 0.0, 10.0, lo_incl=True, hi_incl=True
-    )  # exploration: relative mutation size
-    exploit_p_m: float = bounded(0.05, 0.0, 1.0, lo_incl=True, hi_incl=True)
-    exploit_sigma_m: float = bounded(0.05, 0.0, 10.0, lo_incl=True, hi_incl=True)
-    # share of generations spent exploring
-    explore_fraction: float = bounded(0.5, 0.0, 1.0, lo_incl=True, hi_incl=True)
-    reinit_failed: bool = True  # replace fitness-0 individuals with fresh random ones
-    # what tournaments compare: published (J) | shaped (search/ranking.py ranking_fitness)
-    ranking: str = choice("shaped", RANKINGS, joined=True)
-    # shaped ranking: payload-equivalent bonus per year of t_200AU margin
-    time_bonus_kg_per_yr: float = bounded(2.0, 0.0, 100.0, lo_incl=True, hi_incl=True)
-    # continuation for fixed launch genes (initial.c3 / launch_angle / mu_pp set), cold starts only:
-    # released for the first continuation_fraction of the generations, narrowed back in
-    # continuation_steps steps (0 = off, as published)
-    continuation_fraction: float = bounded(0.5, 0.0, 1.0, lo_incl=True)
-    continuation_steps: int = integer(20, 1)
-    screen_rtol: float = bounded(1e-7, 0.0, 1e-2)  # solver tolerance while ranking
-    screen_atol: float = bounded(1e-7, 0.0, 1e-2)
-    # rank against t_target_yr - this margin, so that the best genome stays on time when
-    # re-simulated at solver.rtol (the GA otherwise pushes t_200AU onto the boundary at the
-    # screening tolerance)
-    screen_t_margin_yr: float = bounded(0.01, 0.0, 1.0, lo_incl=True, hi_incl=True)
-    progress: bool = True  # one line per generation on stdout
-    report: bool = (
-        True  # at the end: re-simulate the best genome at solver.rtol and write the report files
-    )
-
-
-@rule(EvolutionConfig)
-def _strategy_is_runnable(evo, prefix: str) -> None:
-    if evo.strategy == "islands":
-        k = int(evo.islands.n_islands)
-        if int(evo.population_size) % (2 * k):
-            _fail(
-                f"{prefix}population_size",
-                evo.population_size,
-                f"a multiple of 2 * {prefix}islands.n_islands = {2 * k} (even islands)",
-            )
-
-
-@dataclass
-class InitConfig:
-    """Where the first population comes from: cold start (genome=null) or a warm start."""
-
-    genome: Optional[str] = None
-    # share of the population that are jittered copies
-    copy_fraction: float = bounded(0.5, 0.0, 1.0, lo_incl=True, hi_incl=True)
-    jitter_sigma: float = bounded(0.05, 0.0, 10.0, lo_incl=True, hi_incl=True)
-
-
-@rule(InitConfig)
-def _init_genome_is_a_path(ini, prefix: str) -> None:
-    if ini.genome is not None and not str(ini.genome).strip():
-        _fail(f"{prefix}genome", ini.genome, "null (cold start) or the path of a genome file")
-
-
-@dataclass
-class RefineConfig:
-    """Gradient refinement of genomes (sombrero_jax/search/refine.py): optax on a smoothed,
-    penalised payload."""
-
-    steps: int = integer(100, 1)  # optimiser iterations
-    # Adam: peak step per gene (cosine-decayed); L-BFGS: ignored (line search)
-    learning_rate: float = bounded(1e-4, 0.0, 1.0)
-    n_starts: int = integer(
-        4, 1
-    )  # starts per genome: the genome itself plus perturbed copies (vmapped)
-    top_k: int = integer(0, 0)  # optimize mode: refine the top-k genomes at the end (0 = off)
-    optimizer: str = choice("lbfgs", REFINE_OPTIMIZERS)  # lbfgs | adam
-    objective: str = choice(
-        "payload", REFINE_OBJECTIVES
-    )  # payload (kg) | fitness (payload + j1 of the r_min stage)
-    # relative size of the perturbations of the extra starts
-    perturb_sigma: float = bounded(1e-3, 0.0, 1.0, lo_incl=True)
-    penalty_weight: float = bounded(
-        100.0, 0.0, inf
-    )  # t per squared normalised constraint violation
-    t_margin_yr: float = bounded(
-        5e-3, 0.0, 1.0, lo_incl=True
-    )  # aim at t_200AU <= t_target_yr - margin
-    # aim at r_min inside the band shrunk by this margin
-    r_min_margin_AU: float = bounded(1e-3, 0.0, 0.05, lo_incl=True)
-    # band for r_min while refining; null = mission.r_min_lo_AU (and lo < hi where both are set)
-    r_min_lo_AU: Optional[float] = bounded(None, 0.0, inf)
-    r_min_hi_AU: Optional[float] = bounded(None, 0.0, inf)  # null = mission.r_min_hi_AU
-    # width of the soft min(u_raw / 0.8, 1); 0 = exact kink
-    throttle_width: float = bounded(1e-3, 0.0, 0.2, lo_incl=True)
-    # relative width of the logistic thrust cut-offs; 0 = exact switches
-    cutoff_width: float = bounded(1e-4, 0.0, 0.1, lo_incl=True)
-    free_launch: bool = (
-        False  # also move the C3 / launch-angle genes (where cfg.initial leaves them free)
-    )
-    free_mu_pp: bool = True  # move the mu_pp gene (where cfg.initial leaves it free)
-    rtol: Optional[float] = bounded(
-        None, 0.0, 1e-2
-    )  # solver tolerance while refining; null = solver.rtol
-    atol: Optional[float] = bounded(None, 0.0, 1e-2)
-    # diffrax RecursiveCheckpointAdjoint checkpoints (>= steps of a solve: no recomputation)
-    checkpoints: int = integer(1024, 1)
-    progress_every: int = integer(
-        10, 0
-    )  # print a progress line every this many iterations (0 = quiet)
-
-
-@rule(RefineConfig)
-def _refine_band_is_ordered(rf, prefix: str) -> None:
-    if (
-        rf.r_min_lo_AU is not None
-        and rf.r_min_hi_AU is not None
-        and rf.r_min_lo_AU >= rf.r_min_hi_AU
-    ):
-        _fail(f"{prefix}r_min_lo_AU", rf.r_min_lo_AU, f"< {prefix}r_min_hi_AU={rf.r_min_hi_AU}")
-
-
-SENSITIVITY_REFERENCES = ("trajectory", "paper")
-
-
-@dataclass
-class SensitivityConfig:
-    """Closed-form payload map over alpha_EPS x mu_s of one reference trajectory
-    (MODEL.md section 8)."""
-
-    alpha_min: float = bounded(50.0, 0.0, inf)  # W/kg
-    alpha_max: float = bounded(300.0, "sensitivity.alpha_min", inf)  # W/kg
-    n_alpha: int = integer(101, 2, max=4001)
-    mu_s_min: float = bounded(0.15, 0.0, 1.0, lo_incl=True)
-    mu_s_max: float = bounded(0.45, "sensitivity.mu_s_min", 1.0)
-    n_mu_s: int = integer(61, 2, max=4001)
-    # "trajectory": evaluate the genome (cfg.solver tolerance); "paper": the published
-    # table's masses of the case's published genome (coarse integration of the paper)
-    reference: str = choice("trajectory", SENSITIVITY_REFERENCES)
-    # mu_s at which the alpha_EPS thresholds are reported
-    threshold_mu_s: float = bounded(PUBLISHED_DESIGN.mu_s, 0.0, 1.0, lo_incl=True)
-    # payloads of the thresholds, kg (each checked; the list must not be empty)
-    thresholds_kg: list[float] = bounded([100.0, 1000.0], 0.0, inf, lo_incl=True, each=True)
-    isoline_step_kg: float = bounded(1000.0, 0.0, inf)  # labelled isolines every this many kg
-
-
-@rule(SensitivityConfig)
-def _thresholds_not_empty(se, prefix: str) -> None:
-    if len(se.thresholds_kg) == 0:
-        _fail(
-            f"{prefix}thresholds_kg", list(se.thresholds_kg), "a non-empty list of payloads >= 0 kg"
-        )
-
-
-@dataclass
-class SweepConfig:
-    """Re-optimised sweeps (hydra multirun): where each job's first population comes from."""
-
-    # null: off (init.genome / cold start as usual); "published": the case's published
-    # genome; "sweep": the nearest finished job of this multirun (or the published genome);
-    # a directory: the nearest best_genome.json under it (or the published genome); a file:
-    # that genome
-    warm_start: Optional[str] = None
-    # the genome that counts as an optimum at the published design point and seeds the jobs with
-    # no finished job nearer: "published" (the case's published genome), "best" (the project's
-    # best-known genome of the case, BEST_GENOMES) or a genome file
-    origin: str = "published"
-    # distance between sweep points = sqrt(sum((difference / scale)^2))
-    scale_alpha_EPS: float = bounded(50.0, 0.0, inf)  # W/kg
-    scale_mu_s: float = bounded(0.05, 0.0, inf)
-    # AU; also of how far r(T_max) lies outside r_SOM (app/sweep.py limit_excess_AU)
-    scale_r_SOM: float = bounded(0.05, 0.0, inf)
-    scale_t_target_yr: float = bounded(5.0, 0.0, inf)  # yr
-
-
-@rule(SweepConfig)
-def _warm_start_not_blank(sw, prefix: str) -> None:
-    if sw.warm_start is not None and not str(sw.warm_start).strip():
-        _fail(f"{prefix}warm_start", sw.warm_start, "null, 'published', 'sweep' or a path")
-    if not str(sw.origin).strip():
-        _fail(f"{prefix}origin", sw.origin, "'published', 'best' or a genome file")
-
-
-# window.start_genome / window.ideal_genome: "cold" = conf/genomes/cold_<case>.json (the project's
-# best cold-start sky=ideal optimum), "published" = conf/genomes/genome_<case>.json
-WINDOW_GENOMES = ("cold", "published")
-
-
-@dataclass
-class WindowConfig:
-    """mode=window: payload vs launch date over mission.launch_window, every date re-optimised
-    (app/modes/window.py). The dates are the islands of one island GA (search/window.py): each
-    island's launch-day gene is pinned to its date, all dates are evaluated in one batched call
-    per generation, and neighbouring dates exchange their best genomes (the warm start from the
-    neighbours)."""
-
-    step_days: float = bounded(10.0, 0.0, inf)  # days between launch dates (from the start)
-    population: int = integer(32, 4, even=True, note="(genomes per date)")
-    generations: int = integer(300, 0)  # per date (all dates advance together)
-    # every migrate_every generations each date gets the best genome of each neighbour (re-pinned
-    # to its own date and evaluated there); false = the dates are independent
-    warm_from_neighbours: bool = True
-    migrate_every: int = integer(10, 1, note="(generations)")
-    # the first population of every date: "cold" | "published" | a genome file (a sky=ideal
-    # genome gets its mission genes appended: r_p at its minimum, side +1); null = random networks;
-    # init.genome, where set, is used instead (it is what the effective config of a run holds)
-    start_genome: Optional[str] = "cold"
-    # the sky=ideal payload the map is compared with (the dashed line): this number (kg), or null
-    # = window.ideal_genome evaluated under sky=ideal with the same settings at solver.rtol
-    ideal_payload_kg: Optional[float] = bounded(None, 0.0, inf, lo_incl=True)
-    ideal_genome: str = "cold"  # "cold" | "published" | a sky=ideal genome file
-
-
-@rule(WindowConfig)
-def _window_genomes_not_blank(wi, prefix: str) -> None:
-    for name in ("start_genome", "ideal_genome"):
-        v = getattr(wi, name)
-        if v is not None and not str(v).strip():
-            _fail(f"{prefix}{name}", v, f"one of {WINDOW_GENOMES} or the path of a genome file")
-
-
 CASES = ("direct", "jga")  # conf/case/<case>.yaml
 # what `mode=` runs: the single list of modes (the CLI's dispatch table is keyed by these names)
 MODES = ("simulate", "optimize", "sensitivity", "refine", "window")
@@ -889,19 +369,43 @@ class Config:
     window: WindowConfig = field(default_factory=WindowConfig)
 
 
-@rule(Config)
-def _cmaes_is_installed(cfg, prefix: str) -> None:
-    """optimize mode with the cmaes strategy needs the optional dependency evosax."""
-    evo = cfg.evolution
-    missing = importlib.util.find_spec("evosax") is None
-    if cfg.mode == "optimize" and evo.strategy in EVOSAX_STRATEGIES and missing:
-        _fail(
-            f"{prefix}evolution.strategy",
-            evo.strategy,
-            f"one of {', '.join(s for s in STRATEGIES if s not in EVOSAX_STRATEGIES)} "
-            f"({evo.strategy} needs the optional dependency evosax: "
-            "pip install 'sombrero_jax[cmaes]'; or choose another with evolution/strategy=ga)",
-        )
+def _mode(cfg) -> str:
+    mode = _lookup(cfg, "mode")
+    return Config.mode if mode is _MISSING else str(mode)  # absent: the schema's default
+
+
+def _optimising(cfg) -> bool:
+    """The modes that run the optimiser (app/modes/optimize.py; mode=window runs it on its
+    effective config, app/modes/window.py)."""
+    return _mode(cfg) in ("optimize", "window")
+
+
+def _refining(cfg) -> bool:
+    """Whether the refinement (refine.*, app/modes/refine.py) runs: mode=refine, or mode=optimize
+    with its refinement stage (refine.top_k > 0) or its memetic polish
+    (evolution.memetic.every_evals > 0)."""
+    if _mode(cfg) == "refine":
+        return True
+    top_k, every = _lookup(cfg, "refine.top_k"), _lookup(cfg, "evolution.memetic.every_evals")
+    stage = top_k is not _MISSING and int(top_k or 0) > 0
+    polish = every is not _MISSING and int(every or 0) > 0
+    return _mode(cfg) == "optimize" and (stage or polish)
+
+
+# the sections (and top-level fields) that only some modes read (app/modes/*.py, dispatched by
+# cli.MODE_DRIVERS) -> whether a config's mode reads them: their declarations and rules are
+# checked only then, so that simulating or evaluating a genome never fails over the optimiser's
+# settings. The default mode is optimize (conf/config.yaml), so load_config("direct") checks them.
+USED_BY = {
+    "evolution": _optimising,
+    "init": _optimising,
+    "checkpoint_every": _optimising,
+    "sweep": lambda cfg: _mode(cfg) == "optimize",  # the warm start (window clears it)
+    "refine": _refining,
+    "refine.top_k": lambda cfg: _mode(cfg) == "optimize",  # whether its refinement stage runs
+    "sensitivity": lambda cfg: _mode(cfg) == "sensitivity",
+    "window": lambda cfg: _mode(cfg) == "window",
+}
 
 
 @rule(Config)
@@ -911,8 +415,7 @@ def _refine_band_not_empty(cfg, prefix: str) -> None:
     rf = _lookup(cfg, "refine")
     if rf is _MISSING or _lookup(cfg, "mission") is _MISSING:
         return
-    refining = _lookup(cfg, "mode") == "refine" or int(_lookup(rf, "top_k") or 0) > 0
-    if not refining:  # the band only exists while refining (mode=refine or refine.top_k > 0)
+    if not _refining(cfg):  # the band only exists while refining
         return
     m_lo, m_hi = band_of(cfg)
     r_lo, r_hi = _lookup(rf, "r_min_lo_AU"), _lookup(rf, "r_min_hi_AU")
@@ -1063,117 +566,18 @@ def register_configs() -> None:
 # --- validation: walks the declarations above ----------------------------------------------------
 
 
-@dataclass(frozen=True)
-class Declared:
-    """One declared field of the schema: its dotted path and what its metadata says."""
-
-    path: str
-    spec: _Spec  # Range | Integer | Choice | Unbounded
-    optional: bool  # null passes (the field is Optional)
-    each: bool = False
-    value: Optional[Callable] = None
-    after: tuple = ()
-    gene: Optional[tuple] = None
-
-    @property
-    def deps(self) -> tuple[str, ...]:
-        return tuple(self.spec.refs()) + tuple(self.after)
-
-
-def _walk(cls: type, prefix: str = ""):
-    """(declared fields, (section class, prefix) pairs) of a schema dataclass,
-    in declaration order."""
-    hints = typing.get_type_hints(cls)
-    fields_, sections = [], [(cls, prefix)]
-    for f in dataclasses.fields(cls):
-        hint = hints[f.name]
-        if dataclasses.is_dataclass(hint):
-            sub_fields, sub_sections = _walk(hint, f"{prefix}{f.name}.")
-            fields_ += sub_fields
-            sections += sub_sections
-        elif CHECK in f.metadata:
-            md = f.metadata
-            optional = type(None) in typing.get_args(hint)
-            fields_.append(
-                Declared(
-                    f"{prefix}{f.name}",
-                    md[CHECK],
-                    optional,
-                    md["each"],
-                    md["value"],
-                    md["after"],
-                    md["gene"],
-                )
-            )
-    return fields_, sections
-
-
-def _ordered(declared: list[Declared]) -> tuple[Declared, ...]:
-    """Declaration order, except that a field comes after every field its bounds refer to."""
-    by_path = {d.path: d for d in declared}
-    for d in declared:
-        unknown = [p for p in d.deps if p not in by_path]
-        if unknown:
-            raise AssertionError(f"{d.path}: its declaration refers to unknown fields {unknown}")
-    depth: dict[str, int] = {}
-
-    def depth_of(path: str, seen: tuple = ()) -> int:
-        if path in seen:
-            raise AssertionError(f"circular field references: {' -> '.join(seen + (path,))}")
-        if path not in depth:
-            deps = by_path[path].deps
-            depth[path] = 1 + max(depth_of(p, seen + (path,)) for p in deps) if deps else 0
-        return depth[path]
-
-    order = {d.path: i for i, d in enumerate(declared)}
-    return tuple(sorted(declared, key=lambda d: (depth_of(d.path), order[d.path])))
-
-
-_DECLARED, _SECTIONS = _walk(Config)
-_CHECKS = _ordered(_DECLARED)
+_DECLARED, _SECTIONS = walk(Config)
+_CHECKS = ordered(_DECLARED)
 FIELDS: dict[str, Declared] = {d.path: d for d in _DECLARED}  # dotted path -> declaration
 
 
-def _lookup(node, path: str):
-    """``node.a.b`` for ``path="a.b"`` in a DictConfig / dict / dataclass; _MISSING where absent."""
-    for name in path.split("."):
-        if isinstance(node, (DictConfig, dict)):
-            if name not in node:
-                return _MISSING
-            node = node[name]
-        else:
-            node = getattr(node, name, _MISSING)
-            if node is _MISSING:
-                return _MISSING
-    return node
-
-
-def _check_declared(d: Declared, value: Any, cfg) -> None:
-    if value is None and d.optional:
-        return
-    if d.each:
-        for i, v in enumerate(value):
-            d.spec.check(f"{d.path}[{i}]", v, cfg)
-    else:
-        d.spec.check(d.path, value, cfg)
-
-
 def validate(cfg: DictConfig | Any) -> None:
-    """Check every declared field of a composed config against its declaration; raise ConfigError
-    naming it.
+    """Check every declared field of a composed config that its mode reads (:data:`USED_BY`)
+    against its declaration, then the rules; raise ConfigError naming the field.
 
     Sections or fields absent from ``cfg`` (e.g. the saved config of an older run) are skipped.
     """
-    for d in _CHECKS:
-        value = _lookup(cfg, d.path)
-        if value is not _MISSING:
-            _check_declared(d, value if d.value is None else d.value(cfg), cfg)
-    for cls, prefix in _SECTIONS:
-        node = _lookup(cfg, prefix[:-1]) if prefix else cfg
-        if node is _MISSING:
-            continue
-        for fn in _RULES.get(cls, ()):
-            fn(node, prefix)
+    check_config(cfg, _CHECKS, _SECTIONS, USED_BY)
 
 
 def to_container(cfg: DictConfig) -> dict:
@@ -1196,10 +600,12 @@ def load_config(case: str | None = "direct", overrides: list[str] | None = None)
     """Compose the same hydra config the CLI uses,
     e.g. ``load_config("jga", ["spacecraft.alpha_EPS=150"])``.
 
-    Raises ConfigError for an unknown case or an invalid value.
+    Raises ConfigError for an unknown case or an invalid value of a setting that the config's mode
+    reads (:data:`USED_BY`). The mode is conf/config.yaml's default, optimize, unless the
+    overrides set ``mode=``: ``load_config("direct")`` checks the optimiser's settings,
+    ``load_config("direct", ["mode=simulate", ...])`` does not.
     """
-
-    _check_declared(FIELDS["case"], case, None)
+    check_declared(FIELDS["case"], case, None)
     register_configs()
     ov = list(overrides or [])
     if case is not None:
