@@ -71,6 +71,11 @@ class Layout:
         return next((k for k, v in INPUT_SETS.items() if v == self.n_inputs), "custom")
 
     @property
+    def dynamics(self) -> str:
+        """The dynamics the layout's controller steers (mission.dynamics): "planar" here."""
+        return "planar"
+
+    @property
     def layer_sizes(self) -> tuple[tuple[int, int], ...]:
         """(n_in, n_out) of every Linear layer, input to output."""
         h = self.hidden_width
@@ -140,3 +145,69 @@ def split_layers(
         b = genome[..., off : off + n_out]
         w = genome[..., off + n_out : off + n_out + n_out * n_in]
         yield b, w.reshape(w.shape[:-1] + (n_out, n_in))
+
+
+# mission.dynamics=3d (model/dynamics3d.py): the network reads two more inputs after the planar
+# ones (after the phasing inputs where present), z / r (the sine of the ecliptic latitude) and
+# v_z / |v| (the sine of the velocity's elevation above the ecliptic), and has a third output,
+# the out-of-plane thrust angle beta. The planar Layout and its genome lengths are unchanged.
+DYNAMICS = ("planar", "3d")
+N_INPUTS_OUT_OF_PLANE = 2
+N_OUTPUTS_3D = N_OUTPUTS + 1
+INPUT_SETS_3D = {k: v + N_INPUTS_OUT_OF_PLANE for k, v in INPUT_SETS.items()}
+
+
+@dataclass(frozen=True)
+class Layout3D(Layout):
+    """Static shape of the controller of the 3D dynamics (a jit key distinct from every planar
+    Layout: dataclass equality compares the class).
+
+    The genome keeps the planar order ``[C3, launch_angle, mu_pp, layers..., mission genes]``;
+    only the first layer's fan-in (n_inputs) and the output layer's width (n_outputs) grow.
+    """
+
+    n_inputs: int = INPUT_SETS_3D["published"]
+    n_outputs: int = N_OUTPUTS_3D
+
+    @property
+    def dynamics(self) -> str:
+        return "3d"
+
+    @property
+    def inputs(self) -> str:
+        """The input set of the in-plane inputs (the out-of-plane pair is always appended)."""
+        return next((k for k, v in INPUT_SETS_3D.items() if v == self.n_inputs), "custom")
+
+    @property
+    def n_planar_inputs(self) -> int:
+        """Inputs before the out-of-plane pair (those of the planar input set)."""
+        return self.n_inputs - N_INPUTS_OUT_OF_PLANE
+
+
+def layout_3d_of(planar: Layout) -> Layout3D:
+    """The 3D layout with the planar layout's width, depth, input set and mission genes."""
+    return Layout3D(
+        hidden_width=planar.hidden_width,
+        n_hidden_layers=planar.n_hidden_layers,
+        n_inputs=planar.n_inputs + N_INPUTS_OUT_OF_PLANE,
+        n_outputs=planar.n_outputs + 1,
+        n_mission=planar.n_mission,
+    )
+
+
+def embed_planar_genome(planar: Layout, genome: np.ndarray) -> np.ndarray:
+    """A genome of layout_3d_of(planar) that flies the planar genome's controller: zero weights
+    from the out-of-plane inputs and a zero beta neuron (beta = 0), every other gene copied.
+    ``genome`` (..., planar.length) -> (..., layout_3d_of(planar).length), numpy."""
+    g = np.asarray(genome, dtype=np.float64)
+    spatial = layout_3d_of(planar)
+    out = np.zeros(g.shape[:-1] + (spatial.length,))
+    out[..., :N_INITIAL] = g[..., :N_INITIAL]
+    layers = zip(split_layers(planar, g), spatial.layer_sizes, spatial.layer_offsets)
+    for (b, w), (n_in, n_out), off in layers:
+        w3 = np.zeros(w.shape[:-2] + (n_out, n_in))
+        w3[..., : w.shape[-2], : w.shape[-1]] = w
+        out[..., off : off + b.shape[-1]] = b
+        out[..., off + n_out : off + n_out + n_out * n_in] = w3.reshape(w3.shape[:-2] + (-1,))
+    out[..., spatial.network_end :] = g[..., planar.network_end :]
+    return out

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 
 from . import fastmath
 from .constants import MU_SCALED, NOSE_LAT_DEG, NOSE_LON_DEG, TU, V_EARTH
-from .ephemeris import DAY_S, planar, to_model_units
+from .ephemeris import DAY_S, heliocentric_ecliptic, planar, to_model_units
 from .genome import N_MISSION
 
 if TYPE_CHECKING:
@@ -55,6 +55,18 @@ def jd_at(launch_jd: jnp.ndarray, t_TU: jnp.ndarray) -> jnp.ndarray:
 def body_state(sky: SkyParams, body: str, jd: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Planar heliocentric position (AU) and velocity (v_E) of "emb" or "jupiter": (..., 2) each."""
     return to_model_units(*planar(sky.eph, body, jd))
+
+
+def body_state_3d(sky: SkyParams, body: str, jd: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Heliocentric ecliptic-J2000 position (AU) and velocity (v_E) of "emb" or "jupiter" with
+    their z components (mission.dynamics=3d): (..., 3) each; x, y are body_state's."""
+    return to_model_units(*heliocentric_ecliptic(sky.eph, body, jd))
+
+
+def soi_gap_3d(sky: SkyParams, launch_jd, t_TU, pos) -> jnp.ndarray:
+    """soi_gap in 3D: r_SOI - distance (AU) from pos (..., 3) to Jupiter's 3D position."""
+    pj, _ = body_state_3d(sky, "jupiter", jd_at(launch_jd, t_TU))
+    return sky.r_soi_AU - jnp.sqrt(jnp.sum((pos - pj) ** 2, axis=-1))
 
 
 def launch_state(

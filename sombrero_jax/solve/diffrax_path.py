@@ -159,25 +159,46 @@ def solve_thrust_phase(
     """
     ctrl = Controller.from_genome(static.layout, genome)
     craft, y0 = make_craft(params, genome)
+    sol = integrate_thrust_phase(
+        static, params, vector_field, y0, (craft, ctrl), _events(params), save_ts, adjoint
+    )
+    return craft, ctrl, sol.ts, sol.ys, sol
+
+
+def integrate_thrust_phase(
+    static: Static,
+    params: ModelParams,
+    vector_field: Callable[..., jax.Array],
+    y0: jax.Array,
+    args: tuple,
+    event: diffrax.Event,
+    save_ts: jax.Array | None = None,
+    adjoint: diffrax.AbstractAdjoint | None = None,
+    norm: Callable[[jax.Array], jax.Array] | None = None,
+) -> diffrax.Solution:
+    """Dopri5 from t = 0 to the end of the thrust phase (or ``event``) at params.rtol / atol,
+    saved at ``save_ts`` (default: static.n_save uniform points) and t1; ``norm``: the step
+    controller's error norm (default diffrax's RMS over the state)."""
     t1 = params.t_thrust / TU
     if save_ts is None:
         save_ts = jnp.linspace(0.0, t1, static.n_save + 1)[:-1]
-    sol = diffrax.diffeqsolve(
+    return diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),
         diffrax.Dopri5(),
         t0=0.0,
         t1=t1,
         dt0=DT0,
         y0=y0,
-        args=(craft, ctrl),
+        args=args,
         saveat=diffrax.SaveAt(ts=save_ts, t1=True),
-        stepsize_controller=diffrax.PIDController(rtol=params.rtol, atol=params.atol),
-        event=_events(params),
+        stepsize_controller=diffrax.PIDController(
+            rtol=params.rtol, atol=params.atol, **({} if norm is None else {"norm": norm})
+        ),
+        event=event,
         max_steps=static.max_steps,
         throw=False,
         **({} if adjoint is None else {"adjoint": adjoint}),
     )
-    return craft, ctrl, sol.ts, sol.ys, sol
 
 
 def evaluate_one(
