@@ -5,8 +5,9 @@ dates anything by how the work was organised.
   broken link or anchor, no missing image, no unparsable docstring; the API page documents
   ``evaluate_population``.
 - README.md has at most 300 lines (the measured results live in docs/).
-- No git-tracked text file names a numbered work period: history goes by date, version or commit
-  hash. pytest's fixture scope (``scope="session"``) is the one allowed use of the word.
+- No git-tracked text file dates anything by how the work was organised: history goes by date,
+  version or commit hash. pytest's fixture scope (``scope="session"``) is the one allowed use
+  of the word.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ README_MAX_LINES = 300
 
 # the words are assembled so that this file does not match itself
 _WORD = "ses" + "sion"
-FORBIDDEN = re.compile(rf"{_WORD}|work[\s_-]+period", re.IGNORECASE)
+_PERIOD = "work" + " period"
+FORBIDDEN = re.compile(rf"{_WORD}|work[\s_-]+{_PERIOD[5:]}", re.IGNORECASE)
 # pytest's fixture scope, e.g. @pytest.fixture(scope="session")
 ALLOWED = re.compile(rf"""scope\s*=\s*(["']){_WORD}\1""")
 
@@ -98,7 +100,7 @@ def _text_lines(path: Path) -> list[str] | None:
 
 
 def forbidden_lines(lines: list[str]) -> list[tuple[int, str]]:
-    """(line number, line) of each line naming a work period, the fixture scope excepted."""
+    """(line number, line) of each line with a forbidden word, the fixture scope excepted."""
     return [(i, line) for i, line in enumerate(lines, 1) if FORBIDDEN.search(ALLOWED.sub("", line))]
 
 
@@ -106,16 +108,18 @@ def test_the_word_filter_allows_only_the_fixture_scope():
     word = _WORD
     assert forbidden_lines([f'@pytest.fixture(scope="{word}")']) == []
     assert forbidden_lines([f"@pytest.fixture(scope='{word}')"]) == []
-    assert forbidden_lines([f"measured in {word} 9", "the work period of 2026"]) == [
+    assert forbidden_lines([f"measured in {word} 9", f"the {_PERIOD} of 2026"]) == [
         (1, f"measured in {word} 9"),
-        (2, "the work period of 2026"),
+        (2, f"the {_PERIOD} of 2026"),
     ]
-    assert forbidden_lines([f"a {word.capitalize()}-6 sweep", "Work-period 3"]) != []
+    assert (
+        forbidden_lines([f"a {word.capitalize()}-6 sweep", _PERIOD.title().replace(" ", "-")]) != []
+    )
     # the scope on a line does not excuse another use on the same line
     assert forbidden_lines([f'scope="{word}"  # built once per {word}']) != []
 
 
-def test_no_tracked_file_names_a_work_period():
+def test_no_tracked_file_dates_by_how_the_work_was_organised():
     hits = []
     for path in _tracked_files():
         lines = _text_lines(path)
@@ -123,6 +127,4 @@ def test_no_tracked_file_names_a_work_period():
             continue
         rel = path.relative_to(ROOT).as_posix()
         hits += [f"{rel}:{i}: {line.strip()[:120]}" for i, line in forbidden_lines(lines)]
-    assert not hits, (
-        "date by calendar date, version or commit hash instead of work periods:\n" + "\n".join(hits)
-    )
+    assert not hits, "date by calendar date, version or commit hash instead:\n" + "\n".join(hits)
