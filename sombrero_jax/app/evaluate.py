@@ -1,21 +1,25 @@
 """Evaluate genomes under a config: the public entry points ``evaluate_population`` and
-``dense_trajectory`` (config in, numpy out)."""
+``dense_trajectory`` (config in, numpy out), and ``thrust_phase_at`` (the thrust phase at given
+times, for the exported trajectory files)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from functools import partial
+from typing import TYPE_CHECKING, NamedTuple
 
+import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..model.constants import TU, V_EARTH, YEAR
-from ..model.dynamics import make_craft
+from ..model.dynamics import Craft, Thrust, make_craft, thrust
 from ..model.metrics import Metrics
 from ..model.params import ModelParams
 from ..model.thermal import array_T_K, celsius
 from ..solve.batch import check_genomes, evaluate_batch
 from ..solve.dense import dense_states
+from ..solve.diffrax_path import solve_thrust_phase
 from .adapters import make_params, static_of
 
 if TYPE_CHECKING:
@@ -91,3 +95,76 @@ def dense_trajectory(
         "dv_ms": ys[:, 5] * V_EARTH,
         "energy_gain_ep_J_per_kg": ys[:, 7] * V_EARTH**2,
     }
+
+
+STATES_CHUNK = 2048  # save times per compiled thrust-phase solve of thrust_phase_at
+
+
+class ThrustPhase(NamedTuple):
+    """One genome's thrust phase at requested ODE times (scaled state, model/dynamics.py)."""
+
+    y: np.ndarray  # (n, 9) at the requested times (NaN after the end)
+    thrust: Thrust  # the controller and thruster there, fields (n,) / inputs (n, k)
+    t_end: float  # TU, the end of the thrust phase (an event or mission.t_thrust)
+    y_end: np.ndarray  # (9,) the state there
+    ok: bool  # the solver finished (at mission.t_thrust or an event), not at solver.max_steps
+    craft: Craft  # the launch numbers (m0, P0, launch_jd under sky=real, ...)
+
+
+@partial(jax.jit, static_argnums=0)
+def _solve_at(static, params, genome, save_ts):
+    craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome, save_ts=save_ts)
+    ok = jnp.isfinite(ts)
+    th = jax.vmap(lambda t, y: thrust(y, craft, ctrl, t))(
+        jnp.where(ok, ts, ts[0]), jnp.where(ok[:, None], ys, ys[0])
+    )
+    return ts, ys, th, diffrax.is_okay(sol.result)
+
+
+def thrust_phase_at(
+    cfg: DictConfig,
+    genome: np.ndarray | jax.Array,
+    t_TU: np.ndarray,
+    *,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> ThrustPhase:
+    """The published solver's dense output of one genome's thrust phase at the ODE times t_TU
+    (TU after the launch, any order, in [0, mission.t_thrust]); NaN after the phase's end.
+
+    The solver's steps do not depend on the save times (diffrax interpolates its dense output
+    between them), so every call gives the same trajectory; the times are solved in chunks of
+    STATES_CHUNK (one compile per sky and controller layout).
+    """
+    static = static_of(cfg)
+    g = jnp.asarray(check_genomes(static.layout, genome)[0])
+    params = make_params(cfg, rtol=rtol, atol=atol)
+    t_in = np.asarray(t_TU, dtype=np.float64).reshape(-1)
+    order = np.argsort(t_in, kind="stable")
+    t_req = t_in[order]
+    chunks = [t_req[i : i + STATES_CHUNK] for i in range(0, max(t_req.size, 1), STATES_CHUNK)]
+    ys, ths = [], []
+    for c in chunks:
+        c = c if c.size else np.zeros(1)
+        save = np.concatenate([c, np.full(STATES_CHUNK - c.size, c[-1])])
+        ts, y, th, ok = (jax.tree.map(np.asarray, a) for a in _solve_at(static, params, g, save))
+        # the saved times come first, then the end state (the last finite entry), then inf
+        end = int(np.sum(np.isfinite(ts))) - 1
+        t_end, y_end = float(ts[end]), y[end]
+        keep = np.arange(c.size) < end
+        pick = np.where(keep, np.arange(c.size), end)
+        sel = keep | (c == t_end)  # a time after the end is NaN, the end itself its state
+        ys.append(_masked(y, pick, sel))
+        ths.append(jax.tree.map(partial(_masked, pick=pick, sel=sel), th))
+    back = np.argsort(order)  # the caller's order
+    y_all = np.concatenate(ys)[: t_req.size][back]
+    th_all = jax.tree.map(lambda *a: np.concatenate(a)[: t_req.size][back], *ths)
+    craft, _ = make_craft(params, g)
+    return ThrustPhase(y_all, th_all, t_end, y_end, bool(ok), jax.tree.map(np.asarray, craft))
+
+
+def _masked(a: np.ndarray, pick: np.ndarray, sel: np.ndarray) -> np.ndarray:
+    """a[pick] (n, ...), NaN where not sel (n,)."""
+    out = a[pick].astype(np.float64)
+    out[~sel] = np.nan
+    return out

@@ -1,4 +1,6 @@
-"""simulate mode: hot-start a genome file, print the results table and write the report files."""
+"""simulate mode: hot-start a genome file, print the results table and write the report files
+(and the trajectory files of app/export.py: thrust_history.csv; trajectory.oem and trajectory.bsp
+under mission.sky=real)."""
 
 from __future__ import annotations
 
@@ -7,6 +9,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from ..adapters import layout_of
+from ..export import HISTORY_CSV, OEM_FILE, SPK_FILE, export
 from ..files import load_genome
 from ..report import print_summary, published_settings, write_report
 from ..schema import CONF_DIR, resolve_genome_path, validate_launch_genes
@@ -40,8 +43,14 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
     summary = write_report(cfg, genome, run_dir)
     published = path.parent.resolve() == (CONF_DIR / "genomes").resolve()
     print_summary(summary, cfg.case, reference=published and published_settings(cfg))
-    print(
-        f"wrote summary.json, trajectory.csv, trajectory.png, controller.png to {run_dir}",
-        flush=True,
-    )
+    try:
+        files = export(cfg, genome, run_dir)
+    except ValueError as exc:  # the thrust phase did not finish: no trajectory to export
+        print(f"no {HISTORY_CSV}, {OEM_FILE} or {SPK_FILE}: {exc}", flush=True)
+        files = {}
+    if "line" in files:
+        print(files["line"], flush=True)
+    names = ["summary.json", "trajectory.csv", "trajectory.png", "controller.png"]
+    names += [p.name for k, p in files.items() if k in ("history", "oem", "spk")]
+    print(f"wrote {', '.join(names)} to {run_dir}", flush=True)
     return summary
