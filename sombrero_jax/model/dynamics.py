@@ -238,7 +238,7 @@ def net_of_controller(ctrl: Controller) -> LaneNet:
     return LaneNet(tuple(ctrl.weights), tuple(ctrl.biases))
 
 
-def _mlp_lanes(net: LaneNet, inputs):
+def mlp_lanes(net: LaneNet, inputs):
     """Raw outputs (n_out arrays of shape B) of the MLP for a sequence of n_in input arrays (B)."""
     h = inputs
     n = len(net.weights)
@@ -255,18 +255,18 @@ def _mlp_lanes(net: LaneNet, inputs):
                 for k in range(w.shape[1]):
                     acc = acc + w[j, k] * h[k]
                 outs.append(acc)
-            h = _materialise(*outs)
+            h = materialise(*outs)
     return h
 
 
-def _power_rel(r, craft: Craft):
+def power_rel(r, craft: Craft):
     """min((1 AU / r)^kappa, cap): r^-1.5 by sqrt for the default kappa, exp/log otherwise."""
     r15 = 1.0 / (r * jnp.sqrt(r))
     general = jnp.exp(-craft.kappa * jnp.log(r))
     return jnp.minimum(jnp.where(craft.kappa == 1.5, r15, general), craft.cap_rel)
 
 
-def _materialise(*xs):
+def materialise(*xs):
     """The arrays xs, each computed once. Without the barrier XLA fuses a cheap-looking
     producer (the atan2 polynomial, an output neuron) into every consumer: 20 times per
     lane into the hidden layer, once per derivative component after it (2x slower)."""
@@ -284,13 +284,13 @@ def _steer_lanes(y, craft: Craft, net: LaneNet, t=None):
     phi = fastmath.atan2(vx * yy - vy * x, vx * x + vy * yy)
     if net.weights[0].shape[1] == N_INPUTS_PHASING:
         sc = phasing_inputs(t, x, yy, r, craft, fastmath.sincos)
-        inputs = _materialise(r, ang / TWO_PI, phi, v, *sc)
+        inputs = materialise(r, ang / TWO_PI, phi, v, *sc)
     else:
-        inputs = _materialise(r, ang / TWO_PI, phi, v)
-    o = _mlp_lanes(net, inputs)
+        inputs = materialise(r, ang / TWO_PI, phi, v)
+    o = mlp_lanes(net, inputs)
     e, demand = output_law(o[0], o[1])  # theta = -pi e
     u = jnp.minimum(demand, 1.0)
-    p_rel = _power_rel(r, craft)
+    p_rel = power_rel(r, craft)
     on = (r <= craft.r_cut) & (m >= craft.m_floor) & (p_rel >= craft.p_min_rel)
     throttle = jnp.where(on, u, 0.0)
     return dict(
@@ -321,7 +321,7 @@ def rhs_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet
     s = _steer_lanes(y, craft, net, t)
     r, r2, v, f = s["r"], s["r2"], s["v"], s["f"]
     sin_a, c = fastmath.sincos(jnp.pi * s["e"])  # theta = -pi e: sin(theta) = -sin_a
-    f, sin_a, c = _materialise(f, sin_a, c)
+    f, sin_a, c = materialise(f, sin_a, c)
     a = f * craft.acc0 / m
     # the velocity direction turned by theta (counter-clockwise), times |v|
     ux, uy = c * vx + sin_a * vy, c * vy - sin_a * vx

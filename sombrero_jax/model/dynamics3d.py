@@ -30,10 +30,9 @@ plane (and of its sign for a retrograde planar orbit).
 
 from __future__ import annotations
 
-from functools import reduce
+from functools import partial
 from typing import TYPE_CHECKING, NamedTuple
 
-import jax
 import jax.numpy as jnp
 
 from . import fastmath
@@ -45,8 +44,11 @@ from .dynamics import (
     LaneNet,
     launch_genes,
     make_craft,
+    materialise,
+    mlp_lanes,
     net_of_controller,
     phasing_inputs,
+    power_rel,
 )
 from .genome import N_INPUTS_OUT_OF_PLANE, N_INPUTS_PHASING
 
@@ -176,28 +178,8 @@ def _power_rel_lib(r, craft: Craft):
     return jnp.minimum(r ** (-craft.kappa), craft.cap_rel)
 
 
-def _materialise(*xs):
-    """The arrays xs behind an optimisation barrier, each computed once (model/dynamics.py's
-    lane kernel does the same: XLA would otherwise fuse a producer into every consumer)."""
-    stacked = jax.lax.optimization_barrier(jnp.stack(xs))
-    return tuple(stacked[i] for i in range(len(xs)))
-
-
-def _power_rel_fast(r, craft: Craft):
-    """min((1 AU / r)^kappa, cap): r^-1.5 by a square root for the default kappa."""
-    general = jnp.exp(-craft.kappa * jnp.log(r))
-    return jnp.minimum(
-        jnp.where(craft.kappa == 1.5, 1.0 / (r * jnp.sqrt(r)), general), craft.cap_rel
-    )
-
-
-def _affine_lanes(w, b, h):
-    """b + sum_k w[:, k] h[k] (lane axes trailing), accumulated in k order as rhs_lanes does."""
-    return reduce(lambda acc, k: acc + w[:, k] * h[k], range(w.shape[1]), b)
-
-
 _LIB = _Math(jnp.arctan2, _sincos_lib, _power_rel_lib, lambda *xs: xs, False)
-_FAST = _Math(fastmath.atan2, fastmath.sincos, _power_rel_fast, _materialise, True)
+_FAST = _Math(fastmath.atan2, fastmath.sincos, power_rel, materialise, True)
 
 
 def _steer(y, craft: Craft, raw: Callable, n_inputs: int, t, math: _Math) -> dict:
@@ -289,16 +271,9 @@ def _raw_of(ctrl: Controller) -> Callable:
 
 
 def _raw_lanes(net: LaneNet) -> Callable:
-    """The raw outputs of a LaneNet at a sequence of input arrays (unrolled multiply-adds)."""
-
-    def raw(inputs):
-        h = inputs
-        for w, b in zip(net.weights[:-1], net.biases[:-1]):
-            h = jnp.tanh(_affine_lanes(w, b, h))
-        w, b = net.weights[-1], net.biases[-1]
-        return _materialise(*(_affine_lanes(w[j : j + 1], b[j], h)[0] for j in range(w.shape[0])))
-
-    return raw
+    """The raw outputs of a LaneNet at a sequence of input arrays: model/dynamics.py's unrolled
+    lane MLP (mlp_lanes), whose first layer and output rows accumulate in the planar order."""
+    return partial(mlp_lanes, net)
 
 
 def _thrust3d(y, craft: Craft, s: dict) -> Thrust3D:

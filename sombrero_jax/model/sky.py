@@ -29,6 +29,13 @@ N_ROOT = 32  # bisection steps of the coast encounter time (2^-32 of a grid inte
 N_KEPLER = 6  # Laguerre-Conway iterations of the universal Kepler equation (from Vallado's guess)
 _COS_NOSE_LAT = math.cos(math.radians(NOSE_LAT_DEG))
 NOSE_LON_RAD = math.radians(NOSE_LON_DEG)
+NOSE_LAT_RAD = math.radians(NOSE_LAT_DEG)
+# the nose's unit vector (ecliptic J2000)
+NOSE_UNIT = (
+    _COS_NOSE_LAT * math.cos(NOSE_LON_RAD),
+    _COS_NOSE_LAT * math.sin(NOSE_LON_RAD),
+    math.sin(NOSE_LAT_RAD),
+)
 
 
 class MissionGenes(NamedTuple):
@@ -248,3 +255,70 @@ def angle_to_nose(lon: jnp.ndarray) -> jnp.ndarray:
 def angular_distance(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     """|a - b| wrapped to [0, pi] (rad)."""
     return jnp.abs(jnp.mod(a - b + jnp.pi, 2.0 * jnp.pi) - jnp.pi)
+
+
+# --- the exit direction in 3D (mission.dynamics=3d) -----------------------------------------
+
+
+class ExitDirection(NamedTuple):
+    """The outgoing asymptote of a heliocentric hyperbola (NaN for a bound orbit)."""
+
+    direction: jnp.ndarray  # (..., 3) unit vector, ecliptic J2000
+    longitude_deg: jnp.ndarray  # ecliptic longitude, [0, 360)
+    latitude_deg: jnp.ndarray  # ecliptic latitude, [-90, 90]
+    angle_to_nose_deg: jnp.ndarray  # the 3D angle to the nose (NOSE_LON_DEG, NOSE_LAT_DEG)
+
+
+def exit_asymptote_3d(pos: jnp.ndarray, vel: jnp.ndarray, mu: float) -> jnp.ndarray:
+    """Unit vector (..., 3) of the outgoing asymptote (the direction of v_inf) of the hyperbola
+    through (pos, vel) (..., 3) about a centre of gravitational parameter mu (any consistent
+    units); NaN for a bound orbit.
+
+    With the eccentricity vector e_vec = ((v^2 - mu / r) r_vec - (r_vec . v_vec) v_vec) / mu, e =
+    |e_vec|, the unit angular momentum h_hat = r x v / |r x v| and nu_inf = arccos(-1 / e) (the
+    true anomaly of the asymptote):
+
+        v_inf_hat = cos(nu_inf) e_hat + sin(nu_inf) (h_hat x e_hat)
+                  = -(1 / e) e_hat + (sqrt(e^2 - 1) / e) (h_hat x e_hat),
+
+    the perifocal direction (cos nu, sin nu, 0) at nu = nu_inf. In the ecliptic plane (z = v_z =
+    0) its longitude is exit_longitude's.
+    """
+    r = jnp.sqrt(jnp.sum(pos * pos, axis=-1, keepdims=True))
+    v2 = jnp.sum(vel * vel, axis=-1, keepdims=True)
+    rv = jnp.sum(pos * vel, axis=-1, keepdims=True)
+    e_vec = ((v2 - mu / r) * pos - rv * vel) / mu
+    e = jnp.sqrt(jnp.sum(e_vec * e_vec, axis=-1, keepdims=True))
+    h = jnp.cross(pos, vel, axis=-1)
+    hn = jnp.sqrt(jnp.sum(h * h, axis=-1, keepdims=True))
+    hyperbolic = (0.5 * v2 - mu / r > 0.0) & (e > 1.0) & (hn > 0.0)
+    e_safe = jnp.where(hyperbolic, e, 2.0)
+    e_hat = e_vec / jnp.where(hyperbolic, e, 1.0)
+    q_hat = jnp.cross(h / jnp.where(hyperbolic, hn, 1.0), e_hat, axis=-1)
+    u = (-e_hat + jnp.sqrt((e_safe - 1.0) * (e_safe + 1.0)) * q_hat) / e_safe
+    return jnp.where(hyperbolic, u, jnp.nan)
+
+
+def lon_lat_deg(u: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Ecliptic longitude ([0, 360) deg) and latitude ([-90, 90] deg) of the direction u (..., 3)
+    (any length)."""
+    lon = jnp.mod(jnp.degrees(jnp.arctan2(u[..., 1], u[..., 0])), 360.0)
+    lat = jnp.degrees(jnp.arctan2(u[..., 2], jnp.sqrt(u[..., 0] ** 2 + u[..., 1] ** 2)))
+    return lon, lat
+
+
+def angle_to_nose_3d(u: jnp.ndarray) -> jnp.ndarray:
+    """Angle (rad, [0, pi]) between the direction u (..., 3) (any length) and the nose
+    (NOSE_LON_DEG, NOSE_LAT_DEG); for u in the ecliptic plane it is angle_to_nose of u's
+    longitude, and at least NOSE_LAT_DEG."""
+    nose = jnp.asarray(NOSE_UNIT, dtype=u.dtype)
+    cross = jnp.cross(u, jnp.broadcast_to(nose, u.shape), axis=-1)
+    return jnp.arctan2(jnp.sqrt(jnp.sum(cross * cross, axis=-1)), jnp.sum(u * nose, axis=-1))
+
+
+def exit_direction_3d(pos: jnp.ndarray, vel: jnp.ndarray, mu: float) -> ExitDirection:
+    """The outgoing asymptote of (pos, vel) (..., 3) (exit_asymptote_3d), its ecliptic longitude
+    and latitude and its angle to the nose, in degrees; NaN fields for a bound orbit."""
+    u = exit_asymptote_3d(pos, vel, mu)
+    lon, lat = lon_lat_deg(u)
+    return ExitDirection(u, lon, lat, jnp.degrees(angle_to_nose_3d(u)))
