@@ -38,6 +38,7 @@ nav:
   - Developing:
       - Code layout and extending: development.md
       - Config validation design: design/config-validation.md
+      - 3D dynamics (in progress): design/dynamics-3d.md
   - Changelog: changelog.md
 
 validation:
