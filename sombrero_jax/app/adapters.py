@@ -227,10 +227,25 @@ def r_SOM_of(cfg: DictConfig) -> float:
     return array_of(cfg).r_T_AU if r_SOM_follows_limit(cfg) else float(cfg.mission.r_SOM)
 
 
-def band_of(cfg: DictConfig, *, thermal: bool = True) -> tuple[float, float]:
+def screen_r_margin_of(cfg: DictConfig) -> float:
+    """evolution.screen_r_margin_AU (AU; 0 where absent: the saved config of an older run)."""
+    evo = getattr(cfg, "evolution", None)
+    return float(getattr(evo, "screen_r_margin_AU", 0.0)) if evo is not None else 0.0
+
+
+def screen_floor_AU(cfg: DictConfig) -> float:
+    """The perihelion floor (AU) the optimiser ranks against under a hard array limit: r(T_max) +
+    evolution.screen_r_margin_AU; NaN without a hard limit. The reported evaluation (solver.rtol)
+    keeps r(T_max) itself."""
+    ar = array_of(cfg)
+    return ar.r_T_AU + screen_r_margin_of(cfg) if ar.hard else math.nan
+
+
+def band_of(cfg: DictConfig, *, thermal: bool = True, screen: bool = False) -> tuple[float, float]:
     """The stage-1 r_min window (AU) of a config (``mission.r_min_*``) around the effective r_SOM;
     under a hard array limit its lower edge is at least r(T_max) (``thermal=False``: without
-    that)."""
+    that), and with ``screen`` (what the optimiser ranks against) at least r(T_max) +
+    evolution.screen_r_margin_AU (:func:`screen_floor_AU`)."""
     mi = cfg.mission
     lo, hi = r_min_band(
         r_SOM_of(cfg), tol_AU=mi.r_min_tol_AU, lo_AU=mi.r_min_lo_AU, hi_AU=mi.r_min_hi_AU
@@ -238,13 +253,21 @@ def band_of(cfg: DictConfig, *, thermal: bool = True) -> tuple[float, float]:
     ar = array_of(cfg)
     if thermal and ar.hard:
         lo = max(lo, ar.r_T_AU)
+        if screen:
+            lo = max(lo, screen_floor_AU(cfg))
     return lo, hi
 
 
 def make_params(
-    cfg: DictConfig, *, rtol: float | None = None, atol: float | None = None
+    cfg: DictConfig,
+    *,
+    rtol: float | None = None,
+    atol: float | None = None,
+    screen: bool = False,
 ) -> ModelParams:
-    """The traced parameters of a validated config (optionally at other solver tolerances)."""
+    """The traced parameters of a validated config (optionally at other solver tolerances);
+    ``screen``: the stage-1 window's lower edge the optimiser ranks against (band_of's ``screen``:
+    r(T_max) + evolution.screen_r_margin_AU under a hard array limit, else unchanged)."""
     sc, la, mi, cu, ini, so = (
         cfg.spacecraft,
         cfg.launcher,
@@ -254,7 +277,7 @@ def make_params(
         cfg.solver,
     )
     ic = [ini.c3, ini.launch_angle, ini.mu_pp]
-    band = band_of(cfg)
+    band = band_of(cfg, screen=screen)
     ar = array_of(cfg)
 
     def f(x):
@@ -417,17 +440,21 @@ def refine_problem_of(
     atol: float | None = None,
     steps: int | None = None,
     n_starts: int | None = None,
+    screen: bool = False,
 ) -> tuple[RefineProblem, ModelParams, ModelParams]:
     """(refinement problem, params at the refinement's tolerance, params at solver.rtol /
     solver.atol) of a validated config (``refine.*``); `rtol` / `atol` / `steps` / `n_starts`
     override the config.
 
     The r_min band (AU) is the mission's narrowed by refine.r_min_lo_AU / r_min_hi_AU (validate
-    rejects an empty one). The refinement's tolerance: `rtol`, else refine.rtol, else solver.rtol.
+    rejects an empty one); ``screen`` (the memetic polish inside the optimiser): the band the
+    optimiser ranks against, its lower edge at least r(T_max) + evolution.screen_r_margin_AU
+    under a hard array limit (band_of's ``screen``). The refinement's tolerance: `rtol`, else
+    refine.rtol, else solver.rtol.
     """
     rf, ini = cfg.refine, cfg.initial
     layout = layout_of(cfg)
-    m_lo, m_hi = band_of(cfg)
+    m_lo, m_hi = band_of(cfg, screen=screen)
     lo = max(m_lo, float(rf.r_min_lo_AU if rf.r_min_lo_AU is not None else -np.inf))
     hi = min(m_hi, float(rf.r_min_hi_AU if rf.r_min_hi_AU is not None else np.inf))
     spec = Spec(
@@ -472,4 +499,5 @@ def refine_problem_of(
     so = cfg.solver
     rt = rtol if rtol is not None else (rf.rtol if rf.rtol is not None else so.rtol)
     at = atol if atol is not None else (rf.atol if rf.atol is not None else so.atol)
-    return problem, make_params(cfg, rtol=float(rt), atol=float(at)), make_params(cfg)
+    refine_params = make_params(cfg, rtol=float(rt), atol=float(at), screen=screen)
+    return problem, refine_params, make_params(cfg)

@@ -16,19 +16,26 @@ The driver is three steps over an explicit, immutable run state::
     out = finish(ctx, rs, interrupted=False)     # best_genome.json, history, report, refine
 
 ``evaluate`` is the batch evaluator ``(static, params, genomes) -> Metrics`` (default
-:func:`sombrero_jax.solve.batch.evaluate_batch`); tests pass their own.
+:func:`sombrero_jax.solve.batch.evaluate_batch`); tests pass their own. The context, the state and
+the checkpoint format are app/modes/optimize_state.py's.
+
+Screening margins: the strategy ranks at evolution.screen_rtol against mission.t_target_yr -
+evolution.screen_t_margin_yr and, under spacecraft.array.limit=hard, against a perihelion floor of
+r(T_max) + evolution.screen_r_margin_AU; the report re-simulates at solver.rtol against the true
+t_target_yr and r(T_max). Under a hard limit the driver also keeps the ARCHIVE_SIZE best distinct
+screening-feasible genomes: should the best still end inside r(T_max) (or fail otherwise) at
+solver.rtol, the report is of the best of them that is feasible there, and of none (flagged
+infeasible) when no one is (app/modes/hard_limit.py).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import io
 import math
 import time
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -37,117 +44,46 @@ from omegaconf import DictConfig, OmegaConf
 
 from ...model.fitness import FEASIBLE_J
 from ...model.genome import LAUNCH_GENES
-from ...model.metrics import Metrics
-from ...model.params import ModelParams
 from ...search import ga as ev
 from ...search.ranking import ranking_fitness
 from ...search.refine import refine_top_k
-from ...search.strategy import STRATEGIES
 from ...solve.batch import evaluate_batch
-from ...solve.static import Static
 from ..adapters import (
+    array_of,
     budget_of,
     hold_spec_of,
     make_params,
     refine_problem_of,
     schedule_of,
+    screen_floor_AU,
     spec_of,
     static_of,
     strategy_of,
 )
-from ..files import atomic_write, atomic_write_text, load_genome, save_genome, write_csv
+from ..files import atomic_write_text, load_genome, save_genome, write_csv
 from ..plots import plot_history
 from ..report import print_summary, write_report
 from ..schema import ConfigError, dotted_items, validate
 from ..sweep import choose_warm_start
+from .hard_limit import ARCHIVE_SIZE, reported_fallback
+from .hard_limit import archived as _archived
+from .optimize_state import (
+    CHECKPOINT,
+    HISTORY_COLUMNS,
+    N_EXTRA,
+    Evaluator,
+    RunContext,
+    RunState,
+    load_checkpoint,
+    save_checkpoint,
+)
 from .refine import refine_stage
 
-CHECKPOINT = "checkpoint.npz"
 CONFIG_FILE = "optimize_config.yaml"
 BEST_GENOME = "best_genome.json"
-HISTORY_COLUMNS = (
-    "generation",
-    "best_J",
-    "best_rank",
-    "mean_rank",
-    "best_payload_kg",
-    "feasible_fraction",
-    "evals_per_s",
-    "p_m",
-    "sigma_m",
-    "release",
-    "elapsed_s",
-    "evaluations",
-)
-# per individual, besides the ranking value the GA keeps: payload (kg) and the published J
-N_EXTRA = 2
-_CHECKPOINT_VERSION = 3
-# besides the strategy's own arrays (Strategy.to_arrays)
-_CHECKPOINT_FIELDS = (
-    "strategy",
-    "generation",
-    "best",
-    "history",
-    "elapsed_s",
-    "continuation",
-    "hold",
-    "evaluations",
-    "release",
-    "polished_at",
-    "version",
-)
-# what np.load / NpzFile raise on a file that is not (or no longer) a readable .npz
-_NPZ_ERRORS = (OSError, ValueError, EOFError, zipfile.BadZipFile)
-_ZIP_MAGIC, _NPY_MAGIC = b"PK\x03\x04", b"\x93NUMPY"  # an .npz is a zip archive of .npy files
-
-Evaluator = Callable[[Static, ModelParams, jax.Array], Metrics]
 
 
-# --- the run's context and state ---------------------------------------------
-
-
-class RunContext(NamedTuple):
-    """What a run fixes once, in setup: the effective config (the saved one when resuming) and
-    the typed values derived from it, the run dir and the evaluator."""
-
-    cfg: DictConfig
-    run_dir: Path
-    spec: ev.GenomeSpec
-    static: Static
-    params: (
-        ModelParams  # screening tolerances, ranked at t_rank; ic_fixed cleared under continuation
-    )
-    schedule: ev.Schedule
-    n: int  # population size
-    G: int  # generations
-    # the t_target (yr) the GA ranks against: mission.t_target_yr - evolution.screen_t_margin_yr
-    t_rank: float
-    ranking: str  # evolution.ranking
-    time_bonus_kg_per_yr: float
-    checkpoint_every: int
-    progress: bool
-    evaluate: Evaluator
-    t0: float  # time.perf_counter() when this process started the run
-    strategy: Any  # search/strategy.py: ga.GA | islands.Islands | cmaes.CMAES | portfolio.Portfolio
-    budget: int  # evaluations the run may spend
-    hold_spec: ev.GenomeSpec | None  # the chromosome while free C3 / angle are held at 0
-    hold_until: int  # schedule generation from which they are free
-    memetic: Any = None  # (refine problem, params refine, params final) when the polish is on
-
-
-class RunState(NamedTuple):
-    """Everything a generation changes (immutable; a checkpoint stores all of it but gen_time)."""
-
-    search: Any  # the strategy's state (all of them have best_genome, best_fitness, generation)
-    best: np.ndarray  # (N_EXTRA,) payload (kg) and published J of the best individual
-    history: tuple[tuple[float, ...], ...]  # one row of HISTORY_COLUMNS per generation
-    elapsed0: float  # seconds spent by earlier processes of this run (resume)
-    continuation: bool  # released launch genes, narrowed back by the schedule
-    hold: bool = False  # free C3 / angle held at 0 first (evolution.launch_hold_fraction)
-    evals: int = 0  # genomes evaluated so far (continuation re-evaluations included)
-    release: float = 0.0  # continuation band w of the current population
-    polished_at: int = 0  # evaluation count at the last memetic polish
-    gen_time: float = math.nan  # smoothed seconds per generation of this process (for the ETA)
+# --- the run's clock and schedule --------------------------------------------
 
 
 def elapsed(ctx: RunContext, rs: RunState) -> float:
@@ -181,102 +117,6 @@ def done(ctx: RunContext, rs: RunState) -> bool:
 
 
 # --- checkpoints -------------------------------------------------------------
-
-
-def save_checkpoint(path: Path, ctx: RunContext, rs: RunState, elapsed_s: float) -> None:
-    """The whole strategy state (incl. its base PRNG key), the best individual's (payload, J),
-    the history and the evaluation count, replaced atomically."""
-    arrays = dict(ctx.strategy.to_arrays(rs.search))
-    arrays.update(
-        strategy=np.str_(ctx.cfg.evolution.strategy),
-        generation=np.asarray(rs.search.generation),
-        best=np.asarray(rs.best, dtype=np.float64).reshape(N_EXTRA),
-        history=np.asarray(rs.history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS)),
-        elapsed_s=np.float64(elapsed_s),
-        continuation=np.bool_(rs.continuation),
-        hold=np.bool_(rs.hold),
-        evaluations=np.int64(rs.evals),
-        release=np.float64(rs.release),
-        polished_at=np.int64(rs.polished_at),
-        version=np.int64(_CHECKPOINT_VERSION),
-    )
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    atomic_write(path, buf.getvalue())
-
-
-def load_checkpoint(path: Path, strategy: Any) -> RunState:
-    """The run state save_checkpoint wrote (gen_time unset); ConfigError (naming ``resume=``)
-    for any other file or one of another strategy."""
-    where = f"resume={str(path.parent)!r}: {path.name}"
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(len(_NPY_MAGIC))
-    except OSError as exc:
-        raise ConfigError(f"{where} cannot be read ({exc})") from exc
-    if not head.startswith(_ZIP_MAGIC):
-        what = "a single .npy array" if head == _NPY_MAGIC else "no .npz archive"
-        raise ConfigError(f"{where} is not an optimize checkpoint ({what})")
-    try:
-        z = np.load(path)
-    except _NPZ_ERRORS as exc:
-        raise ConfigError(
-            f"{where} is not an optimize checkpoint (a damaged .npz archive: {exc})"
-        ) from exc
-    with z:
-        if "version" not in z.files:
-            raise ConfigError(
-                f"{where} is not an optimize checkpoint (no version field; it holds "
-                f"{', '.join(sorted(z.files)) or 'nothing'})"
-            )
-        try:
-            version = int(z["version"])
-        except (*_NPZ_ERRORS, TypeError) as exc:
-            raise ConfigError(f"{where} has an unreadable version field ({exc})") from exc
-        if version != _CHECKPOINT_VERSION:
-            raise ConfigError(
-                f"{where} is checkpoint format version {version}; this sombrero_jax reads version "
-                f"{_CHECKPOINT_VERSION} (resume it with the sombrero_jax that wrote it, or start a "
-                "new run)"
-            )
-        missing = [f for f in _CHECKPOINT_FIELDS if f not in z.files]
-        if missing:
-            raise ConfigError(
-                f"{where} (version {version}) lacks {', '.join(missing)}: a damaged or foreign "
-                "checkpoint"
-            )
-        try:
-            a = {f: np.asarray(z[f]) for f in z.files}
-        except _NPZ_ERRORS as exc:
-            raise ConfigError(f"{where} is damaged ({exc})") from exc
-    if str(a["strategy"]) not in STRATEGIES:
-        raise ConfigError(f"{where} names an unknown strategy {str(a['strategy'])!r}")
-    if (
-        a["best"].shape != (N_EXTRA,)
-        or a["history"].ndim != 2
-        or a["history"].shape[1] != len(HISTORY_COLUMNS)
-    ):
-        raise ConfigError(
-            f"{where}: best {a['best'].shape} / history {a['history'].shape} are not "
-            f"({N_EXTRA},) / (G, {len(HISTORY_COLUMNS)})"
-        )
-    try:
-        search = strategy.from_arrays(a)
-    except (KeyError, ValueError) as exc:
-        raise ConfigError(
-            f"{where} does not hold a {a['strategy']} state of this run's settings ({exc})"
-        ) from exc
-    return RunState(
-        search=search,
-        best=np.array(a["best"]),
-        history=tuple(tuple(r) for r in a["history"]),
-        elapsed0=float(a["elapsed_s"]),
-        continuation=bool(a["continuation"]),
-        hold=bool(a["hold"]),
-        evals=int(a["evaluations"]),
-        release=float(a["release"]),
-        polished_at=int(a["polished_at"]),
-    )
 
 
 def checkpoint(ctx: RunContext, rs: RunState) -> None:
@@ -455,7 +295,8 @@ def _advance(
     """tell ``pending`` the fitness of ``genomes``; the new best, history row and progress line."""
     told = ctx.strategy.tell(pending, genomes, fit) if len(fit) else pending
     best = _best_extra(float(pending.best_fitness), told, fit, extra, rs.best)
-    rs = rs._replace(search=told, best=best, evals=rs.evals + len(fit))
+    archive = _archived(ctx, rs.archive, genomes, fit, extra)
+    rs = rs._replace(search=told, best=best, evals=rs.evals + len(fit), archive=archive)
     row = _history_row(ctx, rs, fit, hyper, len(fit) / max(dt, 1e-9))
     if ctx.progress:
         left = max(ctx.budget - rs.evals, 0) / max(len(fit), 1)
@@ -494,6 +335,8 @@ def _continuation_step(ctx: RunContext, rs: RunState, g: int, w: float) -> RunSt
         best=_best_extra(-math.inf, state, fit, extra, np.full(N_EXTRA, math.nan)),
         evals=rs.evals + len(fit),
         release=float(w),
+        # the wider band's genomes are forgotten (as the strategy's best)
+        archive=_archived(ctx, None, pop, fit, extra),
     )
 
 
@@ -529,7 +372,8 @@ def _inject(
     prev = float(rs.search.best_fitness)
     state = ctx.strategy.inject(rs.search, genomes, f)
     best = _best_extra(prev, state, f, e, rs.best)
-    return rs._replace(search=state, best=best, evals=rs.evals + charged), e
+    archive = _archived(ctx, rs.archive, genomes, f, e)
+    return rs._replace(search=state, best=best, evals=rs.evals + charged, archive=archive), e
 
 
 def generation(ctx: RunContext, rs: RunState) -> RunState:
@@ -563,7 +407,9 @@ def generation(ctx: RunContext, rs: RunState) -> RunState:
 
 def _memetic_problem(cfg: DictConfig) -> tuple:
     """The refinement problem of the memetic polish: evolution.memetic.steps L-BFGS steps from
-    each genome itself (one start) at the screening tolerance, quiet."""
+    each genome itself (one start) at the screening tolerance, quiet, in the band the strategy
+    ranks against (under a hard array limit its floor is r(T_max) +
+    evolution.screen_r_margin_AU)."""
     evo = cfg.evolution
     problem, p_refine, p_final = refine_problem_of(
         cfg,
@@ -571,6 +417,7 @@ def _memetic_problem(cfg: DictConfig) -> tuple:
         n_starts=1,
         rtol=float(evo.screen_rtol),
         atol=float(evo.screen_atol),
+        screen=True,
     )
     return dataclasses.replace(problem, progress_every=0), p_refine, p_final
 
@@ -602,7 +449,8 @@ def setup(
     warm_path = None if resuming else choose_warm_start(cfg, run_dir)
     warm = None if warm_path is None else load_genome(warm_path, spec.layout)[0]
     static = static_of(cfg)
-    params = make_params(cfg, rtol=evo.screen_rtol, atol=evo.screen_atol)
+    # under a hard array limit the stage-1 window's lower edge is r(T_max) + screen_r_margin_AU
+    params = make_params(cfg, rtol=evo.screen_rtol, atol=evo.screen_atol, screen=True)
     t_rank = float(cfg.mission.t_target_yr) - float(evo.screen_t_margin_yr)
     params = params._replace(t_target_yr=jnp.asarray(t_rank, dtype=jnp.float64))
     n, G = int(evo.population_size), int(evo.generations)
@@ -641,6 +489,8 @@ def setup(
         hold_spec=hold_spec,
         hold_until=round(float(evo.launch_hold_fraction) * G) + 1 if hold_spec else 0,
         memetic=_memetic_problem(cfg) if int(evo.memetic.every_evals) > 0 else None,
+        r_floor_AU=screen_floor_AU(cfg),
+        archive_size=ARCHIVE_SIZE if array_of(cfg).hard and cfg.mode == "optimize" else 0,
     )
 
     free = [name for name, f in zip(LAUNCH_GENES, spec.fixed) if not f]
@@ -666,6 +516,15 @@ def setup(
         f"{', '.join(free) or 'none'}, {'resuming' if resuming else start}; run dir {run_dir}",
         flush=True,
     )
+    if math.isfinite(ctx.r_floor_AU):
+        r_T = array_of(cfg).r_T_AU
+        print(
+            "hard array limit: ranked against a perihelion floor of "
+            f"{float(params.r_min_lo_AU):.6f} AU (r(T_max) = {r_T:.6f} AU + "
+            f"evolution.screen_r_margin_AU = {ctx.r_floor_AU - r_T:g}); reported at rtol "
+            f"{cfg.solver.rtol:g} against r(T_max)",
+            flush=True,
+        )
     if resuming:
         print(
             f"resumed at generation {int(rs.search.generation)} "
@@ -706,9 +565,50 @@ def setup(
     return ctx, rs
 
 
+def _save_best(
+    ctx: RunContext, rs: RunState, genome: np.ndarray, payload: float, J: float, rank: float,
+    interrupted: bool, **extra: Any,
+) -> None:  # fmt: skip
+    """best_genome.json of the run (its screening numbers with it)."""
+    cfg, evo = ctx.cfg, ctx.cfg.evolution
+    gen = int(rs.search.generation)
+    save_genome(
+        ctx.run_dir / BEST_GENOME,
+        genome,
+        ctx.spec.layout,
+        case=cfg.case,
+        note=(
+            f"sombrero_jax optimize ({evo.strategy}): best of generation {gen} (seed {cfg.seed}, "
+            + (
+                f"population {evo.population_size}"
+                if ctx.strategy.generational
+                else f"{rs.evals} evaluations"
+            )
+            + f", screening rtol {evo.screen_rtol:g}); genes 0-2 are the launch conditions used"
+        ),
+        extra={
+            "fitness_screen": J,
+            "payload_screen_kg": payload if math.isfinite(payload) else None,
+            "ranking": str(evo.ranking),
+            "rank_screen": rank,
+            "generation": gen,
+            "evaluations": int(rs.evals),
+            "strategy": str(evo.strategy),
+            "seed": int(cfg.seed),
+            "interrupted": bool(interrupted),
+            **extra,
+        },
+    )
+
+
 def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
     """best_genome.json, history.csv/png, (evolution.report) the report at the converged tolerance
-    and (refine.top_k > 0, not interrupted) the refinement; returns the run's numbers."""
+    and (refine.top_k > 0, not interrupted) the refinement; returns the run's numbers.
+
+    Under a hard array limit, a best genome that is not feasible at solver.rtol (e.g. it ends
+    inside r(T_max) there) gives way to the best archived genome that is: best_genome.json and the
+    report are of that one (``reported_fallback``); with none feasible the report is of the best,
+    flagged infeasible, and ``payload_kg`` is None."""
     cfg, run_dir, state = ctx.cfg, ctx.run_dir, rs.search
     wall = elapsed(ctx, rs)
     print(
@@ -724,32 +624,9 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
     best_payload = (
         best_payload if J >= FEASIBLE_J else math.nan
     )  # no payload reaches 200 AU in time
-    save_genome(
-        run_dir / BEST_GENOME,
-        best,
-        ctx.spec.layout,
-        case=cfg.case,
-        note=(
-            f"sombrero_jax optimize ({evo.strategy}): best of generation {gen} (seed {cfg.seed}, "
-            + (
-                f"population {evo.population_size}"
-                if ctx.strategy.generational
-                else f"{rs.evals} evaluations"
-            )
-            + f", screening rtol {evo.screen_rtol:g}); genes 0-2 are the launch conditions used"
-        ),
-        extra={
-            "fitness_screen": J,
-            "payload_screen_kg": best_payload if math.isfinite(best_payload) else None,
-            "ranking": str(evo.ranking),
-            "rank_screen": float(state.best_fitness),
-            "generation": gen,
-            "evaluations": int(rs.evals),
-            "strategy": str(evo.strategy),
-            "seed": int(cfg.seed),
-            "interrupted": bool(interrupted),
-        },
-    )
+    rank = float(state.best_fitness)
+    rank_reported = rank  # the ranking value of the genome the report is of
+    _save_best(ctx, rs, best, best_payload, J, rank, interrupted)
     _write_history(run_dir, rs.history, cfg.case)
     out = {
         "run_dir": str(run_dir),
@@ -763,12 +640,45 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
     }
     if evo.report:
         summary = write_report(cfg, best, run_dir)
+        fallback = None
+        if ctx.archive_size > 0 and not summary["feasible"]:
+            fallback = reported_fallback(ctx, rs)
+            why = summary["infeasible_reason"]
+            if fallback is None:
+                print(
+                    f"the best genome is not feasible at rtol {cfg.solver.rtol:g} ({why}), nor is "
+                    f"any of the {0 if rs.archive is None else len(rs.archive.rank)} archived "
+                    "screening-feasible genomes: the report is of an infeasible trajectory, no "
+                    "hard-limit payload",
+                    flush=True,
+                )
+            else:
+                i, _ = fallback
+                arc = rs.archive
+                best = np.asarray(arc.genomes[i])
+                best_payload, J = (float(x) for x in arc.extra[i])
+                rank_reported = float(arc.rank[i])
+                print(
+                    f"the best genome is not feasible at rtol {cfg.solver.rtol:g} ({why}): "
+                    f"reporting archived genome {i + 1} of {len(arc.rank)}, the best feasible "
+                    "there",
+                    flush=True,
+                )
+                _save_best(
+                    ctx, rs, best, best_payload, J, rank_reported, interrupted,
+                    reported_fallback={"archive_index": i, "best_infeasible_reason": why},
+                )  # fmt: skip
+                summary = write_report(cfg, best, run_dir)
+                out.update(fitness_screen=J, payload_screen_kg=best_payload)
         print_summary(summary, cfg.case, reference=False)
-        out.update(fitness=summary["fitness"], payload_kg=summary["payload_kg"], summary=summary)
-        if summary["payload_kg"] is not None and math.isfinite(best_payload) and best_payload != 0:
-            out["payload_rel_diff_screen"] = summary["payload_kg"] / best_payload - 1.0
+        payload = summary["payload_kg"] if summary["feasible"] or not ctx.archive_size else None
+        out.update(fitness=summary["fitness"], payload_kg=payload, summary=summary)
+        if ctx.archive_size > 0:
+            out["reported_fallback"] = fallback is not None
+        if payload is not None and math.isfinite(best_payload) and best_payload != 0:
+            out["payload_rel_diff_screen"] = payload / best_payload - 1.0
             print(
-                f"payload at rtol {cfg.solver.rtol:g}: {summary['payload_kg']:.2f} kg; "
+                f"payload at rtol {cfg.solver.rtol:g}: {payload:.2f} kg; "
                 f"at the screening rtol {evo.screen_rtol:g}: {best_payload:.2f} kg "
                 f"({100 * out['payload_rel_diff_screen']:+.4f} %)",
                 flush=True,
@@ -780,7 +690,10 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
         flush=True,
     )
     if int(cfg.refine.top_k) > 0 and not interrupted:
-        out["refined"] = _refine_stage(cfg, run_dir, ctx.strategy.population(state), ctx.spec)
+        population = ctx.strategy.population(state)
+        if out.get("reported_fallback"):  # the strategy's best is infeasible at solver.rtol
+            population = (best[None], np.asarray([rank_reported]))
+        out["refined"] = _refine_stage(cfg, run_dir, population, ctx.spec)
     return out
 
 

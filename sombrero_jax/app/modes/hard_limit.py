@@ -1,0 +1,101 @@
+"""optimize mode under a hard array limit (spacecraft.array.limit=hard): the archive of the best
+distinct screening-feasible genomes and the report's fallback to them.
+
+The strategy ranks at evolution.screen_rtol against a perihelion floor of r(T_max) +
+evolution.screen_r_margin_AU; the report re-simulates at solver.rtol against r(T_max). Beside
+the strategy's own state, the driver (app/modes/optimize.py) keeps the ARCHIVE_SIZE best distinct
+screening-feasible genomes (:func:`archived`): should the best still end inside r(T_max) (or fail
+otherwise) at solver.rtol, the report is of the best of them that is feasible there
+(:func:`reported_fallback`), and of none (flagged infeasible) when no one is. A checkpoint stores
+the archive as optional arrays (:func:`archive_arrays`, :func:`archive_from_arrays`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+from ...model.fitness import FEASIBLE_J
+from ...model.metrics import Metrics
+from ..adapters import make_params
+
+if TYPE_CHECKING:
+    from .optimize_state import RunContext, RunState
+
+# under a hard array limit: the best distinct screening-feasible genomes kept as the report's
+# fallback candidates (a checkpoint stores them as these optional arrays)
+ARCHIVE_SIZE = 16
+_ARCHIVE_FIELDS = ("archive_genomes", "archive_rank", "archive_extra")
+
+
+class Archive(NamedTuple):
+    """The best distinct screening-feasible genomes, best first (under a hard array limit)."""
+
+    genomes: np.ndarray  # (K, L)
+    rank: np.ndarray  # (K,) ranking values at the screening tolerance
+    extra: np.ndarray  # (K, N_EXTRA) payload (kg) and published J at the screening tolerance
+
+
+def archive_arrays(archive: Archive | None) -> dict[str, np.ndarray]:
+    """The checkpoint's optional archive arrays (none without an archive)."""
+    return {} if archive is None else dict(zip(_ARCHIVE_FIELDS, archive))
+
+
+def archive_from_arrays(a: dict[str, np.ndarray]) -> Archive | None:
+    """The archive a checkpoint's arrays hold; None where they hold none."""
+    if all(f in a for f in _ARCHIVE_FIELDS):  # optional: runs under a hard array limit
+        return Archive(*(np.array(a[f], dtype=np.float64) for f in _ARCHIVE_FIELDS))
+    return None
+
+
+def archived(
+    ctx: RunContext,
+    archive: Archive | None,
+    genomes,
+    fit: np.ndarray,
+    extra: np.ndarray,
+) -> Archive | None:
+    """``archive`` with the just-evaluated genomes merged in: the ctx.archive_size best distinct
+    genomes of ranking value >= FEASIBLE_J (feasible at the screening tolerance), best first
+    (None when the archive is off)."""
+    if ctx.archive_size <= 0 or not len(fit):
+        return archive
+    g = np.asarray(genomes, dtype=np.float64)
+    f = np.asarray(fit, dtype=np.float64)
+    keep = np.isfinite(f) & (f >= FEASIBLE_J)
+    if not keep.any():  # nothing feasible in this batch (e.g. an infeasible warm start)
+        return archive
+    if archive is not None:
+        g = np.concatenate([archive.genomes, g[keep]])
+        e = np.concatenate([archive.extra, np.asarray(extra, dtype=np.float64)[keep]])
+        f = np.concatenate([archive.rank, f[keep]])
+    else:
+        g, e, f = g[keep], np.asarray(extra, dtype=np.float64)[keep], f[keep]
+    chosen, seen = [], set()
+    for i in np.argsort(-f, kind="stable"):
+        key = g[i].tobytes()
+        if key not in seen:
+            seen.add(key)
+            chosen.append(int(i))
+        if len(chosen) == ctx.archive_size:
+            break
+    idx = np.asarray(chosen, dtype=np.int64)
+    return Archive(g[idx], f[idx], e[idx])
+
+
+def reported_fallback(ctx: RunContext, rs: RunState) -> tuple[int, Metrics] | None:
+    """Under a hard array limit: the archive's genomes evaluated at solver.rtol against r(T_max)
+    (the report's parameters) and the index of the best (highest J) that is feasible there; None
+    when none is (or there is no archive)."""
+    arc = rs.archive
+    if arc is None or not len(arc.rank):
+        return None
+    m = ctx.evaluate(ctx.static, make_params(ctx.cfg), jnp.asarray(arc.genomes))
+    m = Metrics(*(np.asarray(x) for x in m))
+    J = np.where(np.isfinite(m.fitness), m.fitness, 0.0)
+    feasible = (J >= FEASIBLE_J) & ~m.below_thermal_limit
+    if not feasible.any():
+        return None
+    return int(np.argmax(np.where(feasible, J, -np.inf))), m
