@@ -29,6 +29,7 @@ nav:
       - Thermal limit: thermal.md
       - The real sky: real-sky.md
       - Launch windows: windows.md
+      - Pareto fronts: pareto.md
       - Performance: performance.md
   - Using it:
       - Configuration: configuration.md

@@ -221,7 +221,12 @@ def _edges(d):
 
 # the mode that reads a section only some modes read (schema.USED_BY); every other field: optimize,
 # the default mode of cfg_direct (it reads the optimiser's sections)
-MODE_READING = {"refine": "refine", "sensitivity": "sensitivity", "window": "window"}
+MODE_READING = {
+    "refine": "refine",
+    "sensitivity": "sensitivity",
+    "window": "window",
+    "pareto": "pareto",
+}
 
 
 def _with(cfg, path, value):

@@ -1,5 +1,5 @@
-"""Hydra entry point:
-``python -m sombrero_jax.run +case=direct [mode=simulate|optimize|sensitivity|refine|window]``."""
+"""Hydra entry point: ``python -m sombrero_jax.run +case=direct
+[mode=simulate|optimize|sensitivity|refine|window|pareto]``."""
 
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ MODE_DRIVERS = {
     "sensitivity": "sombrero_jax.app.modes.sensitivity",
     "refine": "sombrero_jax.app.modes.refine",
     "window": "sombrero_jax.app.modes.window",
+    "pareto": "sombrero_jax.app.modes.pareto",
 }
 
 
@@ -46,7 +47,7 @@ def main(cfg: DictConfig) -> float | None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     # before JAX starts its CPU backend (SOMBRERO_CPU_DEVICES; default one device per core)
     configure_cpu_devices()
-    for noisy in ("jax", "matplotlib"):
+    for noisy in ("jax", "matplotlib", "spiceypy"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     try:
         out = dispatch(cfg, run_dir)

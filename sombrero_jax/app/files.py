@@ -1,5 +1,5 @@
-"""Files: genome files, and what run directories hold: JSON (non-finite -> null), CSV; all
-written atomically (temporary file, fsync, rename)."""
+"""Files: genome files (and a Pareto front's genomes), and what run directories hold: JSON
+(non-finite -> null), CSV; all written atomically (temporary file, fsync, rename)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import io
 import json
 import math
 import os
+import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -125,14 +126,91 @@ def pad_mission_genes(genome: np.ndarray, layout: Layout, values: tuple[float, .
     return np.concatenate([g, np.asarray(values, dtype=np.float64)])
 
 
+# a Pareto front's genomes (mode=pareto's pareto_genomes.npz): the format tag and the layout
+# fields stored with them
+FRONT_FORMAT = "sombrero_jax pareto front 1"
+_LAYOUT_FIELDS = ("n_inputs", "hidden_width", "n_hidden_layers", "n_outputs", "n_mission")
+
+
+def save_front(
+    path: str | Path,
+    genomes: np.ndarray,
+    layout: Layout,
+    *,
+    case: str | None,
+    note: str,
+    columns: dict[str, np.ndarray],
+    text: dict[str, str] | None = None,
+) -> None:
+    """Write the genomes of a front (K, L), one row per front point, as an .npz (atomically):
+    with the layout and sky that reload them (load_genome's ``index``), and per point the
+    ``columns`` (name -> (K,) numbers); ``text``: further strings (e.g. the launch date)."""
+    g = np.asarray(genomes, dtype=np.float64).reshape(-1, layout.length)
+    names = list(columns)
+    arrays = {
+        "format": np.str_(FRONT_FORMAT),
+        "genomes": g,
+        "layout": np.asarray([getattr(layout, f) for f in _LAYOUT_FIELDS], dtype=np.int64),
+        "sky": np.str_(genome_sky(layout)),
+        "case": np.str_(case or ""),
+        "note": np.str_(note),
+        "columns": np.asarray(names, dtype=np.str_),
+        "values": np.stack([np.asarray(columns[n], dtype=np.float64) for n in names], axis=1)
+        if names
+        else np.zeros((len(g), 0)),
+    }
+    for k, v in (text or {}).items():
+        arrays[f"text_{k}"] = np.str_(v)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write(path, buf.getvalue())
+
+
+def _front_genome(p: Path, path: str | Path, index: int | None) -> tuple[np.ndarray, dict]:
+    """(genome, metadata in the JSON files' keys) of front point ``index`` of a save_front
+    file."""
+    where = f"genome={str(path)!r}"
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            a = {k: z[k] for k in z.files}
+        if str(a["format"]) != FRONT_FORMAT:
+            raise ValueError(f"format {str(a['format'])!r}, not {FRONT_FORMAT!r}")
+        genomes = np.asarray(a["genomes"], dtype=np.float64)
+        lay = dict(zip(_LAYOUT_FIELDS, (int(v) for v in a["layout"])))
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise GenomeError(f"{where}: not a Pareto front file ({exc})") from None
+    k = len(genomes)
+    if index is None or not 0 <= int(index) < k:
+        allowed = f"pareto.index=0..{k - 1}" if k else "none: the front is empty"
+        raise GenomeError(
+            f"{where} is a Pareto front of {k} genomes: choose one with pareto.index "
+            f"(pareto.index={index!r}; allowed {allowed}, the rows of pareto.csv)"
+        )
+    i = int(index)
+    data = {
+        "case": str(a["case"]) or None,
+        "genome": genomes[i].tolist(),
+        "layout": lay,
+        "sky": str(a["sky"]),
+        "note": f"{a['note']} (front point {i} of {k})",
+        "pareto_index": i,
+        **{str(c): float(v) for c, v in zip(a["columns"], a["values"][i])},
+        **{key[5:]: str(v) for key, v in a.items() if key.startswith("text_")},
+    }
+    return genomes[i], data
+
+
 def load_genome(
     path: str | Path,
     layout: Layout | None = None,
     *,
     pad_mission: tuple[float, ...] | None = None,
+    index: int | None = None,
 ) -> tuple[np.ndarray, dict]:
-    """Read a genome JSON file; return (genome (L,), metadata). Checks its length and its sky
-    (the file's "sky", "ideal" where absent) against `layout`.
+    """Read a genome JSON file, or front point ``index`` of a Pareto front's .npz (save_front,
+    mode=pareto's pareto_genomes.npz; ``index`` is its row in pareto.csv); return (genome (L,),
+    metadata). Checks its length and its sky (the file's "sky", "ideal" where absent) against
+    `layout`.
 
     A sky=ideal file under a sky=real layout is refused, unless ``pad_mission`` gives the mission
     genes to append (pad_mission_genes); a sky=real file under a sky=ideal layout is refused.
@@ -140,11 +218,19 @@ def load_genome(
     p = Path(path)
     if not p.is_file():
         raise GenomeError(f"genome={str(path)!r}: no such file")
-    try:
-        data = json.loads(p.read_text())
-        genome = np.asarray(data["genome"], dtype=np.float64)
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise GenomeError(f"genome={str(path)!r}: not a genome file ({exc})") from None
+    if p.suffix == ".npz":
+        genome, data = _front_genome(p, path, index)
+    elif index is not None:
+        raise GenomeError(
+            f"pareto.index={index!r} chooses a point of a Pareto front (pareto_genomes.npz), "
+            f"but genome={str(path)!r} is a single genome: drop pareto.index"
+        )
+    else:
+        try:
+            data = json.loads(p.read_text())
+            genome = np.asarray(data["genome"], dtype=np.float64)
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise GenomeError(f"genome={str(path)!r}: not a genome file ({exc})") from None
     if genome.ndim != 1 or not np.all(np.isfinite(genome)):
         raise GenomeError(f"genome={str(path)!r}: 'genome' must be a flat list of finite numbers")
     file_inputs = (data.get("layout") or {}).get("n_inputs", N_INPUTS)

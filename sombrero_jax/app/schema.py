@@ -6,8 +6,8 @@ Validation runs on the composed config before anything is traced or compiled.
 
 This module declares the sections that every mode reads (spacecraft, launcher, mission, cutoffs,
 initial, controller, solver) and the root :class:`Config`; the sections that only some modes read
-(evolution, init, refine, sensitivity, sweep, window) are declared in app/schema_modes.py and
-checked only under the modes that read them (:data:`USED_BY`).
+(evolution, init, refine, sensitivity, sweep, window, pareto) are declared in
+app/schema_modes.py and checked only under the modes that read them (:data:`USED_BY`).
 Each field declares its allowed values once, next to the field, with :func:`bounded` (an
 interval), :func:`integer`, :func:`choice` (an enumeration) or :func:`unbounded` (explicitly any
 value) of app/_checks.py; an interval bound may refer to other fields (a dotted path, ``"a - b"``
@@ -67,6 +67,7 @@ from .schema_modes import (  # noqa: F401  (the section classes and constants: r
     InitConfig,
     IslandsConfig,
     MemeticConfig,
+    ParetoConfig,
     PortfolioConfig,
     RefineConfig,
     SensitivityConfig,
@@ -341,7 +342,7 @@ class SolverConfig:
 
 CASES = ("direct", "jga")  # conf/case/<case>.yaml
 # what `mode=` runs: the single list of modes (the CLI's dispatch table is keyed by these names)
-MODES = ("simulate", "optimize", "sensitivity", "refine", "window")
+MODES = ("simulate", "optimize", "sensitivity", "refine", "window", "pareto")
 
 
 @dataclass
@@ -357,16 +358,17 @@ class Config:
     initial: InitialConfig = field(default_factory=InitialConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
-    resume: Optional[str] = None  # optimize: path of a run dir to continue
+    resume: Optional[str] = None  # optimize, pareto: path of a run dir to continue
     checkpoint_every: int = integer(
         10, 1, note="(generations between checkpoints)"
-    )  # optimize: generations
+    )  # optimize, pareto: generations
     evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
     init: InitConfig = field(default_factory=InitConfig)
     refine: RefineConfig = field(default_factory=RefineConfig)
     sensitivity: SensitivityConfig = field(default_factory=SensitivityConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     window: WindowConfig = field(default_factory=WindowConfig)
+    pareto: ParetoConfig = field(default_factory=ParetoConfig)
 
 
 def _mode(cfg) -> str:
@@ -392,6 +394,12 @@ def _refining(cfg) -> bool:
     return _mode(cfg) == "optimize" and (stage or polish)
 
 
+def _screening(cfg) -> bool:
+    """The modes that rank at the screening tolerances (evolution.screen_*): the optimiser's and
+    mode=pareto."""
+    return _optimising(cfg) or _mode(cfg) == "pareto"
+
+
 # the sections (and top-level fields) that only some modes read (app/modes/*.py, dispatched by
 # cli.MODE_DRIVERS) -> whether a config's mode reads them: their declarations and rules are
 # checked only then, so that simulating or evaluating a genome never fails over the optimiser's
@@ -399,12 +407,19 @@ def _refining(cfg) -> bool:
 USED_BY = {
     "evolution": _optimising,
     "init": _optimising,
-    "checkpoint_every": _optimising,
     "sweep": lambda cfg: _mode(cfg) == "optimize",  # the warm start (window clears it)
     "refine": _refining,
     "refine.top_k": lambda cfg: _mode(cfg) == "optimize",  # whether its refinement stage runs
     "sensitivity": lambda cfg: _mode(cfg) == "sensitivity",
     "window": lambda cfg: _mode(cfg) == "window",
+    # mode=pareto: its section, the checkpoints and the optimiser's screening tolerances
+    "pareto": lambda cfg: _mode(cfg) == "pareto",
+    # the front point a replay simulates (checked under mode=pareto too, which ignores it)
+    "pareto.index": lambda cfg: _mode(cfg) in ("simulate", "pareto"),
+    "checkpoint_every": lambda cfg: _optimising(cfg) or _mode(cfg) == "pareto",
+    "evolution.screen_rtol": _screening,
+    "evolution.screen_atol": _screening,
+    "evolution.screen_r_margin_AU": _screening,
 }
 
 

@@ -149,6 +149,9 @@ class EvolutionConfig:
     screen_t_margin_yr: float = bounded(0.01, 0.0, 1.0, lo_incl=True, hi_incl=True)
     # AU, under spacecraft.array.limit=hard: rank against a perihelion floor of r(T_max) + this
     # margin, so that the best genome stays outside its limit when re-simulated at solver.rtol
+    # (r_closest at screen_rtol 1e-7 vs 1e-9, measured 2026-12-18: up to 1.2e-4 AU over the 4,096
+    # best-ranked genomes of a hard-limit job, 3.5e-4 AU over jittered copies of 26 optima; 1e-3 AU
+    # costs ~3 kg)
     screen_r_margin_AU: float = bounded(1e-3, 0.0, 0.05, lo_incl=True, hi_incl=True)
     progress: bool = True  # one line per generation on stdout
     report: bool = (
@@ -262,9 +265,7 @@ class SensitivityConfig:
     # mu_s at which the alpha_EPS thresholds are reported
     threshold_mu_s: float = bounded(PUBLISHED_DESIGN.mu_s, 0.0, 1.0, lo_incl=True)
     # payloads of the thresholds, kg (each checked; the list must not be empty)
-    thresholds_kg: list[float] = bounded(
-        [100.0, 1000.0], 0.0, inf, lo_incl=True, each=True
-    )
+    thresholds_kg: list[float] = bounded([100.0, 1000.0], 0.0, inf, lo_incl=True, each=True)
     isoline_step_kg: float = bounded(1000.0, 0.0, inf)  # labelled isolines every this many kg
 
 
@@ -341,3 +342,105 @@ def _window_genomes_not_blank(wi, prefix: str) -> None:
         v = getattr(wi, name)
         if v is not None and not str(v).strip():
             _fail(f"{prefix}{name}", v, f"one of {WINDOW_GENOMES} or the path of a genome file")
+
+
+# mode=pareto (app/modes/pareto.py, search/pareto.py): the objectives it can trade (the keys of
+# search/pareto.py OBJECTIVES, kept here so that loading a config does not import pymoo; a test
+# checks that the two agree) and its algorithms
+PARETO_OBJECTIVES = ("payload_kg", "t_200AU_yr", "T_array_max_C", "r_min_AU")
+PARETO_ALGORITHMS = ("nsga2", "smsemoa", "nsga3")
+PARETO_MANY_OBJECTIVE = ("smsemoa", "nsga3")  # for three or more objectives
+PARETO_MUTATIONS = ("ga", "pm")  # the GA's mutation in genome space | pymoo's polynomial one
+# the named seeds of pareto.seed_genomes (else a genome file): the case's best-known genome
+# (schema.best_genome_path), its published one, its best cold-start one
+PARETO_SEEDS = ("best", "published", "cold")
+
+
+@dataclass
+class ParetoConfig:
+    """mode=pareto: Pareto fronts of payload vs flight time (and optionally the arrays' peak
+    temperature or the perihelion) with pymoo, one batched evaluation per generation
+    (app/modes/pareto.py). Screening tolerances: evolution.screen_rtol / screen_atol (and, under
+    a hard array limit, evolution.screen_r_margin_AU); the front is re-evaluated at solver.rtol at
+    the end."""
+
+    # at least two of PARETO_OBJECTIVES: payload_kg (max), t_200AU_yr (min), T_array_max_C (min),
+    # r_min_AU (max)
+    objectives: list[str] = field(default_factory=lambda: ["payload_kg", "t_200AU_yr"])
+    # nsga2 | smsemoa | nsga3 (three or more objectives: smsemoa or nsga3)
+    algorithm: str = choice("nsga2", PARETO_ALGORITHMS)
+    population_size: int = integer(256, 8, max=8192)
+    # evaluations the run may spend (seed copies included); a run stops before the generation
+    # that would exceed it. 512,000: 2,000 generations of 256, under 10 min on 2 cores
+    # (docs/pareto.md)
+    budget_evals: int = integer(512_000, 8, max=1_280_000)
+    # yr: the flight times the front covers; a t_200AU outside is infeasible (a constraint)
+    t_range_yr: list[float] = bounded([15.0, 40.0], 0.0, inf, each=True)
+    # jittered copies of these genomes start the first population: "best" (the case's best-known
+    # genome), "published", "cold", or genome files; [] = a cold start
+    seed_genomes: list[str] = field(default_factory=lambda: ["best"])
+    # share of the first population that are seed copies (one exact copy of each seed)
+    seed_fraction: float = bounded(0.25, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    seed_jitter: float = bounded(0.05, 0.0, 10.0, lo_incl=True, hi_incl=True)  # GA mutation sigma
+    # pymoo's box: |x| <= bound in normalised coordinates (x = 1: the edge of the GA's
+    # initialisation box; widened per gene to 1.25 |x| of any seed beyond it)
+    bound: float = bounded(8.0, 1.0, 1000.0, hi_incl=True)
+    crossover_eta: float = bounded(15.0, 0.0, 1000.0, hi_incl=True)  # SBX distribution index
+    # ga: search/ga.py's mutation (each gene with probability p_m, g *= 1 + N(0, sigma_m)) | pm:
+    # pymoo's polynomial mutation (distribution index mutation_eta, one gene in n on average)
+    mutation: str = choice("ga", PARETO_MUTATIONS)
+    p_m: float = bounded(0.1, 0.0, 1.0, lo_incl=True, hi_incl=True)
+    # 0.2: of p_m x sigma_m in {0.05, 0.1, 0.2, 0.3} x {0.1, 0.2, 0.3}, the highest hypervolume
+    # after 51,200 evaluations (direct, docs/pareto.md)
+    sigma_m: float = bounded(0.2, 0.0, 10.0, lo_incl=True, hi_incl=True)
+    mutation_eta: float = bounded(20.0, 0.0, 1000.0, hi_incl=True)
+    # the hypervolume's reference point, one value per objective in its own unit (kg, yr, degC,
+    # AU); null = payload 0 kg, t_200AU the range's upper end, T_array_max 600 degC, r_min 0 AU
+    reference_point: Optional[list[float]] = None
+    progress: bool = True  # one line per generation on stdout
+    # mode=simulate genome=RUN_DIR/pareto_genomes.npz: the front point to simulate (its row in
+    # pareto.csv)
+    index: Optional[int] = integer(None, 0)
+
+
+@rule(ParetoConfig)
+def _pareto_is_runnable(pa, prefix: str) -> None:
+    names = list(pa.objectives)
+    for i, name in enumerate(names):
+        if name not in PARETO_OBJECTIVES:
+            _fail(f"{prefix}objectives[{i}]", name, f"one of {', '.join(PARETO_OBJECTIVES)}")
+    if len(names) < 2 or len(set(names)) != len(names):
+        _fail(
+            f"{prefix}objectives",
+            names,
+            f"at least two distinct objectives of {', '.join(PARETO_OBJECTIVES)}",
+        )
+    if len(names) >= 3 and pa.algorithm not in PARETO_MANY_OBJECTIVE:
+        _fail(
+            f"{prefix}algorithm",
+            pa.algorithm,
+            f"one of {', '.join(PARETO_MANY_OBJECTIVE)} with {len(names)} objectives (NSGA-II's "
+            "crowding distance does not spread a front of three or more; nsga3 uses reference "
+            "directions)",
+        )
+    t = [float(x) for x in pa.t_range_yr]
+    if len(t) != 2 or not t[0] < t[1]:
+        _fail(f"{prefix}t_range_yr", list(pa.t_range_yr), "[lo, hi] yr with 0 < lo < hi")
+    if int(pa.budget_evals) < int(pa.population_size):
+        _fail(
+            f"{prefix}population_size",
+            pa.population_size,
+            f"<= {prefix}budget_evals = {pa.budget_evals} (the first population is evaluated)",
+        )
+    ref = pa.reference_point
+    if ref is not None and (
+        len(ref) != len(names) or not all(math.isfinite(float(v)) for v in ref)
+    ):
+        _fail(
+            f"{prefix}reference_point",
+            list(ref),
+            f"null or {len(names)} finite numbers, one per objective ({', '.join(names)})",
+        )
+    for i, s in enumerate(pa.seed_genomes):
+        if not str(s).strip():
+            _fail(f"{prefix}seed_genomes[{i}]", s, f"one of {PARETO_SEEDS} or a genome file")

@@ -31,7 +31,7 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
             float(cfg.mission.flyby_rp_min_RJ if rp is None else rp),
             1.0 if side is None else float(side),
         )
-    genome, meta = load_genome(path, layout, pad_mission=pad)
+    genome, meta = load_genome(path, layout, pad_mission=pad, index=cfg.pareto.index)
     if pad is not None and meta.get("sky", "ideal") == "ideal":
         print(
             f"{path.name} is a sky=ideal genome: mission genes appended (launch day 0 of the "

@@ -33,6 +33,8 @@ template: |-
                  writes refined_genome.json
     window       payload vs launch date over mission.launch_window (mission.sky=real), every
                  date re-optimised in one batched island GA; writes window.csv and plots
+    pareto       Pareto front of payload vs time to 200 AU (pareto.objectives; pymoo NSGA-II /
+                 SMS-EMOA / NSGA-III), checkpoints and resume=RUN_DIR; writes pareto.csv, pareto.png
 
   == Cases (+case=..., required) ==
     direct       direct solar-Oberth trajectory to 200 AU
@@ -46,6 +48,7 @@ template: |-
     python -m sombrero_jax.run +case=direct resume=RUN_DIR      continue an interrupted optimisation
     python -m sombrero_jax.run +case=direct mode=refine genome=PATH     gradient refinement of a genome
     python -m sombrero_jax.run +case=jga mode=sensitivity       payload map and alpha_EPS thresholds
+    python -m sombrero_jax.run +case=direct mode=pareto         payload vs flight-time front (15-40 yr)
     python -m sombrero_jax.run -m +case=direct spacecraft.alpha_EPS=150,200 mission.r_SOM=0.3,0.4
                                                                 re-optimised multirun sweep
     python -m sombrero_jax.run -m +experiment=sweep_alpha_mu_s  a prepared sweep (see experiment below)
