@@ -299,49 +299,65 @@ def test_collect_console_script_reports_a_bad_dir_with_status_2(installed):
     assert "multirun_dir" in proc.stdout
 
 
-_CLOSURE = r"""
-import importlib, importlib.metadata as md, json, sys
-from packaging.requirements import Requirement
-from packaging.markers import default_environment
-mods = [
-    "sombrero_jax.app.cli", "sombrero_jax.app.collect", "sombrero_jax.app.export",
-    "sombrero_jax.search.cmaes", "sombrero_jax.search.portfolio", "sombrero_jax.search.islands",
-    "sombrero_jax.search.refine", "sombrero_jax.app.plots",
-]
-from sombrero_jax.app.cli import MODE_DRIVERS
-mods += list(MODE_DRIVERS.values())
-for m in mods:
-    importlib.import_module(m)
-env = default_environment(); env["extra"] = ""
-def closure(name, seen):
-    key = name.lower().replace("_", "-")
-    if key in seen:
-        return
-    seen.add(key)
-    for r in md.requires(name) or ():
-        req = Requirement(r)
-        if req.marker is None or req.marker.evaluate(env):
-            try:
-                closure(req.name, seen)
-            except md.PackageNotFoundError:
-                pass
-seen = set()
-closure("sombrero_jax", seen)
-dists = md.packages_distributions()
-top = sorted({m.split(".")[0] for m in sys.modules} - set(sys.stdlib_module_names))
-used = {t: sorted({d.lower().replace("_", "-") for d in dists.get(t, ())}) for t in top}
-missing = {t: d for t, d in used.items() if d and not set(d) & seen}
-print(json.dumps({"missing": missing, "closure": sorted(seen)}))
-"""
+def _imported_top_level(wheel: Path) -> dict[str, str]:
+    """Top-level module -> the first file importing it, over every ``import`` statement (at
+    module level or inside a function: lazy imports count) of the wheel's Python files, less the
+    standard library and the package itself."""
+    import ast
+
+    found: dict[str, str] = {}
+    with zipfile.ZipFile(wheel) as zf:
+        for name in zf.namelist():
+            if not name.endswith(".py"):
+                continue
+            for node in ast.walk(ast.parse(zf.read(name), filename=name)):
+                if isinstance(node, ast.Import):
+                    mods = [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                    mods = [node.module]
+                else:
+                    continue
+                for m in mods:
+                    top = m.split(".")[0]
+                    if top not in sys.stdlib_module_names and top != "sombrero_jax":
+                        found.setdefault(top, name)
+    return found
 
 
-def test_every_module_the_modes_import_comes_from_a_core_dependency(installed):
-    """A plain install (no extra) suffices: each third-party module imported by the CLI, its
-    modes, the collector, the exporter and every strategy belongs to a distribution in the
-    wheel's core requirement closure (markers evaluated without an extra)."""
-    py, env, empty, _ = installed
-    proc = _check(_run([py, "-c", _CLOSURE], cwd=empty, env=env, timeout=300), "import closure")
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert out["missing"] == {}, f"imported from outside the core dependencies: {out['missing']}"
-    for dep in ("evosax", "oem", "spiceypy", "jax", "diffrax", "hydra-core"):
-        assert dep in out["closure"], dep
+def _core_requirements(wheel: Path) -> set[str]:
+    """The wheel's Requires-Dist names without an extra marker (normalised)."""
+    from packaging.requirements import Requirement
+
+    with zipfile.ZipFile(wheel) as zf:
+        (meta,) = [n for n in zf.namelist() if n.endswith(".dist-info/METADATA")]
+        lines = zf.read(meta).decode().splitlines()
+    reqs = [
+        Requirement(x.split(":", 1)[1].strip()) for x in lines if x.startswith("Requires-Dist:")
+    ]
+    return {_norm(r.name) for r in reqs if r.marker is None or "extra" not in str(r.marker)}
+
+
+def _norm(name: str) -> str:
+    return name.lower().replace("_", "-").replace(".", "-")
+
+
+def test_every_package_the_code_imports_is_a_core_dependency(wheel):
+    """A plain install (no extra) suffices: each third-party module that any module of the wheel
+    imports (the CLI, every mode, the collector, the exporter, every strategy, lazy imports
+    included) belongs to a distribution the wheel requires without an extra."""
+    from importlib.metadata import packages_distributions
+
+    dists = packages_distributions()
+    core = _core_requirements(wheel)
+    imported = _imported_top_level(wheel)
+    missing = {
+        top: (where, sorted(dists.get(top, ["?"])))
+        for top, where in imported.items()
+        if not {_norm(d) for d in dists.get(top, [])} & core
+    }
+    assert missing == {}, (
+        f"imported but not a core dependency (module: file, distributions): {missing}"
+    )
+    for dep in ("evosax", "oem", "spiceypy", "pymoo", "moocore", "jax", "diffrax", "hydra-core"):
+        assert dep in core, dep
+    assert {"evosax", "oem", "spiceypy", "pymoo", "moocore"} <= set(imported), sorted(imported)
