@@ -63,7 +63,7 @@ from ..adapters import (
 from ..files import atomic_write_text, load_genome, save_genome, write_csv
 from ..plots import plot_history
 from ..report import print_summary, write_report
-from ..schema import ConfigError, dotted_items, validate
+from ..schema import ConfigError
 from ..sweep import choose_warm_start
 from .hard_limit import ARCHIVE_SIZE, reported_fallback
 from .hard_limit import archived as _archived
@@ -75,6 +75,7 @@ from .optimize_state import (
     RunContext,
     RunState,
     load_checkpoint,
+    resume_setup,
     save_checkpoint,
 )
 from .refine import refine_stage
@@ -126,26 +127,8 @@ def checkpoint(ctx: RunContext, rs: RunState) -> None:
 
 
 def _resume_setup(cfg: DictConfig) -> tuple[Path, DictConfig]:
-    """The run dir to continue and its saved config
-    (authoritative: the run must stay the same run)."""
-    run_dir = Path(str(cfg.resume)).expanduser()
-    if not (run_dir / CHECKPOINT).is_file() or not (run_dir / CONFIG_FILE).is_file():
-        raise ConfigError(
-            f"resume={str(cfg.resume)!r}: not an optimize run dir "
-            f"(needs {CHECKPOINT} and {CONFIG_FILE})"
-        )
-    saved = OmegaConf.load(run_dir / CONFIG_FILE)
-    now = dotted_items(OmegaConf.to_container(cfg, resolve=True))
-    old = dotted_items(OmegaConf.to_container(saved, resolve=True))
-    ignored = sorted(k for k in now if k != "resume" and k in old and now[k] != old[k])
-    if ignored:
-        print(
-            "resume: continuing with the run's saved config; ignoring "
-            + ", ".join(f"{k}={now[k]!r} (run: {old[k]!r})" for k in ignored),
-            flush=True,
-        )
-    validate(saved)
-    return run_dir, saved
+    """The run dir to continue and its saved config (authoritative: the same run)."""
+    return resume_setup(cfg, "an optimize", CHECKPOINT, CONFIG_FILE)
 
 
 # --- progress and outputs ----------------------------------------------------

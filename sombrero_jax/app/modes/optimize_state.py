@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 
 import jax
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from ...model.metrics import Metrics
 from ...model.params import ModelParams
@@ -22,7 +22,7 @@ from ...search import ga as ev
 from ...search.strategy import STRATEGIES
 from ...solve.static import Static
 from ..files import atomic_write
-from ..schema import ConfigError
+from ..schema import ConfigError, dotted_items, validate
 from .hard_limit import Archive, archive_arrays, archive_from_arrays
 
 CHECKPOINT = "checkpoint.npz"
@@ -215,3 +215,28 @@ def load_checkpoint(path: Path, strategy: Any) -> RunState:
         polished_at=int(a["polished_at"]),
         archive=archive_from_arrays(a),
     )
+
+
+def resume_setup(
+    cfg: DictConfig, kind: str, checkpoint: str, config_file: str
+) -> tuple[Path, DictConfig]:
+    """The run dir ``cfg.resume`` of a ``kind`` run (it holds ``checkpoint`` and
+    ``config_file``) and its saved config, which is authoritative: the run stays the same run;
+    the settings given now that differ from it are named and ignored."""
+    run_dir = Path(str(cfg.resume)).expanduser()
+    if not (run_dir / checkpoint).is_file() or not (run_dir / config_file).is_file():
+        raise ConfigError(
+            f"resume={str(cfg.resume)!r}: not {kind} run dir (needs {checkpoint} and {config_file})"
+        )
+    saved = OmegaConf.load(run_dir / config_file)
+    now = dotted_items(OmegaConf.to_container(cfg, resolve=True))
+    old = dotted_items(OmegaConf.to_container(saved, resolve=True))
+    ignored = sorted(k for k in now if k != "resume" and k in old and now[k] != old[k])
+    if ignored:
+        print(
+            "resume: continuing with the run's saved config; ignoring "
+            + ", ".join(f"{k}={now[k]!r} (run: {old[k]!r})" for k in ignored),
+            flush=True,
+        )
+    validate(saved)
+    return run_dir, saved

@@ -60,11 +60,10 @@ from ..paths import CONF_DIR
 from ..schema import (
     ConfigError,
     best_genome_path,
-    dotted_items,
     published_genome_path,
     resolve_genome_path,
-    validate,
 )
+from .optimize_state import resume_setup
 
 CHECKPOINT = "pareto_checkpoint.pkl"
 CONFIG_FILE = "pareto_config.yaml"
@@ -228,24 +227,7 @@ def checkpoint(ctx: ParetoContext, st: ParetoState) -> None:
 
 def _resume_setup(cfg: DictConfig) -> tuple[Path, DictConfig]:
     """The run dir to continue and its saved config (authoritative: the same run)."""
-    run_dir = Path(str(cfg.resume)).expanduser()
-    if not (run_dir / CHECKPOINT).is_file() or not (run_dir / CONFIG_FILE).is_file():
-        raise ConfigError(
-            f"resume={str(cfg.resume)!r}: not a pareto run dir (needs {CHECKPOINT} and "
-            f"{CONFIG_FILE})"
-        )
-    saved = OmegaConf.load(run_dir / CONFIG_FILE)
-    now = dotted_items(OmegaConf.to_container(cfg, resolve=True))
-    old = dotted_items(OmegaConf.to_container(saved, resolve=True))
-    ignored = sorted(k for k in now if k != "resume" and k in old and now[k] != old[k])
-    if ignored:
-        print(
-            "resume: continuing with the run's saved config; ignoring "
-            + ", ".join(f"{k}={now[k]!r} (run: {old[k]!r})" for k in ignored),
-            flush=True,
-        )
-    validate(saved)
-    return run_dir, saved
+    return resume_setup(cfg, "a pareto", CHECKPOINT, CONFIG_FILE)
 
 
 # --- setup, generations ---------------------------------------------------------------------
