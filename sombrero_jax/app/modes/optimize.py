@@ -74,6 +74,9 @@ from .optimize_state import (
     Evaluator,
     RunContext,
     RunState,
+    count_text,
+    duration_text,
+    history_columns,
     load_checkpoint,
     resume_setup,
     save_checkpoint,
@@ -123,7 +126,7 @@ def done(ctx: RunContext, rs: RunState) -> bool:
 def checkpoint(ctx: RunContext, rs: RunState) -> None:
     """Save the run state to checkpoint.npz and history.csv (to follow a long run)."""
     save_checkpoint(ctx.run_dir / CHECKPOINT, ctx, rs, elapsed(ctx, rs))
-    write_csv(ctx.run_dir / "history.csv", _history_dict(rs.history))
+    write_csv(ctx.run_dir / "history.csv", history_columns(rs.history, HISTORY_COLUMNS))
 
 
 def _resume_setup(cfg: DictConfig) -> tuple[Path, DictConfig]:
@@ -134,19 +137,8 @@ def _resume_setup(cfg: DictConfig) -> tuple[Path, DictConfig]:
 # --- progress and outputs ----------------------------------------------------
 
 
-def _duration(s: float) -> str:
-    if not math.isfinite(s):
-        return "-"
-    s = round(s)
-    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
-
-
 def _fmt_J(J: float) -> str:
     return f"{J:.4f}" if J == 0.0 or abs(J) >= 1e-3 else f"{J:.2e}"
-
-
-def _count(n: float) -> str:
-    return f"{n / 1e6:.2f}M" if n >= 1e6 else f"{n / 1e3:.0f}k" if n >= 1e4 else f"{int(n)}"
 
 
 def _progress_line(row: dict, ctx: RunContext, eta_s: float) -> str:
@@ -154,20 +146,15 @@ def _progress_line(row: dict, ctx: RunContext, eta_s: float) -> str:
     pay = f"{pay:7.1f}" if math.isfinite(pay) else "      -"
     gen = f"{int(row['generation']):>5d}" + (f"/{ctx.G}" if ctx.strategy.generational else "")
     return (
-        f"gen {gen}  evals {_count(row['evaluations'])}/{_count(ctx.budget)}  "
+        f"gen {gen}  evals {count_text(row['evaluations'])}/{count_text(ctx.budget)}  "
         f"best J {_fmt_J(row['best_J'])}  payload {pay} kg  "
         f"feasible {100 * row['feasible_fraction']:5.1f} %  mean rank {_fmt_J(row['mean_rank'])}  "
-        f"{row['evals_per_s']:6.0f} eval/s  ETA {_duration(eta_s)}"
+        f"{row['evals_per_s']:6.0f} eval/s  ETA {duration_text(eta_s)}"
     )
 
 
-def _history_dict(history) -> dict[str, np.ndarray]:
-    h = np.asarray(history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS))
-    return {c: h[:, i] for i, c in enumerate(HISTORY_COLUMNS)}
-
-
 def _write_history(run_dir: Path, history, case) -> None:
-    hist = _history_dict(history)
+    hist = history_columns(history, HISTORY_COLUMNS)
     write_csv(run_dir / "history.csv", hist)
     plot_history(hist, run_dir / "history.png", title=f"{case or ''} optimisation")
 
@@ -597,7 +584,7 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
     print(
         f"best J {_fmt_J(float(rs.best[1]))} after {int(state.generation)} generations and "
         f"{rs.evals} evaluations, "
-        f"{_duration(wall)} ({wall:.1f} s)",
+        f"{duration_text(wall)} ({wall:.1f} s)",
         flush=True,
     )
     evo = cfg.evolution

@@ -240,3 +240,22 @@ def resume_setup(
         )
     validate(saved)
     return run_dir, saved
+
+
+def count_text(n: float) -> str:
+    """An evaluation count for the progress line: 512, 64k, 1.28M."""
+    return f"{n / 1e6:.2f}M" if n >= 1e6 else f"{n / 1e3:.0f}k" if n >= 1e4 else f"{int(n)}"
+
+
+def duration_text(s: float) -> str:
+    """Seconds as 4m07s or 1h02m ('-' when unknown)."""
+    if not math.isfinite(s):
+        return "-"
+    s = round(s)
+    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+def history_columns(history, columns: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """A driver's history rows (flat or (n, len(columns))) as one array per column."""
+    h = np.asarray(history, dtype=np.float64).reshape(-1, len(columns))
+    return {c: h[:, i] for i, c in enumerate(columns)}

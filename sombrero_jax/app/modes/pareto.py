@@ -63,7 +63,7 @@ from ..schema import (
     published_genome_path,
     resolve_genome_path,
 )
-from .optimize_state import resume_setup
+from .optimize_state import count_text, duration_text, history_columns, resume_setup
 
 CHECKPOINT = "pareto_checkpoint.pkl"
 CONFIG_FILE = "pareto_config.yaml"
@@ -222,7 +222,7 @@ def load_checkpoint(path: Path) -> ParetoState:
 
 def checkpoint(ctx: ParetoContext, st: ParetoState) -> None:
     save_checkpoint(ctx, st)
-    write_csv(ctx.run_dir / "history.csv", _history_dict(st.history))
+    write_csv(ctx.run_dir / "history.csv", history_columns(st.history, HISTORY_COLUMNS))
 
 
 def _resume_setup(cfg: DictConfig) -> tuple[Path, DictConfig]:
@@ -349,33 +349,17 @@ def _history_row(ctx: ParetoContext, st: ParetoState, feasible: float, rate: flo
     )
 
 
-def _count(n: float) -> str:
-    return f"{n / 1e6:.2f}M" if n >= 1e6 else f"{n / 1e3:.0f}k" if n >= 1e4 else f"{int(n)}"
-
-
-def _duration(s: float) -> str:
-    if not math.isfinite(s):
-        return "-"
-    s = round(s)
-    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
-
-
 def _progress_line(ctx: ParetoContext, st: ParetoState, row: dict) -> str:
     n_off = max(int(st.algorithm.n_offsprings), 1)
     eta = st.gen_time * max(ctx.budget - st.evals, 0) // n_off if st.generation else math.nan
     tmin = row["min_t_200AU_yr"]
     fastest = f"t_200AU >= {tmin:.2f} yr  " if math.isfinite(tmin) else ""
     return (
-        f"gen {st.generation:>5d}  evals {_count(st.evals)}/{_count(ctx.budget)}  "
+        f"gen {st.generation:>5d}  evals {count_text(st.evals)}/{count_text(ctx.budget)}  "
         f"HV {row['hypervolume']:.4f} {hypervolume_unit(ctx.names)}  front {row['front_size']:>4d}"
         f"  feasible {100 * row['feasible_fraction']:5.1f} %  {fastest}"
-        f"{row['evals_per_s']:6.0f} eval/s  ETA {_duration(eta)}"
+        f"{row['evals_per_s']:6.0f} eval/s  ETA {duration_text(eta)}"
     )
-
-
-def _history_dict(history) -> dict[str, np.ndarray]:
-    h = np.asarray(history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS))
-    return {c: h[:, i] for i, c in enumerate(HISTORY_COLUMNS)}
 
 
 # --- the front ----------------------------------------------------------------------------------
@@ -417,7 +401,7 @@ def finish(ctx: ParetoContext, st: ParetoState, interrupted: bool) -> dict:
         run_dir / FRONT_NPZ, genomes, ctx.frame.spec.layout, case=cfg.case, note=note,
         columns=cols, text=text,
     )  # fmt: skip
-    hist = _history_dict(st.history)
+    hist = history_columns(st.history, HISTORY_COLUMNS)
     write_csv(run_dir / "history.csv", hist)
     feas = cols["feasible"] > 0.5
     sweep = SWEEP_T_TARGET.get(str(cfg.case), ()) if "payload_kg" in ctx.names else ()
@@ -440,7 +424,7 @@ def finish(ctx: ParetoContext, st: ParetoState, interrupted: bool) -> dict:
         f"front of {len(genomes)} points ({out['feasible_at_rtol']} feasible at rtol "
         f"{cfg.solver.rtol:g}) after {st.generation} generations and {st.evals} evaluations, "
         f"hypervolume {hv:.4f} {out['hypervolume_unit']} (reference {ref_text}), "
-        f"{_duration(wall)} ({wall:.1f} s)",
+        f"{duration_text(wall)} ({wall:.1f} s)",
         flush=True,
     )
     if len(t200):
