@@ -80,8 +80,14 @@ def test_3d_layout_adds_two_inputs_and_a_beta_output_and_leaves_the_planar_layou
     assert spatial == Layout3D() and spatial != planar and hash(spatial) != hash(planar)
     assert spatial.dynamics == "3d" and spatial.inputs == "published"
     assert spatial.layer_sizes == ((6, 20), (20, 3))
-    assert spatial.length == 3 + (20 + 120) + (3 + 60)
-    assert layout_3d_of(Layout(n_inputs=6, n_mission=3)).inputs == "phasing"
+    # the launch-declination gene after the network
+    assert spatial.length == 3 + (20 + 120) + (3 + 60) + 1
+    assert spatial.dec_gene == spatial.network_end == spatial.mission_start - 1
+    real = layout_3d_of(Layout(n_mission=3))
+    assert real.length == spatial.length + 3 and real.mission_start == real.dec_gene + 1
+    phasing = layout_3d_of(Layout(n_inputs=6, n_mission=3))
+    # phasing: z / r, v_z / |v| and Jupiter's phase in its inclination cycle
+    assert phasing.inputs == "phasing" and phasing.n_inputs == 9 and phasing.n_planar_inputs == 6
     Static(layout=spatial)  # a valid jit key (sky=ideal)
     rng = np.random.default_rng(3)
     g = rng.normal(size=planar.length)
@@ -90,6 +96,12 @@ def test_3d_layout_adds_two_inputs_and_a_beta_output_and_leaves_the_planar_layou
         np.testing.assert_array_equal(b3[: b.shape[0]], b)
         np.testing.assert_array_equal(w3[: w.shape[0], : w.shape[1]], w)
         assert not np.any(w3[w.shape[0] :]) and not np.any(w3[:, w.shape[1] :])
+    assert g3[spatial.dec_gene] == 0.0
+    # sky=real: the mission genes follow the declination, the side gene becomes the B-plane angle
+    gr = np.concatenate([g, [12.0, 1.5, -0.3]])
+    gr3 = embed_planar_genome(Layout(n_mission=3), gr)
+    np.testing.assert_array_equal(gr3[real.mission_start :], [12.0, 1.5, np.pi])
+    assert gr3[real.dec_gene] == 0.0
 
 
 # --- ephemeris ------------------------------------------------------------------------------

@@ -123,7 +123,8 @@ def _sweeper_params(name: str) -> dict[str, list[str]]:
         cfg = compose(
             config_name="config", overrides=[f"+experiment={name}"], return_hydra_config=True
         )
-        params = OmegaConf.to_container(cfg.hydra.sweeper.params, resolve=False) or {}
+        params = cfg.hydra.sweeper.params
+        params = OmegaConf.to_container(params, resolve=False) if params is not None else {}
         return {k: [v.strip() for v in str(vals).split(",")] for k, vals in params.items()}
 
     if GlobalHydra.instance().is_initialized():

@@ -16,8 +16,8 @@ import numpy as np
 
 from ..model.constants import YEAR
 from ..model.ephemeris import iso_to_jd_tdb
-from ..model.genome import INPUT_SETS, N_MISSION, Layout, MissionBox
-from ..model.params import ModelParams, SkyParams, r_min_band
+from ..model.genome import INPUT_SETS, N_MISSION, Layout, MissionBox, layout_3d_of
+from ..model.params import ModelParams, SkyParams, SpaceParams, r_min_band
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ALPHA_NET_DEFAULT, EPS_DEFAULT, kelvin, r_of_T
 from ..search.ga import GA, GenomeSpec, Hyper, Schedule
@@ -47,14 +47,21 @@ def inputs_of(cfg: DictConfig) -> str:
     return str(getattr(cfg.controller, "inputs", "published"))
 
 
+def dynamics_of(cfg: DictConfig) -> str:
+    """``mission.dynamics`` ("planar" where absent: the saved config of an older run)."""
+    return str(getattr(cfg.mission, "dynamics", "planar"))
+
+
 def layout_of(cfg: DictConfig) -> Layout:
-    """The genome layout of a config (``controller.*``; the mission genes under sky=real)."""
-    return Layout(
+    """The genome layout of a config (``controller.*``; the mission genes under sky=real; under
+    mission.dynamics=3d the Layout3D of that planar layout, model/genome.py layout_3d_of)."""
+    planar = Layout(
         hidden_width=int(cfg.controller.hidden_width),
         n_hidden_layers=int(cfg.controller.n_hidden_layers),
         n_inputs=INPUT_SETS[inputs_of(cfg)],
         n_mission=N_MISSION if sky_of(cfg) == "real" else 0,
     )
+    return layout_3d_of(planar) if dynamics_of(cfg) == "3d" else planar
 
 
 class LaunchWindow(NamedTuple):
@@ -85,6 +92,9 @@ def sky_params_of(cfg: DictConfig) -> SkyParams:
 
     lon = mi.exit_longitude_deg
     rp, side = cfg.initial.flyby_rp_RJ, cfg.initial.flyby_side
+    if dynamics_of(cfg) == "3d":  # the third mission gene is the B-plane angle (rad)
+        b = cfg.initial.flyby_bplane_deg
+        side = None if b is None else math.radians(float(b))
     return SkyParams(
         eph=load_ephemeris(),
         jd_window_start=f(win.start_jd),
@@ -100,13 +110,71 @@ def sky_params_of(cfg: DictConfig) -> SkyParams:
     )
 
 
+def space_params_of(cfg: DictConfig) -> SpaceParams:
+    """The traced numbers of mission.dynamics=3d (rad): the launch declination
+    (initial.launch_dec_deg or a gene within +-mission.launch_dec_max_deg), the B-plane angle
+    (initial.flyby_bplane_deg or a gene in [flyby_bplane_min_deg, max]), the DLA limit
+    (initial.dla_max_deg; NaN = none) and the exit cone's axis latitude."""
+    mi, ini = cfg.mission, cfg.initial
+
+    def f(x):
+        return jnp.asarray(x, dtype=jnp.float64)
+
+    def rad(deg) -> float:
+        return math.radians(float(deg))
+
+    dec, bplane, dla = ini.launch_dec_deg, ini.flyby_bplane_deg, ini.dla_max_deg
+    return SpaceParams(
+        dec_fixed=f(float(dec is not None)),
+        dec_value=f(0.0 if dec is None else rad(dec)),
+        dec_max_rad=f(rad(mi.launch_dec_max_deg)),
+        bplane_fixed=f(float(bplane is not None)),
+        bplane_value=f(0.0 if bplane is None else rad(bplane)),
+        bplane_lo_rad=f(rad(mi.flyby_bplane_min_deg)),
+        bplane_hi_rad=f(rad(mi.flyby_bplane_max_deg)),
+        dla_max_rad=f(math.nan if dla is None else rad(dla)),
+        exit_lat_rad=f(rad(mi.exit_latitude_deg)),
+    )
+
+
+# the mutation floors (search/ga.py) of the 3D genes: 1 deg of declination, 0.3 rad of B-plane
+# angle; the declination gene starts within +-5 deg of the ecliptic (or +-its bound if smaller)
+DEC_FLOOR_RAD = math.radians(1.0)
+DEC_INIT_RAD = math.radians(5.0)
+BPLANE_FLOOR_RAD = 0.3
+
+
+def space_boxes_of(cfg: DictConfig) -> tuple[MissionBox, MissionBox]:
+    """(launch declination, B-plane angle) search boxes of mission.dynamics=3d (rad): the
+    declination in +-mission.launch_dec_max_deg, the B-plane angle in [flyby_bplane_min_deg,
+    max]; a value the config fixes (initial.launch_dec_deg / flyby_bplane_deg) is a box of its
+    value alone."""
+    mi, ini = cfg.mission, cfg.initial
+    top = math.radians(float(mi.launch_dec_max_deg))
+    start = min(DEC_INIT_RAD, top)
+    dec = MissionBox(-top, top, -start, start, DEC_FLOOR_RAD)
+    if ini.launch_dec_deg is not None:
+        dec = MissionBox(*(math.radians(float(ini.launch_dec_deg)),) * 4, DEC_FLOOR_RAD)
+    lo, hi = (math.radians(float(v)) for v in (mi.flyby_bplane_min_deg, mi.flyby_bplane_max_deg))
+    bplane = MissionBox(lo, hi, lo, hi, BPLANE_FLOOR_RAD)
+    if ini.flyby_bplane_deg is not None:
+        bplane = MissionBox(*(math.radians(float(ini.flyby_bplane_deg)),) * 4, BPLANE_FLOOR_RAD)
+    return dec, bplane
+
+
 def mission_boxes_of(cfg: DictConfig) -> tuple[MissionBox, ...]:
-    """The search boxes of the mission genes (sky=real; () under sky=ideal): launch day in the
-    window, r_p in [flyby_rp_min_RJ, flyby_rp_max_RJ] (initialised within 5 R_J of the minimum),
-    the side gene in [-1, 1]; a gene the config fixes (initial.flyby_rp_RJ / flyby_side) has a box
-    of its value alone."""
+    """The search boxes of the genes after the network, in genome order (search/ga.py reads them
+    as the genome's last genes).
+
+    Planar: the mission genes (sky=real; () under sky=ideal): launch day in the window, r_p in
+    [flyby_rp_min_RJ, flyby_rp_max_RJ] (initialised within 5 R_J of the minimum), the side gene
+    in [-1, 1]; a gene the config fixes (initial.flyby_rp_RJ / flyby_side) has a box of its value
+    alone. mission.dynamics=3d: the launch declination first (space_boxes_of), then under
+    sky=real launch day, r_p and the B-plane angle in place of the side."""
+    space = dynamics_of(cfg) == "3d"
+    dec, bplane = space_boxes_of(cfg) if space else (None, None)
     if sky_of(cfg) != "real":
-        return ()
+        return (dec,) if space else ()
     mi, ini = cfg.mission, cfg.initial
     win = launch_window_of(cfg)
     days = 0.0 if win.fixed else win.days
@@ -117,7 +185,27 @@ def mission_boxes_of(cfg: DictConfig) -> tuple[MissionBox, ...]:
     side = MissionBox(-1.0, 1.0, -1.0, 1.0, 0.5)
     if ini.flyby_side is not None:
         side = MissionBox(*(float(ini.flyby_side),) * 4, 0.5)
-    return (MissionBox(0.0, days, 0.0, days, max(days / 20.0, 1.0)), rp, side)
+    day = MissionBox(0.0, days, 0.0, days, max(days / 20.0, 1.0))
+    return (dec, day, rp, bplane) if space else (day, rp, side)
+
+
+def mission_pad_of(cfg: DictConfig, *, fixed: bool = True) -> tuple[float, float, float] | None:
+    """The mission genes appended to a sky=ideal genome under sky=real (files.load_genome's
+    ``pad_mission``), None under sky=ideal: launch day 0 of the window, r_p at
+    mission.flyby_rp_min_RJ and the published counter-clockwise turn, i.e. side +1 (planar) or
+    B-plane angle 0 (3d, rad); ``fixed``: initial.flyby_rp_RJ / flyby_side / flyby_bplane_deg
+    where set."""
+    if sky_of(cfg) != "real":
+        return None
+    ini = cfg.initial
+    rp = float(cfg.mission.flyby_rp_min_RJ)
+    if fixed and ini.flyby_rp_RJ is not None:
+        rp = float(ini.flyby_rp_RJ)
+    if dynamics_of(cfg) == "3d":
+        b = ini.flyby_bplane_deg if fixed else None
+        return (0.0, rp, 0.0 if b is None else math.radians(float(b)))
+    side = ini.flyby_side if fixed else None
+    return (0.0, rp, 1.0 if side is None else float(side))
 
 
 class WindowDates(NamedTuple):
@@ -154,7 +242,7 @@ def window_strategy_of(cfg: DictConfig, spec: GenomeSpec) -> DateIslands:
         copy_fraction=float(ini.copy_fraction),
         jitter_sigma=float(ini.jitter_sigma),
         days=days,
-        day_gene=spec.layout.network_end,
+        day_gene=spec.layout.mission_start,
     )
 
 
@@ -317,6 +405,7 @@ def make_params(
         rtol=f(so.rtol if rtol is None else rtol),
         atol=f(so.atol if atol is None else atol),
         sky=sky_params_of(cfg) if sky_of(cfg) == "real" else None,
+        space=space_params_of(cfg) if dynamics_of(cfg) == "3d" else None,
     )
 
 

@@ -14,12 +14,14 @@ import numpy as np
 
 from ..model.constants import TU, V_EARTH, YEAR
 from ..model.dynamics import Craft, Thrust, make_craft, thrust
+from ..model.dynamics3d import I_M, N_STATE_3D, POS, VEL, Thrust3D, thrust3d
 from ..model.metrics import Metrics
 from ..model.params import ModelParams
 from ..model.thermal import array_T_K, celsius
 from ..solve.batch import check_genomes, evaluate_batch
 from ..solve.dense import dense_states
 from ..solve.diffrax_path import solve_thrust_phase
+from ..solve.diffrax_path3d import solve_thrust_phase_3d
 from .adapters import make_params, static_of
 
 if TYPE_CHECKING:
@@ -54,7 +56,13 @@ def dense_trajectory(
     rtol: float | None = None,
     atol: float | None = None,
 ) -> dict[str, np.ndarray]:
-    """Time series of one individual's thrust phase (for CSV and plots), SI / AU / yr."""
+    """Time series of one individual's thrust phase (for CSV and plots), SI / AU / yr.
+
+    Under mission.dynamics=3d r_AU and v_kms are the 3D radius and speed, and the columns z_AU,
+    vz_kms, latitude_deg (the craft's ecliptic latitude), beta_rad (the out-of-plane thrust
+    angle), thrust_dir_x/y/z (the unit thrust direction, ecliptic) and the inputs in_z_over_r,
+    in_vz_over_v follow the planar ones.
+    """
     static = static_of(cfg, n_save=n_points or cfg.solver.dense_points)
     g = check_genomes(static.layout, genome)[0]
     params = make_params(cfg, rtol=rtol, atol=atol)
@@ -67,18 +75,24 @@ def dense_trajectory(
     ts, ys = ts[ok], ys[ok]
     th = jax.tree_util.tree_map(lambda a: np.asarray(a)[ok], th)
     craft, _ = make_craft(params, jnp.asarray(g))
+    three_d = static.layout.dynamics == "3d"
+    pos, vel, rest = state_parts(ys)
     m0 = float(craft.m0)
-    r_AU = np.hypot(ys[:, 0], ys[:, 1])
+    if three_d:
+        r_AU, speed = np.sqrt(np.sum(pos**2, axis=1)), np.sqrt(np.sum(vel**2, axis=1))
+    else:
+        r_AU, speed = np.hypot(pos[:, 0], pos[:, 1]), np.hypot(vel[:, 0], vel[:, 1])
+    n_planar = static.layout.n_planar_inputs if three_d else static.layout.n_inputs
     phasing = {}
-    if th.inputs.shape[1] > 4:  # controller.inputs=phasing
+    if n_planar > 4:  # controller.inputs=phasing
         phasing = {"in_sin_jupiter": th.inputs[:, 4], "in_cos_jupiter": th.inputs[:, 5]}
-    return {
+    out = {
         "t_yr": ts * TU / YEAR,
-        "x_AU": ys[:, 0],
-        "y_AU": ys[:, 1],
+        "x_AU": pos[:, 0],
+        "y_AU": pos[:, 1],
         "r_AU": r_AU,
-        "v_kms": np.hypot(ys[:, 2], ys[:, 3]) * V_EARTH / 1e3,
-        "mass_kg": ys[:, 4] * m0,
+        "v_kms": speed * V_EARTH / 1e3,
+        "mass_kg": rest[:, 0] * m0,
         "throttle": th.throttle,
         "theta_rad": th.theta,
         "thrust_N": th.thrust_N,
@@ -92,30 +106,71 @@ def dense_trajectory(
         "in_phi_rad": th.inputs[:, 2],
         "in_v_over_vE": th.inputs[:, 3],
         **phasing,
-        "dv_ms": ys[:, 5] * V_EARTH,
-        "energy_gain_ep_J_per_kg": ys[:, 7] * V_EARTH**2,
+        "dv_ms": rest[:, 1] * V_EARTH,
+        "energy_gain_ep_J_per_kg": rest[:, 3] * V_EARTH**2,
     }
+    if not three_d:
+        return out
+    return out | {
+        "z_AU": pos[:, 2],
+        "vz_kms": vel[:, 2] * V_EARTH / 1e3,
+        # the craft's ecliptic latitude
+        "latitude_deg": np.degrees(np.arctan2(pos[:, 2], np.hypot(pos[:, 0], pos[:, 1]))),
+        "beta_rad": th.beta,
+        # the unit thrust direction (ecliptic; model/dynamics3d.py steer_vector)
+        "thrust_dir_x": th.direction[:, 0],
+        "thrust_dir_y": th.direction[:, 1],
+        "thrust_dir_z": th.direction[:, 2],
+        "in_z_over_r": th.inputs[:, n_planar],
+        "in_vz_over_v": th.inputs[:, n_planar + 1],
+    }
+
+
+def state_parts(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position, velocity, the rest: m, dv, angle, EP energy, r dt) of scaled states: planar
+    (..., 9) with position and velocity (..., 2), 3D (..., 11) with (..., 3)."""
+    if y.shape[-1] == N_STATE_3D:
+        return y[..., POS], y[..., VEL], y[..., I_M:]
+    return y[..., 0:2], y[..., 2:4], y[..., 4:]
 
 
 STATES_CHUNK = 2048  # save times per compiled thrust-phase solve of thrust_phase_at
 
 
 class ThrustPhase(NamedTuple):
-    """One genome's thrust phase at requested ODE times (scaled state, model/dynamics.py)."""
+    """One genome's thrust phase at requested ODE times (scaled state, model/dynamics.py; under
+    mission.dynamics=3d model/dynamics3d.py's (11,) state and Thrust3D)."""
 
-    y: np.ndarray  # (n, 9) at the requested times (NaN after the end)
-    thrust: Thrust  # the controller and thruster there, fields (n,) / inputs (n, k)
+    y: np.ndarray  # (n, 9) at the requested times (NaN after the end); 3d: (n, 11)
+    thrust: Thrust | Thrust3D  # the controller and thruster there, fields (n,) / inputs (n, k)
     t_end: float  # TU, the end of the thrust phase (an event or mission.t_thrust)
-    y_end: np.ndarray  # (9,) the state there
+    y_end: np.ndarray  # (9,) the state there; 3d: (11,)
     ok: bool  # the solver finished (at mission.t_thrust or an event), not at solver.max_steps
     craft: Craft  # the launch numbers (m0, P0, launch_jd under sky=real, ...)
+
+    @property
+    def pos(self) -> np.ndarray:
+        """(n, 2) AU at the requested times; 3d: (n, 3)."""
+        return state_parts(self.y)[0]
+
+    @property
+    def vel(self) -> np.ndarray:
+        """(n, 2) v_E; 3d: (n, 3)."""
+        return state_parts(self.y)[1]
+
+    @property
+    def mass(self) -> np.ndarray:
+        """(n,) in units of m0."""
+        return state_parts(self.y)[2][:, 0]
 
 
 @partial(jax.jit, static_argnums=0)
 def _solve_at(static, params, genome, save_ts):
-    craft, ctrl, ts, ys, sol = solve_thrust_phase(static, params, genome, save_ts=save_ts)
+    three_d = static.layout.dynamics == "3d"
+    solve, at = (solve_thrust_phase_3d, thrust3d) if three_d else (solve_thrust_phase, thrust)
+    craft, ctrl, ts, ys, sol = solve(static, params, genome, save_ts=save_ts)
     ok = jnp.isfinite(ts)
-    th = jax.vmap(lambda t, y: thrust(y, craft, ctrl, t))(
+    th = jax.vmap(lambda t, y: at(y, craft, ctrl, t))(
         jnp.where(ok, ts, ts[0]), jnp.where(ok[:, None], ys, ys[0])
     )
     return ts, ys, th, diffrax.is_okay(sol.result)
@@ -134,7 +189,8 @@ def thrust_phase_at(
 
     The solver's steps do not depend on the save times (diffrax interpolates its dense output
     between them), so every call gives the same trajectory; the times are solved in chunks of
-    STATES_CHUNK (one compile per sky and controller layout).
+    STATES_CHUNK (one compile per sky and controller layout). Under mission.dynamics=3d the
+    states are (n, 11) and the thrust a Thrust3D (solve/diffrax_path3d.py).
     """
     static = static_of(cfg)
     g = jnp.asarray(check_genomes(static.layout, genome)[0])

@@ -10,8 +10,11 @@
 Both span the launch to the crossing of mission.r_target_AU: the thrust phase (the published
 solver's dense output) and the two-body coast after it (Kepler propagation, model/sky.py). A
 flyby is an instantaneous velocity change: two segments meet at its epoch (SPICE serves the
-later, post-flyby one there). The model is planar (z = 0). Epochs are TDB seconds past J2000
-(ET): no leapseconds kernel is needed. Node spacing and residuals: docs/export.md.
+later, post-flyby one there). The planar model has z = v_z = 0; under mission.dynamics=3d the
+files carry the 3D states (model/dynamics3d.py), the flyby is the 3D patched conic about
+Jupiter's 3D velocity with the genome's B-plane angle (model/flyby.py patched_conic_3d) and the
+coast is the 3D Kepler motion. Epochs are TDB seconds past J2000 (ET): no leapseconds kernel is
+needed. Node spacing and residuals: docs/export.md.
 """
 
 from __future__ import annotations
@@ -32,10 +35,12 @@ from oem.components import EphemerisSegment, HeaderSection, MetaDataSection
 from ..model import sky as sky_model
 from ..model.coast import hyperbolic_time_to_radius
 from ..model.constants import AU, MU_SCALED, R_JUPITER, TU, V_EARTH, YEAR
+from ..model.dynamics3d import N_STATE_3D
 from ..model.ephemeris import DAY_S, JD_J2000, jd_tdb_to_iso
-from ..model.flyby import patched_conic
+from ..model.flyby import patched_conic, patched_conic_3d
+from ..model.space import space_genes
 from .adapters import make_params, sky_of
-from .evaluate import ThrustPhase, thrust_phase_at
+from .evaluate import ThrustPhase, state_parts, thrust_phase_at
 from .files import write_table
 
 if TYPE_CHECKING:
@@ -73,7 +78,8 @@ class Arc(NamedTuple):
 
     t0: float  # TU after the launch
     t1: float
-    coast: tuple | None  # (t, pos (2,), vel (2,)) scaled, Kepler from there; None: thrust phase
+    coast: tuple | None  # (t, pos (2,), vel (2,)) scaled (3d: (3,)), Kepler from there; None:
+    # the thrust phase
 
 
 class Plan(NamedTuple):
@@ -86,6 +92,7 @@ class Plan(NamedTuple):
     segments: tuple  # of tuples of Arc: one segment, or two split at the flyby
     t_flyby: float | None  # TU
     reaches_target: bool  # the coast crosses mission.r_target_AU (else it ends at t_target_yr)
+    dynamics: str = "planar"  # mission.dynamics: "3d" states carry z and v_z
 
     @property
     def et0(self) -> float:
@@ -109,54 +116,89 @@ def plan_trajectory(cfg: DictConfig, genome: np.ndarray, end: ThrustPhase | None
     end = thrust_end(cfg, genome) if end is None else end
     tf, yf = end.t_end, end.y_end
     jd0 = float(end.craft.launch_jd)
-    r_f, fired = math.hypot(yf[0], yf[1]), tf < float(params.t_thrust) / TU
-    gap = float(sky_model.soi_gap(sky, jd0, tf, yf[0], yf[1]))
+    three_d = yf.shape[0] == N_STATE_3D
+    pos_f, vel_f, _ = state_parts(yf)
+    fired = tf < float(params.t_thrust) / TU
+    if three_d:
+        r_f = float(np.sqrt(np.sum(pos_f**2)))
+        gap = float(sky_model.soi_gap_3d(sky, jd0, tf, jnp.asarray(pos_f)))
+    else:
+        r_f = math.hypot(yf[0], yf[1])
+        gap = float(sky_model.soi_gap(sky, jd0, tf, yf[0], yf[1]))
     flyby_on = bool(mi.flyby)
     # the event that ended the phase, as solve/diffrax_path.py's terms (all rise through 0)
     terms = [gap if flyby_on else r_f - mi.r_jupiter_AU, mi.r_sundive_AU - r_f]
     terms.append(r_f - mi.r_jupiter_AU if flyby_on else -1.0)
     which = int(np.argmax(terms)) if fired else -1
-    t_fb, pos_fb, vel_fb = None, yf[0:2], yf[2:4]
+    t_fb, pos_fb, vel_fb = None, pos_f, vel_f
     if flyby_on and which == 0:
         t_fb = tf
     elif flyby_on and which not in (0, 1):
-        enc = _encounter(sky, jd0, tf, jnp.asarray(yf[0:2]), jnp.asarray(yf[2:4]))
+        enc = _encounter(sky, jd0, tf, jnp.asarray(pos_f), jnp.asarray(vel_f))
         if bool(enc.found):
             t_fb, pos_fb, vel_fb = float(enc.t), np.asarray(enc.pos), np.asarray(enc.vel)
-    pos_c, vel_c, t_c = yf[0:2], yf[2:4], tf
+    pos_c, vel_c, t_c = pos_f, vel_f, tf
     if t_fb is not None:
-        mg = sky_model.mission_genes(sky, jnp.asarray(genome))
-        _, vj = sky_model.body_state(sky, "jupiter", sky_model.jd_at(jd0, t_fb))
-        fb = patched_conic(
-            jnp.asarray(vel_fb) * V_EARTH, vj * V_EARTH, mg.rp_RJ * R_JUPITER, mg.side
-        )
-        pos_c, vel_c, t_c = np.asarray(pos_fb), np.asarray(fb.vel_out) / V_EARTH, t_fb
-    tof = float(hyperbolic_time_to_radius(pos_c * AU, vel_c * V_EARTH, mi.r_target_AU * AU))
+        vel_c = _flyby_velocity(params, genome, jd0, t_fb, vel_fb)
+        pos_c, t_c = np.asarray(pos_fb), t_fb
+    tof = float(hyperbolic_time_to_radius(*_plane_state(pos_c, vel_c), mi.r_target_AU * AU))
     reaches = math.isfinite(tof)
     t_final = t_c + tof / TU if reaches else max(mi.t_target_yr * YEAR / TU, t_c)
     first = [Arc(0.0, tf, None)]
     t_split = t_fb if t_fb is not None else t_final
     if t_split > tf:
-        first.append(Arc(tf, t_split, (tf, yf[0:2], yf[2:4])))
+        first.append(Arc(tf, t_split, (tf, pos_f, vel_f)))
     segments = (tuple(first),)
     if t_fb is not None:
         segments += ((Arc(t_fb, t_final, (t_fb, pos_c, vel_c)),),)
-    return Plan(cfg, genome, jd0, tf, segments, t_fb, reaches)
+    dynamics = "3d" if three_d else "planar"
+    return Plan(cfg, genome, jd0, tf, segments, t_fb, reaches, dynamics)
+
+
+def _flyby_velocity(params, genome: np.ndarray, jd0: float, t_fb: float, vel: np.ndarray):
+    """Heliocentric velocity (scaled) after the patched-conic flyby at t_fb (TU) of the craft
+    arriving with vel (scaled): about Jupiter's DE421 velocity, r_p from the mission genes; in
+    3D (vel (3,)) about Jupiter's 3D velocity with the genome's B-plane angle
+    (model/space.py space_genes), else turned by the side gene."""
+    mg = sky_model.mission_genes(params.sky, jnp.asarray(genome))
+    jd = sky_model.jd_at(jd0, t_fb)
+    r_p = mg.rp_RJ * R_JUPITER
+    if vel.shape[-1] == 3:
+        _, vj = sky_model.body_state_3d(params.sky, "jupiter", jd)
+        theta_b = space_genes(params, jnp.asarray(genome)).bplane_rad
+        fb = patched_conic_3d(jnp.asarray(vel) * V_EARTH, vj * V_EARTH, r_p, theta_b)
+    else:
+        _, vj = sky_model.body_state(params.sky, "jupiter", jd)
+        fb = patched_conic(jnp.asarray(vel) * V_EARTH, vj * V_EARTH, r_p, mg.side)
+    return np.asarray(fb.vel_out) / V_EARTH
+
+
+def _plane_state(pos: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """SI (pos m, vel m/s) of a scaled state, for model/coast.py's planar hyperbola: a 3D state
+    is written in its own orbit plane ((r, 0), (r . v / r, |r x v| / r)), which keeps r, v, the
+    angular momentum and the sign of r . v (the conic and where the craft is on it)."""
+    if pos.shape[-1] == 3:
+        r = float(np.sqrt(np.sum(pos**2)))
+        h = float(np.sqrt(np.sum(np.cross(pos, vel) ** 2)))
+        pos, vel = np.array([r, 0.0]), np.array([float(np.dot(pos, vel)) / r, h / r])
+    return pos * AU, vel * V_EARTH
 
 
 def states_at(plan: Plan, segment: int, t_TU: np.ndarray) -> np.ndarray:
-    """The model's scaled (x, y, vx, vy) at ODE times t_TU of one segment: (n, 4)."""
+    """The model's scaled (x, y, vx, vy) at ODE times t_TU of one segment: (n, 4); under
+    mission.dynamics=3d (x, y, z, vx, vy, vz): (n, 6)."""
     seg = plan.segments[segment]
     t, lo, hi, tol = np.asarray(t_TU, dtype=np.float64), seg[0].t0, seg[-1].t1, 1e-3 / TU
     # times within a millisecond outside the segment (an ET's rounding) are its ends
     t = np.where((t < lo) & (t >= lo - tol), lo, np.where((t > hi) & (t <= hi + tol), hi, t))
-    out = np.full((t.size, 4), np.nan)
+    out = np.full((t.size, 6 if plan.dynamics == "3d" else 4), np.nan)
     for arc in seg:
         m = (t >= arc.t0) & ((t <= arc.t1) if arc is seg[-1] else (t < arc.t1))
         if not m.any():
             continue
         if arc.coast is None:
-            out[m] = thrust_phase_at(plan.cfg, plan.genome, t[m]).y[:, :4]
+            ph = thrust_phase_at(plan.cfg, plan.genome, t[m])
+            out[m] = np.hstack([ph.pos, ph.vel])
         else:
             tc, p, v = arc.coast
             out[m] = kepler(p, v, t[m] - tc)
@@ -168,8 +210,8 @@ _encounter = jax.jit(sky_model.coast_encounter)
 
 
 def kepler(pos: np.ndarray, vel: np.ndarray, dt: np.ndarray) -> np.ndarray:
-    """model/sky.py's two-body propagation of (pos, vel) (scaled) by dt (TU): (n, 4), compiled
-    once for chunks of N_PROBE times."""
+    """model/sky.py's two-body propagation of (pos, vel) (scaled, (2,) or (3,)) by dt (TU):
+    (n, 4) or (n, 6), compiled once for chunks of N_PROBE times."""
     n = dt.size
     pad = np.concatenate([dt, np.zeros(-n % N_PROBE)]).reshape(-1, N_PROBE)
     parts = [np.hstack([np.asarray(a) for a in _kepler(pos, vel, c)]) for c in pad]
@@ -193,14 +235,15 @@ def _switches(plan: Plan, t: np.ndarray) -> list[float]:
     out = []
     for _ in range(3):  # the sampled times, then twice a 256-point grid inside each bracket
         ph = thrust_phase_at(plan.cfg, plan.genome, t)
+        r, _ = radius_speed(np.hstack([ph.pos, ph.vel]))
         on = ph.thrust.throttle > 0.0
         ks = np.nonzero(on[1:] != on[:-1])[0]
         if not ks.size:
             return []
         margin = np.stack(
             [
-                ph.craft.r_cut - np.hypot(ph.y[:, 0], ph.y[:, 1]),
-                ph.y[:, 4] - ph.craft.m_floor,
+                ph.craft.r_cut - r,
+                ph.mass - ph.craft.m_floor,
                 ph.thrust.power_W / ph.craft.P0 - ph.craft.p_min_rel,
             ]
         )
@@ -226,7 +269,7 @@ def node_times(plan: Plan) -> list[np.ndarray]:
             t = np.linspace(arc.t0, arc.t1, N_PROBE)
             x = states_at(plan, i, t)
             cap = COAST_MAX_DAYS if arc.coast else THRUST_MAX_DAYS
-            nodes = spaced(t, np.hypot(x[:, 0], x[:, 1]), np.hypot(x[:, 2], x[:, 3]), cap)
+            nodes = spaced(t, *radius_speed(x), cap)
             if arc.coast is None:
                 nodes = np.concatenate([nodes, _switches(plan, t)])
             parts.append(nodes)
@@ -248,9 +291,22 @@ def _merged(t: np.ndarray, t_last: float) -> np.ndarray:
     return np.asarray(kept)
 
 
+def radius_speed(states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(r, |v|) (AU, v_E) of scaled states (n, 4) (planar) or (n, 6) (3D)."""
+    d = states.shape[1] // 2
+    if d == 2:
+        return np.hypot(states[:, 0], states[:, 1]), np.hypot(states[:, 2], states[:, 3])
+    pos, vel = states[:, :d], states[:, d:]
+    return np.sqrt(np.sum(pos**2, axis=1)), np.sqrt(np.sum(vel**2, axis=1))
+
+
 def km_states(scaled: np.ndarray) -> np.ndarray:
-    """(n, 4) scaled planar states -> (n, 6) km, km/s with z = vz = 0."""
-    pos, vel = scaled[:, 0:2] * (AU / 1e3), scaled[:, 2:4] * (V_EARTH / 1e3)
+    """(n, 4) scaled planar states -> (n, 6) km, km/s with z = vz = 0; (n, 6) scaled 3D states
+    -> (n, 6) km, km/s."""
+    d = scaled.shape[1] // 2
+    pos, vel = scaled[:, :d] * (AU / 1e3), scaled[:, d:] * (V_EARTH / 1e3)
+    if d == 3:
+        return np.hstack([pos, vel])
     z = np.zeros((scaled.shape[0], 1))
     return np.hstack([pos, z, vel, z])
 
@@ -339,8 +395,8 @@ def write_history(cfg: DictConfig, genome: np.ndarray, run_dir: Path, end: Thrus
     cols = {
         "t_s": t_s,
         "t_yr": t_s / YEAR,
-        "r_AU": np.hypot(ph.y[:, 0], ph.y[:, 1]),
-        "mass_kg": ph.y[:, 4] * float(ph.craft.m0),
+        "r_AU": radius_speed(np.hstack([ph.pos, ph.vel]))[0],
+        "mass_kg": ph.mass * float(ph.craft.m0),
         "thrust_N": ph.thrust.thrust_N,
         "throttle": ph.thrust.throttle,
         "power_W": ph.thrust.power_W,
@@ -379,11 +435,12 @@ def export(cfg: DictConfig, genome: np.ndarray, run_dir: Path) -> dict:
         f"{iso(segments[-1][0][-1])} ({stop}), {split}"
     )
     oem_path, spk_path = run_dir / OEM_FILE, run_dir / SPK_FILE
+    model = "3D model" if plan.dynamics == "3d" else "planar model (z = 0)"
     write_oem(oem_path, segments)
     write_spk(
         spk_path,
         segments,
-        [f"{OBJECT_NAME}: sombrero_jax {VERSION} mode=simulate, planar model (z = 0)", about],
+        [f"{OBJECT_NAME}: sombrero_jax {VERSION} mode=simulate, {model}", about],
     )
     res = residual_km(plan, spk_path, segments)
     out.update(oem=oem_path, spk=spk_path, plan=plan, segments=segments, residual_km=res)

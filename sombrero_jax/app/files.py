@@ -1,9 +1,15 @@
 """Files: genome files (and a Pareto front's genomes), and what run directories hold: JSON
-(non-finite -> null), CSV; all written atomically (temporary file, fsync, rename)."""
+(non-finite -> null), CSV; all written atomically (temporary file, fsync, rename).
+
+A genome file records its layout, its sky and its dynamics ("planar" where absent: every file
+written before mission.dynamics=3d). A planar genome loads into a 3D layout as the 3D genome that
+flies it (model/genome.py embed_planar_genome); a 3D genome never loads into a planar layout.
+"""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -14,7 +20,18 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..model.genome import INPUT_SETS, N_INPUTS, GenomeError, Layout
+from ..model.genome import (
+    DYNAMICS,
+    INPUT_SETS,
+    INPUT_SETS_3D,
+    MISSION_GENES,
+    MISSION_GENES_3D,
+    N_INPUTS,
+    N_OUTPUTS_3D,
+    GenomeError,
+    Layout,
+    embed_planar_genome,
+)
 
 if TYPE_CHECKING:
     import jax
@@ -115,15 +132,60 @@ def genome_sky(layout: Layout) -> str:
 
 
 def pad_mission_genes(genome: np.ndarray, layout: Layout, values: tuple[float, ...]) -> np.ndarray:
-    """A sky=ideal genome (its network) with mission genes ``values`` appended for ``layout``
-    (sky=real): the explicit way to run a published genome under the real sky."""
+    """A sky=ideal genome (its network, and under 3d its launch declination) with mission genes
+    ``values`` appended for ``layout`` (sky=real): the explicit way to run a published genome
+    under the real sky. Under 3d the third value is the B-plane angle (rad), not the side."""
     g = np.asarray(genome, dtype=np.float64)
-    if g.size != layout.network_end or len(values) != layout.n_mission:
+    if g.size != layout.mission_start or len(values) != layout.n_mission:
         raise GenomeError(
             f"padding a genome of {g.size} genes with {len(values)} mission genes: the layout "
-            f"needs {layout.network_end} + {layout.n_mission}"
+            f"needs {layout.mission_start} + {layout.n_mission}"
         )
     return np.concatenate([g, np.asarray(values, dtype=np.float64)])
+
+
+def describe_pad(layout: Layout, values: tuple[float, ...]) -> str:
+    """The flyby genes of a pad_mission_genes pad, for a log line."""
+    if layout.dynamics == "3d":
+        return f"r_p = {values[1]:g} R_J, B-plane angle {math.degrees(values[2]):g} deg"
+    return f"r_p = {values[1]:g} R_J, side {values[2]:+g}"
+
+
+def planar_layout(layout: Layout) -> Layout:
+    """The planar layout that a 3D layout extends (its width, depth, input set and mission
+    genes: model/genome.py layout_3d_of's inverse); a planar layout itself."""
+    if layout.dynamics == "planar":
+        return layout
+    return Layout(
+        hidden_width=layout.hidden_width,
+        n_hidden_layers=layout.n_hidden_layers,
+        n_inputs=layout.n_planar_inputs,
+        n_mission=layout.n_mission,
+    )
+
+
+def file_dynamics(data: dict) -> str:
+    """The dynamics of a genome file's contents: its "dynamics", else "3d" for a network of the
+    3D outputs and "planar" otherwise (the files written before mission.dynamics=3d)."""
+    if data.get("dynamics") is not None:
+        return str(data["dynamics"])
+    n_out = (data.get("layout") or {}).get("n_outputs")
+    return "3d" if n_out == N_OUTPUTS_3D else "planar"
+
+
+# the metadata key load_genome sets on a planar genome it embedded into a 3D layout
+EMBEDDED = "embedded_planar"
+
+
+def embedding_note(path: str | Path, meta: dict) -> str | None:
+    """The line a caller prints when load_genome flew a planar genome in 3D (None otherwise)."""
+    if not meta.get(EMBEDDED):
+        return None
+    flyby = ", B-plane angle 0/180 deg (its flyby side +1/-1)" if meta.get("sky") == "real" else ""
+    return (
+        f"{Path(path).name} is a planar genome: flown in 3D with zero out-of-plane steering, "
+        f"launch declination 0{flyby}"
+    )
 
 
 # a Pareto front's genomes (mode=pareto's pareto_genomes.npz): the format tag and the layout
@@ -152,6 +214,7 @@ def save_front(
         "genomes": g,
         "layout": np.asarray([getattr(layout, f) for f in _LAYOUT_FIELDS], dtype=np.int64),
         "sky": np.str_(genome_sky(layout)),
+        "dynamics": np.str_(layout.dynamics),
         "case": np.str_(case or ""),
         "note": np.str_(note),
         "columns": np.asarray(names, dtype=np.str_),
@@ -192,6 +255,7 @@ def _front_genome(p: Path, path: str | Path, index: int | None) -> tuple[np.ndar
         "genome": genomes[i].tolist(),
         "layout": lay,
         "sky": str(a["sky"]),
+        "dynamics": str(a["dynamics"]) if "dynamics" in a else "planar",
         "note": f"{a['note']} (front point {i} of {k})",
         "pareto_index": i,
         **{str(c): float(v) for c, v in zip(a["columns"], a["values"][i])},
@@ -209,11 +273,15 @@ def load_genome(
 ) -> tuple[np.ndarray, dict]:
     """Read a genome JSON file, or front point ``index`` of a Pareto front's .npz (save_front,
     mode=pareto's pareto_genomes.npz; ``index`` is its row in pareto.csv); return (genome (L,),
-    metadata). Checks its length and its sky (the file's "sky", "ideal" where absent) against
-    `layout`.
+    metadata). Checks its length, its sky (the file's "sky", "ideal" where absent) and its
+    dynamics (file_dynamics) against `layout`.
 
     A sky=ideal file under a sky=real layout is refused, unless ``pad_mission`` gives the mission
-    genes to append (pad_mission_genes); a sky=real file under a sky=ideal layout is refused.
+    genes to append (pad_mission_genes, in ``layout``'s convention: under 3d the third is the
+    B-plane angle, rad); a sky=real file under a sky=ideal layout is refused. A planar file under
+    a 3D layout becomes the 3D genome that flies it (model/genome.py embed_planar_genome: zero
+    out-of-plane steering, launch declination 0, its side gene as the B-plane angle 0 / pi), and
+    the metadata's EMBEDDED is set (embedding_note); a 3D file under a planar layout is refused.
     """
     p = Path(path)
     if not p.is_file():
@@ -233,32 +301,54 @@ def load_genome(
             raise GenomeError(f"genome={str(path)!r}: not a genome file ({exc})") from None
     if genome.ndim != 1 or not np.all(np.isfinite(genome)):
         raise GenomeError(f"genome={str(path)!r}: 'genome' must be a flat list of finite numbers")
+    if layout is None:
+        return genome, data
+    dyn = file_dynamics(data)
+    if dyn not in DYNAMICS or (dyn == "3d" and layout.dynamics == "planar"):
+        raise GenomeError(
+            f"genome={str(path)!r} is a mission.dynamics={dyn} genome ({genome.size} genes) but "
+            f"the config has mission.dynamics={layout.dynamics} ({layout.length} genes): set "
+            "mission.dynamics=3d, or use a planar genome (a 3D genome cannot fly in the plane)"
+        )
+    embed = dyn == "planar" and layout.dynamics == "3d"
+    target = planar_layout(layout) if embed else layout  # the layout the file's genes are of
     file_inputs = (data.get("layout") or {}).get("n_inputs", N_INPUTS)
-    if layout is not None and file_inputs != layout.n_inputs:
-        names = {v: k for k, v in INPUT_SETS.items()}
+    if file_inputs != target.n_inputs:
+        names = {v: k for k, v in (INPUT_SETS if dyn == "planar" else INPUT_SETS_3D).items()}
         raise GenomeError(
             f"genome={str(path)!r} is a network of {file_inputs} inputs "
             f"(controller.inputs={names.get(file_inputs, '?')}) but the config has "
-            f"controller.inputs={layout.inputs} ({layout.n_inputs} inputs): use a genome of that "
+            f"controller.inputs={layout.inputs} ({target.n_inputs} inputs): use a genome of that "
             "input set (a cold start: init.genome=null / window.start_genome=null)"
         )
     file_sky = str(data.get("sky", "ideal"))
-    if layout is not None and file_sky != genome_sky(layout):
-        if file_sky == "ideal" and pad_mission is not None:
-            genome = pad_mission_genes(genome, layout, pad_mission)
-        else:
-            raise GenomeError(
-                f"genome={str(path)!r} is a sky={file_sky} genome ({genome.size} genes) but the "
-                f"config has mission.sky={genome_sky(layout)} ({layout.length} genes; sky=real "
-                "appends the mission genes launch day, flyby r_p, flyby side): use a genome of "
-                "that sky"
-            )
-    if layout is not None and genome.size != layout.length:
+    padded = file_sky != genome_sky(target)
+    if padded and (file_sky != "ideal" or pad_mission is None):
+        genes = ", ".join(MISSION_GENES_3D if layout.dynamics == "3d" else MISSION_GENES)
+        raise GenomeError(
+            f"genome={str(path)!r} is a sky={file_sky} genome ({genome.size} genes) but the "
+            f"config has mission.sky={genome_sky(layout)} ({layout.length} genes; sky=real "
+            f"appends the mission genes {genes}): use a genome of that sky"
+        )
+    need = target.mission_start if padded else target.length
+    if padded and genome.size != need:
+        raise GenomeError(
+            f"padding a genome of {genome.size} genes with {len(pad_mission)} mission genes: "
+            f"the layout needs {need} + {target.n_mission}"
+        )
+    if genome.size != need:
         raise GenomeError(
             f"genome={str(path)!r} has {genome.size} genes but the controller "
             f"(controller.hidden_width={layout.hidden_width}, "
-            f"controller.n_hidden_layers={layout.n_hidden_layers}) needs {layout.length}"
+            f"controller.n_hidden_layers={layout.n_hidden_layers}, "
+            f"mission.dynamics={dyn}) needs {target.length}"
         )
+    if embed:
+        network = dataclasses.replace(target, n_mission=0) if padded else target
+        genome = embed_planar_genome(network, genome)
+        data = {**data, EMBEDDED: True}
+    if padded:
+        genome = pad_mission_genes(genome, layout, pad_mission)
     return genome, data
 
 
@@ -274,11 +364,12 @@ def save_genome(
 ) -> None:
     """Write a genome file in the format of conf/genomes/*.json (atomically)."""
     g = np.asarray(genome, dtype=np.float64)
-    ic = fixed_initial_conditions or {
-        "C3_km2_s2": float(g[0]),
-        "launch_angle_rad": float(g[1]),
-        "mu_pp": float(g[2]),
-    }
+    ic = dict(
+        fixed_initial_conditions
+        or {"C3_km2_s2": float(g[0]), "launch_angle_rad": float(g[1]), "mu_pp": float(g[2])}
+    )
+    if layout.dynamics == "3d":  # the launch declination gene (rad), where not given
+        ic.setdefault("launch_dec_rad", float(g[layout.dec_gene]))
     data = {
         "case": case,
         "genome": [float(x) for x in g],
@@ -290,6 +381,7 @@ def save_genome(
             "n_mission": layout.n_mission,
         },
         "sky": genome_sky(layout),
+        "dynamics": layout.dynamics,
         "fixed_initial_conditions": ic,
         "note": note,
     }

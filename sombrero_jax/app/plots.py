@@ -50,6 +50,9 @@ class JupiterOverlay(NamedTuple):
     at_flyby: np.ndarray | None  # (2,) its position at the flyby (None: no encounter)
     track: np.ndarray | None  # (k, 2) its positions +-60 days around the flyby
     r_soi_AU: float
+    # mission.dynamics=3d: its (x, y, z) at the flyby (the out-of-plane panel; None: planar or no
+    # encounter)
+    at_flyby_3d: np.ndarray | None = None
 
 
 def _real_jupiter(ax, jup: JupiterOverlay, *, zoom: bool = False) -> None:
@@ -85,11 +88,14 @@ def plot_trajectory(
     jupiter: JupiterOverlay | None = None,
 ) -> None:
     """Thrust-phase trajectory coloured by |v|, with a zoomed near-Sun panel; under sky=real
-    (``jupiter``) Jupiter's real orbit, its position at the flyby and a third, encounter panel."""
+    (``jupiter``) Jupiter's real orbit, its position at the flyby and a third, encounter panel;
+    under mission.dynamics=3d (a ``z_AU`` column) a last panel, the height above the ecliptic
+    against the heliocentric distance (the x-y panels are the projection on the ecliptic)."""
     x, y, v = traj["x_AU"], traj["y_AU"], traj["v_kms"]
     thrusting = traj["thrust_N"] > 0
     norm = Normalize(v.min(), v.max())
-    n_panels = 2 if jupiter is None else 3
+    three_d = "z_AU" in traj
+    n_panels = (2 if jupiter is None else 3) + three_d
     fig = Figure(figsize=(6.5 * n_panels, 6.2))
     axes = fig.subplots(1, n_panels)
     for k, (ax, lim) in enumerate(
@@ -132,6 +138,8 @@ def plot_trajectory(
     axes[1].set_title("near-Sun pass (solar Oberth manoeuvre)")
     if jupiter is not None:
         _encounter_panel(axes[2], jupiter, traj, summary, norm)
+    if three_d:
+        _out_of_plane_panel(axes[-1], traj, summary, norm, jupiter)
     axes[0].legend(loc="lower left", fontsize=7)
     cb = fig.colorbar(lc, ax=axes, shrink=0.85, pad=0.02)
     cb.set_label("|v| [km/s]")
@@ -182,6 +190,59 @@ def _encounter_panel(ax, jup: JupiterOverlay, traj: dict, summary: dict, norm) -
     ax.legend(loc="lower left", fontsize=7)
 
 
+def _out_of_plane_panel(ax, traj: dict, summary: dict, norm, jup: JupiterOverlay | None) -> None:
+    """mission.dynamics=3d: z (AU) against the 3D heliocentric distance r (AU), coloured by |v|,
+    with Jupiter at the flyby (sky=real: its DE421 height; sky=ideal: the published model's
+    Jupiter, in the ecliptic at mission.r_jupiter_AU)."""
+    r, z = traj["r_AU"], traj["z_AU"]
+    _coloured_path(ax, r, z, traj["v_kms"], norm)
+    ax.axhline(0.0, color="0.5", lw=0.8, ls="--", label="ecliptic (z = 0)")
+    ax.plot(r[0], z[0], "s", color="tab:blue", ms=6, label="launch")
+    ax.plot(r[-1], z[-1], "^", color="tab:red", ms=7, label="end of thrust phase")
+    k = int(np.argmax(np.abs(z)))
+    ax.plot(r[k], z[k], "D", color="tab:purple", ms=5, label=f"|z| max {abs(z[k]):.3g} AU")
+    if jup is not None and jup.at_flyby_3d is not None:
+        pj = np.asarray(jup.at_flyby_3d)
+        ax.plot(
+            np.sqrt(np.sum(pj**2)),
+            pj[2],
+            "o",
+            color="tab:orange",
+            mec="k",
+            ms=8,
+            label=f"Jupiter at the flyby (z = {pj[2]:+.3f} AU)",
+            zorder=6,
+        )
+    elif jup is None and summary.get("reached_5p2AU"):
+        ax.plot(
+            R_JUPITER_ORBIT_AU,
+            0.0,
+            "o",
+            color="tab:orange",
+            mec="k",
+            ms=8,
+            label="Jupiter (the published model: in the ecliptic)",
+            zorder=6,
+        )
+    lat = summary.get("exit_latitude_deg")
+    inc = summary.get("inclination_deg")
+    ax.set_title(
+        "out of the ecliptic"
+        + (f": inclination {inc:.2f} deg" if inc is not None else "")
+        + (f", exit latitude {lat:+.2f} deg" if lat is not None else ""),
+        fontsize=9,
+    )
+    # room for Jupiter (5.2 AU, ~0.1 AU above or below the ecliptic) and a flat path (z = 0)
+    z_jup = abs(float(jup.at_flyby_3d[2])) if jup is not None and jup.at_flyby_3d is not None else 0
+    top = max(float(np.nanmax(np.abs(z))), z_jup, 1e-3) * 1.3
+    ax.set_ylim(-top, top)
+    ax.set_xlim(0.0, max(float(np.nanmax(r)), R_JUPITER_ORBIT_AU) * 1.05)
+    ax.set_xlabel("heliocentric distance r [AU]")
+    ax.set_ylabel("z above the ecliptic [AU]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left", fontsize=7)
+
+
 def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str = "") -> None:
     """Cumulative delta-v and energy gain on top; controller inputs and outputs; at the bottom the
     arrays' temperature (degC, with T_max) and the available power against the full-Sun P(r)
@@ -204,10 +265,23 @@ def plot_controller(traj: dict, summary: dict, path: str | Path, *, title: str =
     if "in_sin_jupiter" in traj:  # controller.inputs=phasing
         ax[1, 1].plot(t, traj["in_sin_jupiter"], label="sin(Jupiter lon - polar angle)")
         ax[1, 1].plot(t, traj["in_cos_jupiter"], label="cos(Jupiter lon - polar angle)")
+    if "beta_rad" in traj:  # mission.dynamics=3d
+        ax[1, 1].plot(t, traj["in_z_over_r"], label="z / r")
+        ax[1, 1].plot(t, traj["in_vz_over_v"], label="v_z / |v|")
     ax[1, 1].set_ylabel("controller inputs")
     ax[1, 1].legend(fontsize=8)
     ax[2, 0].plot(t, np.degrees(traj["theta_rad"]), color="tab:purple")
     ax[2, 0].set_ylabel("thrust angle theta [deg] (0 = prograde)")
+    if "beta_rad" in traj:
+        ax[2, 0].lines[-1].set_label("theta, in the orbit plane")
+        ax[2, 0].plot(
+            t,
+            np.degrees(traj["beta_rad"]),
+            color="tab:cyan",
+            label="beta, out of the plane (+ north)",
+        )
+        ax[2, 0].set_ylabel("thrust angles [deg] (theta 0 = prograde)")
+        ax[2, 0].legend(fontsize=8)
     ax[2, 1].plot(t, traj["throttle"], color="tab:green", label="throttle u")
     ax[2, 1].set_ylabel("throttle (after cut-offs)")
     ax3 = ax[2, 1].twinx()

@@ -13,8 +13,9 @@ from ..model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso, planar
 from ..model.fitness import FEASIBLE_J
 from ..model.metrics import Metrics
 from ..model.reference import CONVERGED, PAPER
+from ..model.sky import body_state_3d
 from . import plots as P
-from .adapters import array_of, r_SOM_of, sky_of
+from .adapters import array_of, dynamics_of, r_SOM_of, sky_of, sky_params_of
 from .ephemeris_data import load_ephemeris
 from .evaluate import dense_trajectory, evaluate_population
 from .files import jsonable, write_csv, write_json
@@ -78,6 +79,21 @@ SKY_KEYS = (
     "jupiter_encounter",
     "in_exit_cone",
 )
+# summary.json under mission.dynamics=3d adds these, "dynamics": "3d" and "dla_max_deg"
+# (initial.dla_max_deg; model/space.py; the sky=real ones, launch asymptote and flyby, are null
+# under sky=ideal); a planar summary has none of them
+SPACE_KEYS = (
+    "exit_latitude_deg",
+    "exit_offset_deg",
+    "inclination_deg",
+    "z_max_AU",
+    "launch_dec_deg",
+    "launch_dla_deg",
+    "launch_rla_deg",
+    "in_dla_limit",
+    "bplane_angle_deg",
+    "jupiter_z_at_flyby_AU",
+)
 
 # (key, label, unit, scale, format) for the printed table
 TABLE = (
@@ -122,6 +138,11 @@ def summarize(
         out.update({k: getattr(res, k)[0] for k in SKY_KEYS})
         out["launch_date"] = _iso(res.launch_jd[0])
         out["flyby_date"] = _iso(res.flyby_jd[0])
+    if dynamics_of(cfg) == "3d":
+        out["dynamics"] = "3d"
+        out.update({k: getattr(res, k)[0] for k in SPACE_KEYS})
+        dla_max = getattr(cfg.initial, "dla_max_deg", None)
+        out["dla_max_deg"] = None if dla_max is None else float(dla_max)
     out["case"] = cfg.case
     out["alpha_EPS_W_per_kg"] = float(cfg.spacecraft.alpha_EPS)
     out["mu_s"] = float(cfg.spacecraft.mu_s)
@@ -176,7 +197,18 @@ def infeasible_reason(m: Metrics, T_max_C: float | None = None) -> str:
     ):
         if stages[k] == 0.0:
             return why
+    if not bool(m.in_dla_limit):  # mission.dynamics=3d, initial.dla_max_deg (planar: true)
+        return (
+            f"launch asymptote declination DLA = {float(m.launch_dla_deg):.2f} deg beyond "
+            "initial.dla_max_deg"
+        )
     if not bool(m.in_exit_cone):
+        if np.isfinite(m.exit_offset_deg):  # mission.dynamics=3d: the cone about (lon, lat)
+            return (
+                f"exit direction (longitude {float(m.exit_longitude_deg):.1f} deg, latitude "
+                f"{float(m.exit_latitude_deg):+.1f} deg) {float(m.exit_offset_deg):.1f} deg from "
+                "the exit cone's axis, outside the cone"
+            )
         return f"exit longitude {float(m.exit_longitude_deg):.1f} deg outside the exit cone"
     if stages[3] < 1.0:
         return f"late: t_200AU = {float(m.t_200AU_yr):.3f} yr > mission.t_target_yr"
@@ -222,18 +254,21 @@ def jupiter_overlay(cfg: DictConfig, summary: dict) -> P.JupiterOverlay:
     lo, hi = float(eph.jd_min), float(eph.jd_max)
     orbit_jd = np.clip(jd0 + np.linspace(0.0, 4333.0, 400), lo, hi)  # one 11.86 yr revolution
     orbit = np.asarray(planar(eph, "jupiter", orbit_jd)[0])
-    at_flyby, track = None, None
+    at_flyby, track, at_flyby_3d = None, None, None
     if summary.get("flyby_date"):
         jd_f = iso_to_jd_tdb(summary["flyby_date"])
         at_flyby = np.asarray(summary["jupiter_position_at_flyby_AU"])
         track = np.asarray(
             planar(eph, "jupiter", np.clip(jd_f + np.linspace(-60, 60, 25), lo, hi))[0]
         )
+        if summary.get("dynamics") == "3d":  # its height above the ecliptic (model units)
+            at_flyby_3d = np.asarray(body_state_3d(sky_params_of(cfg), "jupiter", jd_f)[0])
     return P.JupiterOverlay(
         orbit=orbit,
         at_flyby=at_flyby,
         track=track,
         r_soi_AU=float(cfg.mission.r_soi_AU),
+        at_flyby_3d=at_flyby_3d,
     )
 
 
@@ -292,9 +327,42 @@ def format_summary(summary: dict, case: str | None, *, reference: bool = True) -
         + (" (sky=ideal: from the model's x axis)" if summary.get("sky") != "real" else "")
         + f", {_fmt(summary.get('angle_to_nose_deg'), '{:.2f}')} deg from the heliosphere's nose"
     )
+    if summary.get("dynamics") == "3d":
+        lines.extend(_space_lines(summary))
     if summary.get("infeasible_reason"):
         lines.append(f"not feasible: {summary['infeasible_reason']}")
     return "\n".join(lines)
+
+
+def _space_lines(summary: dict) -> list[str]:
+    """The printed table's lines of mission.dynamics=3d: the orbit out of the ecliptic, the
+    launch asymptote and (sky=real) the flyby's B-plane angle."""
+    g = summary.get
+    lines = [
+        f"3d: inclination {_fmt(g('inclination_deg'), '{:.3f}')} deg, |z| max "
+        f"{_fmt(g('z_max_AU'), '{:.4f}')} AU, exit latitude "
+        f"{_fmt(g('exit_latitude_deg'), '{:+.2f}')} deg"
+        + (
+            f" ({g('exit_offset_deg'):.2f} deg from the exit cone's axis)"
+            if g("exit_offset_deg") is not None
+            else ""
+        )
+        + f", launch declination {_fmt(g('launch_dec_deg'), '{:+.2f}')} deg"
+    ]
+    if g("sky") == "real":
+        limit = g("dla_max_deg")
+        lines.append(
+            f"3d launch asymptote: DLA {_fmt(g('launch_dla_deg'), '{:+.2f}')} deg, RLA "
+            f"{_fmt(g('launch_rla_deg'), '{:.2f}')} deg (equator of J2000)"
+            + (
+                ""
+                if limit is None
+                else f", |DLA| <= initial.dla_max_deg = {limit:g}: {g('in_dla_limit')}"
+            )
+            + f"; flyby B-plane angle {_fmt(g('bplane_angle_deg'), '{:.1f}')} deg, Jupiter z "
+            f"{_fmt(g('jupiter_z_at_flyby_AU'), '{:+.4f}')} AU"
+        )
+    return lines
 
 
 def print_summary(

@@ -18,6 +18,7 @@ one field are small rules registered with :func:`rule` right after their datacla
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,9 +29,10 @@ from hydra.core.config_store import ConfigStore
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
+from ..model.constants import NOSE_LAT_DEG
 from ..model.constants import YEAR as YEAR_S
 from ..model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso
-from ..model.genome import INPUT_SETS, LAUNCH_GENE_BOUNDS
+from ..model.genome import DYNAMICS, INPUT_SETS, LAUNCH_GENE_BOUNDS
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, T_of_r, celsius
 from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES, SKIES
@@ -262,7 +264,28 @@ class MissionConfig:
     # deg, sky=real: target ecliptic longitude of the exit asymptote (null = no constraint); an
     # exit more than exit_cone_deg from it scores below every feasible trajectory inside
     exit_longitude_deg: Optional[float] = bounded(None, 0.0, 360.0, lo_incl=True)
+    # deg; under mission.dynamics=3d the 3D angle from the asymptote to the cone's axis
+    # (exit_longitude_deg, exit_latitude_deg), under planar the difference in longitude
     exit_cone_deg: float = bounded(30.0, 0.0, 180.0, hi_incl=True)
+
+    # --- the 3D dynamics (model/dynamics3d.py, model/space.py; docs/design/dynamics-3d.md) ---
+    # planar: the published model, every orbit in the ecliptic; 3d: the state has z and v_z, the
+    # controller a third output (the out-of-plane thrust angle), the genome a launch-declination
+    # gene (and under sky=real the flyby's B-plane angle in place of its side). The fields below
+    # are 3d-only: under planar a value other than the default is refused
+    dynamics: str = choice("planar", DYNAMICS)
+    # deg, the launch declination gene's bound: the launch excess at most this far out of Earth's
+    # orbit plane
+    launch_dec_max_deg: float = bounded(30.0, 0.0, 90.0, hi_incl=True)
+    # deg, sky=real JGA: the B-plane angle gene (0 = the planar side +1, 180 = side -1; +90 aims
+    # south of the approach and turns v_inf north) lies in [flyby_bplane_min_deg, max]
+    flyby_bplane_min_deg: float = bounded(-180.0, -180.0, 180.0, lo_incl=True)
+    flyby_bplane_max_deg: float = bounded(
+        180.0, "mission.flyby_bplane_min_deg", 180.0, hi_incl=True
+    )
+    # deg, ecliptic latitude of the exit cone's axis (with exit_longitude_deg; the default is the
+    # heliosphere's nose)
+    exit_latitude_deg: float = bounded(NOSE_LAT_DEG, -90.0, 90.0, lo_incl=True, hi_incl=True)
 
 
 @dataclass
@@ -303,6 +326,29 @@ class InitialConfig:
         None, "mission.flyby_rp_min_RJ", "mission.flyby_rp_max_RJ", lo_incl=True, hi_incl=True
     )
     flyby_side: Optional[int] = integer(None, -1, max=1, note="(+1 or -1; 0 is refused)")
+    # mission.dynamics=3d: the launch declination (deg, the launch excess out of Earth's orbit
+    # plane, + towards its north normal); null = a gene within +-mission.launch_dec_max_deg
+    launch_dec_deg: Optional[float] = bounded(
+        None,
+        "0.0 - mission.launch_dec_max_deg",
+        "mission.launch_dec_max_deg",
+        lo_incl=True,
+        hi_incl=True,
+        note="(deg, within +-mission.launch_dec_max_deg)",
+    )
+    # mission.dynamics=3d, sky=real: the launcher's limit on the declination of the launch
+    # asymptote in Earth's equatorial frame (deg; |DLA| above it is infeasible); null = no limit
+    dla_max_deg: Optional[float] = bounded(None, 0.0, 90.0, hi_incl=True)
+    # mission.dynamics=3d, sky=real JGA: the flyby's B-plane angle (deg, within
+    # mission.flyby_bplane_min_deg .. max; replaces flyby_side: +1 = 0, -1 = 180); null = a gene
+    flyby_bplane_deg: Optional[float] = bounded(
+        None,
+        "mission.flyby_bplane_min_deg",
+        "mission.flyby_bplane_max_deg",
+        lo_incl=True,
+        hi_incl=True,
+        note="(deg, within mission.flyby_bplane_min_deg .. mission.flyby_bplane_max_deg)",
+    )
 
 
 @dataclass
@@ -474,6 +520,61 @@ def _window_is_runnable(cfg, prefix: str) -> None:
         )
 
 
+def _default_of(path: str) -> Any:
+    """The schema's default of a dotted field path (e.g. "mission.launch_dec_max_deg")."""
+    cls, *names = (Config, *path.split("."))
+    for name in names[:-1]:
+        cls = next(f for f in dataclasses.fields(cls) if f.name == name).default_factory
+    return next(f for f in dataclasses.fields(cls) if f.name == names[-1]).default
+
+
+# the settings that only mission.dynamics=3d reads (under planar each must keep its default)
+SPACE_ONLY = (
+    "mission.launch_dec_max_deg",
+    "mission.flyby_bplane_min_deg",
+    "mission.flyby_bplane_max_deg",
+    "mission.exit_latitude_deg",
+    "initial.launch_dec_deg",
+    "initial.dla_max_deg",
+    "initial.flyby_bplane_deg",
+)
+
+
+@rule(Config)
+def _dynamics_is_consistent(cfg, prefix: str) -> None:
+    """Under mission.dynamics=planar the 3d-only settings keep their defaults; under 3d the
+    flyby's turn is the B-plane angle (initial.flyby_bplane_deg), not initial.flyby_side."""
+    dyn = _lookup(cfg, "mission.dynamics")
+    if dyn is _MISSING:
+        return
+    if dyn != "3d":
+        for path in SPACE_ONLY:
+            v, default = _lookup(cfg, path), _default_of(path)
+            if (
+                v is _MISSING
+                or v == default
+                or (v is not None and default is not None and float(v) == float(default))
+            ):
+                continue
+            _fail(
+                f"{prefix}mission.dynamics",
+                dyn,
+                f"'3d' where {path} is set ({path}={v!r} is a setting of the 3D dynamics: set "
+                f"mission.dynamics=3d, or {path}={'null' if default is None else default} for "
+                "the planar model)",
+            )
+        return
+    side = _lookup(cfg, "initial.flyby_side")
+    if side not in (None, _MISSING):
+        _fail(
+            f"{prefix}initial.flyby_side",
+            side,
+            "null under mission.dynamics=3d (the flyby's turn is its B-plane angle: set "
+            "initial.flyby_bplane_deg, 0 for side +1 or 180 for side -1, or leave it null for a "
+            "gene)",
+        )
+
+
 @rule(Config)
 def _real_sky_is_consistent(cfg, prefix: str) -> None:
     """mission.sky=real needs a launch date or window inside the ephemeris (the whole horizon);
@@ -491,8 +592,10 @@ def _real_sky_is_consistent(cfg, prefix: str) -> None:
             ("mission.exit_longitude_deg", mi.exit_longitude_deg),
             ("initial.flyby_rp_RJ", _lookup(ini, "flyby_rp_RJ")),
             ("initial.flyby_side", _lookup(ini, "flyby_side")),
+            ("initial.flyby_bplane_deg", _lookup(ini, "flyby_bplane_deg")),
+            ("initial.dla_max_deg", _lookup(ini, "dla_max_deg")),
         ):
-            if v is not None:
+            if v not in (None, _MISSING):
                 _fail(
                     f"{prefix}mission.sky",
                     mi.sky,
@@ -503,7 +606,7 @@ def _real_sky_is_consistent(cfg, prefix: str) -> None:
     jds = real_sky_dates(cfg, prefix)
     if _lookup(ini, "flyby_side") == 0:
         _fail(f"{prefix}initial.flyby_side", 0, "+1 (counter-clockwise), -1 (clockwise) or null")
-    for name in ("flyby_rp_RJ", "flyby_side"):
+    for name in ("flyby_rp_RJ", "flyby_side", "flyby_bplane_deg"):
         v = _lookup(ini, name)
         if not bool(mi.flyby) and v not in (None, _MISSING):
             _fail(

@@ -28,6 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ..model.reference import CONVERGED, PUBLISHED_DESIGN
 from .adapters import array_of, layout_of, r_SOM_of
+from .files import planar_layout
 from .schema import (
     CASES,
     ConfigError,
@@ -179,7 +180,10 @@ def nearest(cfg: DictConfig, candidates: list[Candidate]) -> Candidate:
     Ties go to the fitter candidate, then to the origin.
     """
     here, sc = point_of(cfg), scales_of(cfg)
-    n_genes = layout_of(cfg).length
+    layout = layout_of(cfg)
+    n_genes = layout.length
+    # under mission.dynamics=3d a planar genome also seeds the job (files.load_genome embeds it)
+    fits = {n_genes, planar_layout(layout).length}
     path = origin_path(cfg)
     data = json.loads(path.read_text())
     is_published = path.resolve() == published_genome_path(cfg.case).resolve()
@@ -190,8 +194,8 @@ def nearest(cfg: DictConfig, candidates: list[Candidate]) -> Candidate:
         CONVERGED[cfg.case]["fitness"] if is_published else _fitness(path, data),
         genome_length(data),
     )
-    pool = [c for c in candidates if c.case == cfg.case and c.n_genes in (None, n_genes)]
-    if n_genes == origin.n_genes:
+    pool = [c for c in candidates if c.case == cfg.case and c.n_genes in (None, *fits)]
+    if origin.n_genes in fits:
         pool.append(origin)
     if not pool:
         raise ConfigError(

@@ -16,7 +16,8 @@ def specific_energy(pos: jnp.ndarray, vel: jnp.ndarray) -> jnp.ndarray:
 def hyperbolic_time_to_radius(
     pos: jnp.ndarray, vel: jnp.ndarray, r_target: float | jnp.ndarray
 ) -> jnp.ndarray:
-    """Time of flight (s) from the state (pos m, vel m/s) to radius r_target (m), outbound.
+    """Time of flight (s) from the state (pos m, vel m/s, (2,) or (3,)) to radius r_target (m),
+    outbound.
 
     Uses the hyperbolic Kepler equation M = e sinh F - F; an inbound state first
     passes perihelion. Returns inf for a bound (or parabolic) orbit.
@@ -27,8 +28,11 @@ def hyperbolic_time_to_radius(
     hyperbolic = energy > 0.0
     en = jnp.where(hyperbolic, energy, 1.0)
     a = mu / (2.0 * en)  # |semi-major axis|
-    h = pos[0] * vel[1] - pos[1] * vel[0]
-    e = jnp.sqrt(1.0 + 2.0 * en * h**2 / mu**2)
+    if pos.shape[-1] == 3:  # |r x v| (mission.dynamics=3d); the planar expression in the plane
+        h2 = jnp.sum(jnp.cross(pos, vel) ** 2)
+    else:
+        h2 = (pos[0] * vel[1] - pos[1] * vel[0]) ** 2
+    e = jnp.sqrt(1.0 + 2.0 * en * h2 / mu**2)
     rdot_sign = jnp.where(jnp.sum(pos * vel) >= 0.0, 1.0, -1.0)
 
     def anomaly(rr):

@@ -20,6 +20,9 @@ R_JUPITER = 71492e3  # m
 V_JUPITER = 13060.0  # m / s, Jupiter's circular speed
 R_JUPITER_ORBIT_AU = 5.2
 JUPITER_PERIOD_YR = 11.862  # sidereal period (yr): Jupiter's mean motion, 30.35 deg / yr
+# Jupiter's ascending node on the ecliptic of J2000 (deg; Standish's J2000 mean elements: node
+# 100.464 deg, inclination 1.303 deg): the 3D phasing input (model/dynamics3d.py)
+JUPITER_NODE_DEG = 100.464
 
 # the solar arrays' radiative equilibrium (model/thermal.py)
 I0_SUN = 1361.0  # W / m^2, solar irradiance at 1 AU
@@ -31,6 +34,7 @@ MU_SCALED = GM_SUN / (AU * V_EARTH**2)  # GM_sun in AU^3 / TU^2 (about 1.00025)
 
 TWO_PI = 2.0 * math.pi
 JUPITER_MEAN_MOTION = TWO_PI * TU / (JUPITER_PERIOD_YR * YEAR)  # rad / TU
+JUPITER_NODE_RAD = math.radians(JUPITER_NODE_DEG)
 
 # the heliosphere's nose (interstellar upwind direction), ecliptic J2000 (mission.sky=real)
 NOSE_LON_DEG = 255.8

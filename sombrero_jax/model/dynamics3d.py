@@ -20,8 +20,9 @@ planar thrust vector; a state with z = v_z = 0 and beta = 0 stays in the plane e
 
 Controller: the planar inputs (computed in the orbit plane: the flight-path angle is signed by
 the north-oriented normal, the phasing inputs use the projection on the ecliptic), then z / r and
-v_z / |v|; outputs theta and the throttle by the planar law (model/controller.py output_law) and
-sin(beta) = tanh(o2) (beta in (-90, 90) deg, 0 at o2 = 0).
+v_z / |v| (and under controller.inputs=phasing jupiter_node_phase, where Jupiter is in its
+inclination cycle); outputs theta and the throttle by the planar law (model/controller.py
+output_law) and sin(beta) = tanh(o2) (beta in (-90, 90) deg, 0 at o2 = 0).
 
 The accumulated angle integrates |r x v| / r^2 with the sign of h_z: the angle swept in the
 orbit plane (the true anomaly's rate on a conic), equal to the planar polar-angle rate in the
@@ -37,7 +38,7 @@ import jax.numpy as jnp
 
 from . import fastmath
 from . import sky as sky_model
-from .constants import MU_SCALED, TU, TWO_PI, V_EARTH
+from .constants import JUPITER_MEAN_MOTION, JUPITER_NODE_RAD, MU_SCALED, TU, TWO_PI, V_EARTH
 from .controller import Controller, output_law
 from .dynamics import (
     Craft,
@@ -50,7 +51,8 @@ from .dynamics import (
     phasing_inputs,
     power_rel,
 )
-from .genome import N_INPUTS_OUT_OF_PLANE, N_INPUTS_PHASING
+from .genome import INPUT_SETS_3D
+from .space import space_genes
 
 if TYPE_CHECKING:
     from collections.abc import Callable, Sequence
@@ -73,6 +75,15 @@ def embed_state(y_planar: jnp.ndarray) -> jnp.ndarray:
 def planar_part(y: jnp.ndarray) -> jnp.ndarray:
     """The planar state's components (..., 9) of a 3D state (..., 11) (z and v_z dropped)."""
     return jnp.asarray(y)[..., PLANAR_INDEX]
+
+
+def jupiter_node_phase(t, craft: Craft, sincos) -> jnp.ndarray:
+    """sin(Jupiter's ecliptic longitude at ODE time t - its ascending node): the 3D phasing
+    input, Jupiter's latitude over its orbit's inclination (sin b = sin i sin(l - node)), with the
+    longitude modelled as model/dynamics.py phasing_inputs does (linear from the launch)."""
+    lon = craft.jup_lon0 + JUPITER_MEAN_MOTION * t - JUPITER_NODE_RAD
+    s, _ = sincos(jnp.mod(lon + jnp.pi, TWO_PI) - jnp.pi)
+    return s
 
 
 def beta_law(o2: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
@@ -125,15 +136,18 @@ def launch_direction(pos, vel, angle, dec):
 
 
 def make_craft3d(
-    params: ModelParams, genome: jnp.ndarray, launch_dec_rad: float | jnp.ndarray = 0.0
+    params: ModelParams, genome: jnp.ndarray, launch_dec_rad: float | jnp.ndarray | None = None
 ) -> tuple[Craft, jnp.ndarray]:
     """The craft numbers (model/dynamics.py make_craft) and the scaled 3D initial state y0 (11,).
 
     sky=ideal: Earth at (1, 0, 0) AU moving along +y at v_E; sky=real: Earth's (EMB) 3D state at
     the launch date. The excess sqrt(C3) points along launch_direction(launch angle, dec), dec =
-    ``launch_dec_rad`` (rad, traced; 0 launches in Earth's orbit plane). Under sky=ideal with dec
-    = 0 the state is the planar y0 with z = v_z = 0.
+    ``launch_dec_rad`` (rad, traced; 0 launches in Earth's orbit plane; None: the genome's
+    declination gene, model/space.py space_genes, where params.space is set, else 0). Under
+    sky=ideal with dec = 0 the state is the planar y0 with z = v_z = 0.
     """
+    if launch_dec_rad is None:
+        launch_dec_rad = 0.0 if params.space is None else space_genes(params, genome).dec_rad
     craft, _ = make_craft(params, genome)
     c3, angle, _ = launch_genes(params, genome)
     if params.sky is None:
@@ -182,9 +196,10 @@ _LIB = _Math(jnp.arctan2, _sincos_lib, _power_rel_lib, lambda *xs: xs, False)
 _FAST = _Math(fastmath.atan2, fastmath.sincos, power_rel, materialise, True)
 
 
-def _steer(y, craft: Craft, raw: Callable, n_inputs: int, t, math: _Math) -> dict:
+def _steer(y, craft: Craft, raw: Callable, n_inputs: int, t, math: _Math, law=None) -> dict:
     """Controller inputs, steering and thrust magnitude at the state y (a sequence of 11 arrays
-    of a common shape). raw: inputs (sequence) -> the three raw network outputs."""
+    of a common shape). raw: inputs (sequence) -> the three raw network outputs; law: demand ->
+    throttle (None: min(demand, 1); a smoothed controller's throttle_law, search/refine.py)."""
     x, yy, z, vx, vy, vz, m, ang = (y[i] for i in (0, 1, 2, 3, 4, 5, I_M, I_ANG))
     r2 = x * x + yy * yy + z * z
     r = jnp.sqrt(r2)
@@ -197,17 +212,19 @@ def _steer(y, craft: Craft, raw: Callable, n_inputs: int, t, math: _Math) -> dic
     det = jnp.where(in_plane, vx * yy - vy * x, -h_signed)
     phi = math.atan2(det, vx * x + vy * yy + vz * z)
     planar = [r, ang / TWO_PI, phi, v]
-    if n_inputs - N_INPUTS_OUT_OF_PLANE == N_INPUTS_PHASING:
+    extra = [z / r, vz / v]
+    if n_inputs == INPUT_SETS_3D["phasing"]:
         rho = jnp.sqrt(x * x + yy * yy)
         planar += list(phasing_inputs(t, x, yy, rho, craft, math.sincos))
-    inputs = math.materialise(*planar, z / r, vz / v)
+        extra.append(jupiter_node_phase(t, craft, math.sincos))
+    inputs = math.materialise(*planar, *extra)
     o = raw(inputs)
     e, demand = output_law(o[0], o[1])  # theta = -pi e
     sin_t, cos_t = math.sincos(-jnp.pi * e)
     sin_b, cos_b = beta_law(o[2])
     p_rel = math.power_rel(r, craft)
     on = (r <= craft.r_cut) & (m >= craft.m_floor) & (p_rel >= craft.p_min_rel)
-    throttle = jnp.where(on, jnp.minimum(demand, 1.0), 0.0)
+    throttle = jnp.where(on, jnp.minimum(demand, 1.0) if law is None else law(demand), 0.0)
     f, sin_t, cos_t, sin_b, cos_b = math.materialise(throttle * p_rel, sin_t, cos_t, sin_b, cos_b)
     return dict(
         r=r,
@@ -258,7 +275,8 @@ def _raw_of(ctrl: Controller) -> Callable:
     beta neuron) every operation of the planar network is repeated bit for bit, so the 3D
     right-hand side is the planar one to the last bit (the solver's error estimate, a difference
     of nearly equal stage sums, turns last-bit differences into different step sizes)."""
-    n_p = ctrl.layout.n_inputs - N_INPUTS_OUT_OF_PLANE
+    n_p = ctrl.layout.n_planar_inputs
+    ctrl = getattr(ctrl, "base", ctrl)  # a wrapped controller (search/refine.py): its network
 
     def raw(inputs):
         h = jnp.stack(inputs)
@@ -268,6 +286,11 @@ def _raw_of(ctrl: Controller) -> Callable:
         return jnp.concatenate([w[:-1] @ h + b[:-1], w[-1:] @ h + b[-1:]])
 
     return raw
+
+
+def _law_of(ctrl) -> Callable | None:
+    """The throttle law of a controller that smooths it (search/refine.py SmoothController)."""
+    return getattr(ctrl, "throttle_law", None)
 
 
 def _raw_lanes(net: LaneNet) -> Callable:
@@ -297,16 +320,15 @@ def thrust3d(
 ) -> Thrust3D:
     """Controller inputs, steering and thrust at the scaled 3D state y (11,) at ODE time t (TU;
     read by the phasing inputs only); ctrl of a Layout3D."""
-    s = _steer(y, craft, _raw_of(ctrl), ctrl.layout.n_inputs, t, _LIB)
+    s = _steer(y, craft, _raw_of(ctrl), ctrl.layout.n_inputs, t, _LIB, _law_of(ctrl))
     return _thrust3d(y, craft, s)
 
 
 def rhs3d(t: float | jnp.ndarray, y: jnp.ndarray, args: tuple[Craft, Controller]) -> jnp.ndarray:
     """dy/dt (11,) of the scaled 3D state; args = (craft, controller of a Layout3D)."""
     craft, ctrl = args
-    return jnp.stack(
-        _derivative(y, craft, _steer(y, craft, _raw_of(ctrl), ctrl.layout.n_inputs, t, _LIB))
-    )
+    s = _steer(y, craft, _raw_of(ctrl), ctrl.layout.n_inputs, t, _LIB, _law_of(ctrl))
+    return jnp.stack(_derivative(y, craft, s))
 
 
 # --- the fast right-hand side (lane axes trailing, as model/dynamics.py rhs_lanes) ----------

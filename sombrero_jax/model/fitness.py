@@ -25,6 +25,9 @@ FEASIBLE_J = 4.0
 # exit-cone stage (sky=real, mission.exit_longitude_deg): an exit this far outside the cone
 # halves j4
 EXIT_EXCESS_SCALE_RAD = math.radians(10.0)
+# launch-declination stage (mission.dynamics=3d, initial.dla_max_deg): a DLA this far beyond the
+# limit halves j4
+DLA_SCALE_RAD = math.radians(10.0)
 
 
 def som_candidate(m: Metrics, params: ModelParams, craft: Craft) -> jnp.ndarray:
@@ -75,14 +78,24 @@ def staged_fitness(
     if params.sky is not None:
         # the exit cone (mission.exit_longitude_deg, off = NaN): outside it j5 = 0 and j4 shrinks
         # by 1 / (1 + excess / EXIT_EXCESS_SCALE), so J < 4 <= every feasible trajectory inside
-        excess = (
-            angular_distance(jnp.radians(m.exit_longitude_deg), params.sky.exit_lon_rad)
-            - params.sky.exit_cone_rad
-        )
+        # (mission.dynamics=3d: the 3D angle to the cone's axis, exit_offset_deg)
+        if params.space is None:
+            off = angular_distance(jnp.radians(m.exit_longitude_deg), params.sky.exit_lon_rad)
+        else:
+            off = jnp.radians(m.exit_offset_deg)
+        excess = off - params.sky.exit_cone_rad
         outside = ~jnp.isnan(params.sky.exit_lon_rad) & m.hyperbolic & ~m.in_exit_cone
         shrink = 1.0 / (1.0 + jnp.maximum(excess, 0.0) / EXIT_EXCESS_SCALE_RAD)
         j4 = jnp.where(outside, jnp.minimum(j4, 1.0) * shrink * 0.999, j4)
         j5 = jnp.where(outside, 0.0, j5)
+        if params.space is not None:
+            # initial.dla_max_deg: a launch asymptote beyond it scores as an exit outside the
+            # cone, shrunk by its excess (NaN excess: no limit or no asymptote, in_dla_limit)
+            dla_excess = jnp.radians(jnp.abs(m.launch_dla_deg)) - params.space.dla_max_rad
+            bad = ~m.in_dla_limit
+            shrink = 1.0 / (1.0 + jnp.where(bad, jnp.maximum(dla_excess, 0.0), 0.0) / DLA_SCALE_RAD)
+            j4 = jnp.where(bad, jnp.minimum(j4, 1.0) * shrink * 0.999, j4)
+            j5 = jnp.where(bad, 0.0, j5)
 
     g1 = cand
     g2 = g1 & pass1

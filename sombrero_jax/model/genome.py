@@ -88,8 +88,13 @@ class Layout:
 
     @property
     def network_end(self) -> int:
-        """Index one past the last network gene (= the first mission gene)."""
+        """Index one past the last network gene (the planar layout's first mission gene)."""
         return N_INITIAL + sum(o + o * i for i, o in self.layer_sizes)
+
+    @property
+    def mission_start(self) -> int:
+        """Index of the first mission gene (the launch-day gene under sky=real)."""
+        return self.length - self.n_mission
 
     @property
     def n_nodes(self) -> int:
@@ -152,9 +157,18 @@ def split_layers(
 # v_z / |v| (the sine of the velocity's elevation above the ecliptic), and has a third output,
 # the out-of-plane thrust angle beta. The planar Layout and its genome lengths are unchanged.
 DYNAMICS = ("planar", "3d")
+# the 3D genome has one launch gene more, between the network and the mission genes: the angle
+# (rad) of the launch excess out of Earth's orbit plane (model/dynamics3d.py launch_direction)
+LAUNCH_DEC_GENE = "launch declination (rad)"
+# under 3d the third mission gene is the flyby's B-plane angle (rad, model/flyby.py
+# patched_conic_3d) in place of the planar side gene
+MISSION_GENES_3D = ("launch day", "flyby r_p (R_J)", "flyby B-plane angle (rad)")
 N_INPUTS_OUT_OF_PLANE = 2
+# inputs appended to each planar input set: z / r, v_z / |v|, and under phasing a third, where
+# Jupiter is in its inclination cycle (sin(Jupiter's longitude - its node), model/dynamics3d.py)
+OUT_OF_PLANE_INPUTS = {"published": N_INPUTS_OUT_OF_PLANE, "phasing": N_INPUTS_OUT_OF_PLANE + 1}
 N_OUTPUTS_3D = N_OUTPUTS + 1
-INPUT_SETS_3D = {k: v + N_INPUTS_OUT_OF_PLANE for k, v in INPUT_SETS.items()}
+INPUT_SETS_3D = {k: v + OUT_OF_PLANE_INPUTS[k] for k, v in INPUT_SETS.items()}
 
 
 @dataclass(frozen=True)
@@ -162,8 +176,10 @@ class Layout3D(Layout):
     """Static shape of the controller of the 3D dynamics (a jit key distinct from every planar
     Layout: dataclass equality compares the class).
 
-    The genome keeps the planar order ``[C3, launch_angle, mu_pp, layers..., mission genes]``;
-    only the first layer's fan-in (n_inputs) and the output layer's width (n_outputs) grow.
+    The genome is ``[C3, launch_angle, mu_pp, layers..., launch declination, mission genes]``:
+    the first layer's fan-in (n_inputs) and the output layer's width (n_outputs) grow, and one
+    launch gene (LAUNCH_DEC_GENE, at ``dec_gene`` = network_end) sits before the mission genes,
+    which stay the last n_mission (the third is the B-plane angle, MISSION_GENES_3D).
     """
 
     n_inputs: int = INPUT_SETS_3D["published"]
@@ -175,13 +191,23 @@ class Layout3D(Layout):
 
     @property
     def inputs(self) -> str:
-        """The input set of the in-plane inputs (the out-of-plane pair is always appended)."""
+        """The input set (its planar inputs, then the out-of-plane ones, OUT_OF_PLANE_INPUTS)."""
         return next((k for k, v in INPUT_SETS_3D.items() if v == self.n_inputs), "custom")
 
     @property
+    def length(self) -> int:
+        return self.network_end + 1 + self.n_mission
+
+    @property
+    def dec_gene(self) -> int:
+        """Index of the launch-declination gene."""
+        return self.network_end
+
+    @property
     def n_planar_inputs(self) -> int:
-        """Inputs before the out-of-plane pair (those of the planar input set)."""
-        return self.n_inputs - N_INPUTS_OUT_OF_PLANE
+        """Inputs before the out-of-plane ones (those of the planar input set)."""
+        name = self.inputs
+        return INPUT_SETS[name] if name in INPUT_SETS else self.n_inputs - N_INPUTS_OUT_OF_PLANE
 
 
 def layout_3d_of(planar: Layout) -> Layout3D:
@@ -189,15 +215,22 @@ def layout_3d_of(planar: Layout) -> Layout3D:
     return Layout3D(
         hidden_width=planar.hidden_width,
         n_hidden_layers=planar.n_hidden_layers,
-        n_inputs=planar.n_inputs + N_INPUTS_OUT_OF_PLANE,
+        n_inputs=INPUT_SETS_3D.get(planar.inputs, planar.n_inputs + N_INPUTS_OUT_OF_PLANE),
         n_outputs=planar.n_outputs + 1,
         n_mission=planar.n_mission,
     )
 
 
+def side_to_bplane(side_gene):
+    """The B-plane angle (rad) of a planar flyby side gene: side +1 (gene >= 0) is theta_B = 0,
+    side -1 is theta_B = pi (model/flyby.py patched_conic_3d)."""
+    return np.where(np.asarray(side_gene) >= 0.0, 0.0, np.pi)
+
+
 def embed_planar_genome(planar: Layout, genome: np.ndarray) -> np.ndarray:
     """A genome of layout_3d_of(planar) that flies the planar genome's controller: zero weights
-    from the out-of-plane inputs and a zero beta neuron (beta = 0), every other gene copied.
+    from the out-of-plane inputs and a zero beta neuron (beta = 0), launch declination 0, the
+    side gene as its B-plane angle (side_to_bplane), every other gene copied.
     ``genome`` (..., planar.length) -> (..., layout_3d_of(planar).length), numpy."""
     g = np.asarray(genome, dtype=np.float64)
     spatial = layout_3d_of(planar)
@@ -209,5 +242,7 @@ def embed_planar_genome(planar: Layout, genome: np.ndarray) -> np.ndarray:
         w3[..., : w.shape[-2], : w.shape[-1]] = w
         out[..., off : off + b.shape[-1]] = b
         out[..., off + n_out : off + n_out + n_out * n_in] = w3.reshape(w3.shape[:-2] + (-1,))
-    out[..., spatial.network_end :] = g[..., planar.network_end :]
+    out[..., spatial.mission_start :] = g[..., planar.network_end :]
+    if planar.n_mission:
+        out[..., -1] = side_to_bplane(g[..., -1])
     return out

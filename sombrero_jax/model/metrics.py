@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from . import metrics3d
 from .coast import hyperbolic_time_to_radius, specific_energy
 from .constants import AU, AU_PER_YR, G0, GM_SUN, R_JUPITER, TU, V_EARTH, V_JUPITER, YEAR
 from .dynamics import (
@@ -24,6 +25,7 @@ from .dynamics import (
     thrust_lanes,
     to_si,
 )
+from .dynamics3d import I_DV, I_EP, I_M, I_RDT, N_STATE_3D, rhs3d, thrust3d, thrust3d_lanes
 from .fitness import REL_TOL_5P2, staged_fitness
 from .flyby import jupiter_flyby, patched_conic, turn_angle
 from .params import ModelParams
@@ -92,12 +94,14 @@ def _hermite_state(t0, t1, y0, y1, d0, d1, s):
 
 
 def _grid_thrust(ts, ys, craft: Craft, ctrl, fast: bool):
-    """Thrust (N) at every save-grid state (n, 9) at its time ts (n,)."""
+    """Thrust (N) at every save-grid state (n, 9) (or (n, 11): the 3D state) at its time ts (n,)."""
+    three_d = ys.shape[-1] == N_STATE_3D
     if not fast:
-        return jax.vmap(lambda t, y: thrust(y, craft, ctrl, t))(ts, ys).thrust_N
+        th = thrust3d if three_d else thrust
+        return jax.vmap(lambda t, y: th(y, craft, ctrl, t))(ts, ys).thrust_N
     net = net_of_controller(ctrl)
     net = LaneNet(tuple(w[..., None] for w in net.weights), tuple(b[..., None] for b in net.biases))
-    return thrust_lanes(ys.T, craft, net, ts).thrust_N
+    return (thrust3d_lanes if three_d else thrust_lanes)(ys.T, craft, net, ts).thrust_N
 
 
 class Metrics(NamedTuple):
@@ -185,6 +189,19 @@ class Metrics(NamedTuple):
     # axis, Earth's launch position), in [0, 360)
     angle_to_nose_deg: jnp.ndarray  # exit asymptote to the heliosphere's nose (255.8, +5.2 deg)
     in_exit_cone: jnp.ndarray  # mission.exit_longitude_deg set: the exit lies inside the cone
+    # mission.dynamics=3d (model/space.py; NaN under planar, where every orbit lies in the
+    # ecliptic)
+    exit_latitude_deg: jnp.ndarray  # ecliptic latitude of the outgoing asymptote
+    exit_offset_deg: jnp.ndarray  # 3D angle from the exit asymptote to the cone's axis
+    # (mission.exit_longitude_deg, mission.exit_latitude_deg; NaN without a cone)
+    inclination_deg: jnp.ndarray  # of the heliocentric orbit after the thrust phase and flyby
+    z_max_AU: jnp.ndarray  # largest |z| of the thrust phase (save grid)
+    launch_dec_deg: jnp.ndarray  # launch excess out of Earth's orbit plane (the declination gene)
+    launch_dla_deg: jnp.ndarray  # declination of the launch asymptote, Earth's equator (sky=real)
+    launch_rla_deg: jnp.ndarray  # its right ascension (sky=real)
+    in_dla_limit: jnp.ndarray  # |DLA| <= initial.dla_max_deg (true without a limit)
+    bplane_angle_deg: jnp.ndarray  # the flyby's B-plane angle (sky=real JGA)
+    jupiter_z_at_flyby_AU: jnp.ndarray  # Jupiter's height above the ecliptic at the flyby
 
     def __getitem__(self, key: str | int | slice) -> jnp.ndarray | tuple:
         """A field by position (as any tuple) or by name, ``m["payload_kg"]``: the string keys of
@@ -229,7 +246,8 @@ def _perihelion(ts, ys, craft: Craft, ctrl, valid, r, rdot) -> _Perihelion:
     k = jnp.argmax(down)
 
     args = (craft, ctrl)
-    d_k, d_k1 = rhs(ts[k], ys[k], args), rhs(ts[k + 1], ys[k + 1], args)
+    f = rhs3d if ys.shape[-1] == N_STATE_3D else rhs
+    d_k, d_k1 = f(ts[k], ys[k], args), f(ts[k + 1], ys[k + 1], args)
     s_p, t_p, r_herm = _hermite_extremum(ts[k], ts[k + 1], r[k], r[k + 1], rdot[k], rdot[k + 1])
     r_min = jnp.where(has_bracket, jnp.minimum(r_herm, r_min_grid), r_min_grid)
     r_min = jnp.where(jnp.isfinite(r_min) & has_max, r_min, nan)
@@ -257,39 +275,79 @@ def compute_metrics(
     """All reported quantities of one individual (SI / AU / yr), plus the fitness.
 
     ts, ys: the save grid up to the end of the thrust phase, then the final state,
-    then inf padding (diffrax's SaveAt(ts=..., t1=True) layout).
+    then inf padding (diffrax's SaveAt(ts=..., t1=True) layout). ys of 11 components: the 3D
+    state (model/dynamics3d.py, mission.dynamics=3d; the 3D parts in model/metrics3d.py).
     """
     nan = jnp.nan
+    three_d = ys.shape[-1] == N_STATE_3D
+    i_m, i_dv, i_ep, i_rdt = (I_M, I_DV, I_EP, I_RDT) if three_d else (4, 5, 7, 8)
     valid = jnp.isfinite(ts)
     # after an event diffrax writes the final state right after the last used grid
     # slot and fills the rest with inf
     last = jnp.sum(valid) - 1
     yf = ys[last]
     tf = ts[last]
-    r = jnp.where(valid, jnp.sqrt(ys[:, 0] ** 2 + ys[:, 1] ** 2), nan)
-    rdot = jnp.where(valid, (ys[:, 0] * ys[:, 2] + ys[:, 1] * ys[:, 3]) / r, nan)
+    if three_d:
+        r = jnp.where(valid, metrics3d.radius_3d(ys), nan)
+        rdot = jnp.where(valid, jnp.sum(ys[:, 0:3] * ys[:, 3:6], axis=-1) / r, nan)
+        th_p_fn, to_si_fn = thrust3d, metrics3d.to_si_3d
+    else:
+        r = jnp.where(valid, jnp.sqrt(ys[:, 0] ** 2 + ys[:, 1] ** 2), nan)
+        rdot = jnp.where(valid, (ys[:, 0] * ys[:, 2] + ys[:, 1] * ys[:, 3]) / r, nan)
+        th_p_fn, to_si_fn = thrust, to_si
     peri = _perihelion(ts, ys, craft, ctrl, valid, r, rdot)
 
     # section 2: thrust diagnostics on the grid and at the interpolated perihelion
     th_grid = _grid_thrust(
         jnp.where(valid, ts, ts[0]), jnp.where(valid[:, None], ys, ys[0]), craft, ctrl, fast
     )
-    th_p = thrust(peri.y_p, craft, ctrl, peri.t_p)
+    th_p = th_p_fn(peri.y_p, craft, ctrl, peri.t_p)
     thrust_grid = jnp.where(valid, th_grid, 0.0)
     max_thrust = jnp.maximum(jnp.max(thrust_grid), jnp.where(peri.has_bracket, th_p.thrust_N, 0.0))
     p_rmin = craft.P0 * jnp.minimum(peri.r_min ** (-craft.kappa), craft.cap_rel)
 
     # section 1: masses
     m0 = craft.m0
-    m_f = yf[4] * m0
+    m_f = yf[i_m] * m0
     structure = params.mu_s * m0
     eps_mass = craft.mu_eps * m0
 
     # sections 4 and 5: thrust-phase end state, flyby, coast
-    pos, vel = to_si(yf)
+    pos, vel = to_si_fn(yf)
     speed_pre = jnp.sqrt(jnp.sum(vel**2))
-    r_f_AU = jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
-    if params.sky is None:
+    r_f_AU = metrics3d.radius_3d(yf) if three_d else jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
+    space_fields = dict(
+        exit_latitude_deg=nan,
+        exit_offset_deg=nan,
+        inclination_deg=nan,
+        z_max_AU=nan,
+        launch_dec_deg=nan,
+        launch_dla_deg=nan,
+        launch_rla_deg=nan,
+        in_dla_limit=jnp.asarray(True),
+        bplane_angle_deg=nan,
+        jupiter_z_at_flyby_AU=nan,
+    )
+    if three_d:
+        if params.sky is None:
+            fb3 = metrics3d.ideal_flyby_3d(params, tf, yf, out.event_out)
+        else:
+            fb3 = metrics3d.real_flyby_3d(params, genome, ts, ys, valid, out, tf, yf)
+        reached, do_flyby = fb3.reached, fb3.do_flyby
+        t_coast0, pos_post, vel_post, speed_enc = (
+            fb3.t_coast0,
+            fb3.pos_post,
+            fb3.vel_post,
+            fb3.speed_enc,
+        )
+        sky_extra = dict(fb3.extra)
+        for k in ("bplane_angle_deg", "jupiter_z_at_flyby_AU"):
+            space_fields[k] = sky_extra.pop(k)
+        r_flyby_AU = jnp.sqrt(jnp.sum(pos_post**2)) / AU
+        ex3 = metrics3d.exit_and_launch_3d(params, genome, ys, valid, pos_post, vel_post)
+        space_fields.update(ex3.fields)
+        exit_lon, in_cone = ex3.exit_lon_rad, jnp.asarray(ex3.in_cone)
+    elif params.sky is None:
         reached = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
         do_flyby = reached & (params.flyby > 0.5)
         vel_fb = jupiter_flyby(pos, vel, params.flyby_rp_RJ * R_JUPITER)
@@ -316,6 +374,9 @@ def compute_metrics(
         exit_lon = exit_longitude(pos_post, vel_post, GM_SUN)
         off = angular_distance(exit_lon, params.sky.exit_lon_rad)
         in_cone = jnp.isnan(params.sky.exit_lon_rad) | (off <= params.sky.exit_cone_rad)
+        space_fields["exit_offset_deg"] = jnp.where(
+            jnp.isnan(params.sky.exit_lon_rad), nan, jnp.degrees(off)
+        )
     speed_post = jnp.sqrt(jnp.sum(vel_post**2))
     energy_post = specific_energy(pos_post, vel_post)
     hyperbolic = energy_post > 0.0
@@ -323,9 +384,9 @@ def compute_metrics(
     v_inf = jnp.where(hyperbolic, jnp.sqrt(2.0 * jnp.maximum(energy_post, 0.0)), nan)
 
     # energy and delta-v bookkeeping
-    pos0, vel0 = to_si(ys[0])
-    e_ep = yf[7] * V_EARTH**2
-    dv_ep = yf[5] * V_EARTH
+    pos0, vel0 = to_si_fn(ys[0])
+    e_ep = yf[i_ep] * V_EARTH**2
+    dv_ep = yf[i_dv] * V_EARTH
     v_spiral = jnp.maximum(dv_ep - V_EARTH, 0.0)
     e_spiral = 0.5 * v_spiral**2 + GM_SUN / (2.0 * AU)
     c3, angle, mu_pp = launch_genes(params, genome)
@@ -351,7 +412,7 @@ def compute_metrics(
         r_aphelion_AU=peri.r_aphelion,
         r_max_after_rmin_AU=peri.r_max_after,
         r_final_AU=r_f_AU,
-        r_mean_AU=yf[8] / tf,
+        r_mean_AU=yf[i_rdt] / tf,
         n_local_max=peri.n_max,
         t_perihelion_yr=jnp.where(peri.has_bracket, peri.t_p * TU / YEAR, nan),
         t_end_thrust_yr=tf * TU / YEAR,
@@ -389,9 +450,12 @@ def compute_metrics(
         r_flyby_AU=jnp.where(do_flyby, r_flyby_AU, nan),
         jupiter_encounter=reached,
         exit_longitude_deg=jnp.degrees(exit_lon),
-        angle_to_nose_deg=jnp.degrees(angle_to_nose(exit_lon)),
+        angle_to_nose_deg=(
+            ex3.angle_to_nose_deg if three_d else jnp.degrees(angle_to_nose(exit_lon))
+        ),
         in_exit_cone=in_cone,
         **sky_extra,
+        **space_fields,
     )
     J, stages, cand = staged_fitness(m, params, craft)
     return m._replace(fitness=J, fitness_stages=stages, som_candidate=cand)

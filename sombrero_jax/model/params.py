@@ -29,6 +29,24 @@ class SkyParams(NamedTuple):
     exit_cone_rad: jnp.ndarray  # half-angle of the allowed exit cone
 
 
+class SpaceParams(NamedTuple):
+    """The numbers of ``mission.dynamics=3d`` (model/dynamics3d.py, model/space.py).
+
+    Under the planar dynamics ``ModelParams.space`` is None: the pytree, and so the compiled
+    program, are the planar ones. Angles in rad.
+    """
+
+    dec_fixed: jnp.ndarray  # 1.0: the launch declination is initial.launch_dec_deg, not a gene
+    dec_value: jnp.ndarray  # rad, that value
+    dec_max_rad: jnp.ndarray  # the declination gene is clipped to [-dec_max, dec_max]
+    bplane_fixed: jnp.ndarray  # 1.0: the B-plane angle is initial.flyby_bplane_deg, not a gene
+    bplane_value: jnp.ndarray  # rad, that value
+    bplane_lo_rad: jnp.ndarray  # the B-plane gene is clipped to [lo, hi]
+    bplane_hi_rad: jnp.ndarray
+    dla_max_rad: jnp.ndarray  # initial.dla_max_deg: |DLA| above it fails the exit stage (NaN: off)
+    exit_lat_rad: jnp.ndarray  # ecliptic latitude of the exit cone's axis (with exit_lon_rad)
+
+
 class ModelParams(NamedTuple):
     """All numbers of the model that do not change array shapes (SI unless stated)."""
 
@@ -66,6 +84,7 @@ class ModelParams(NamedTuple):
     rtol: jnp.ndarray
     atol: jnp.ndarray
     sky: SkyParams | None = None  # None = sky=ideal (the published model)
+    space: SpaceParams | None = None  # None = mission.dynamics=planar
 
 
 def r_min_band(

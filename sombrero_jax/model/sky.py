@@ -175,8 +175,8 @@ class Encounter(NamedTuple):
 
     found: jnp.ndarray  # the SOI was entered before the horizon
     t: jnp.ndarray  # TU after the launch (the horizon when not found)
-    pos: jnp.ndarray  # (2,) AU at t
-    vel: jnp.ndarray  # (2,) v_E at t
+    pos: jnp.ndarray  # (2,) AU at t ((3,) for a 3D coast)
+    vel: jnp.ndarray  # (2,) v_E at t ((3,) for a 3D coast)
     d_min_AU: jnp.ndarray  # closest approach to Jupiter on the coast grid (up to the encounter)
 
 
@@ -187,12 +187,23 @@ def coast_encounter(
 
     The distance is sampled on n_grid uniform points, the first entry then bisected. An SOI pass
     that starts and ends between two points (a grazing chord of < (horizon - t0) / n_grid) is
-    missed; the parabolic closest approach of the grid stands in for it.
+    missed; the parabolic closest approach of the grid stands in for it. pos0, vel0: (2,) for the
+    planar model, (3,) for the 3D one (mission.dynamics=3d: the 3D distance to Jupiter).
     """
+    if pos0.shape[-1] == 3:
+
+        def gap_at(t, p):
+            return soi_gap_3d(sky, launch_jd, t, p)
+
+    else:
+
+        def gap_at(t, p):
+            return soi_gap(sky, launch_jd, t, p[..., 0], p[..., 1])
+
     t_hz = sky.t_horizon_s / TU
     ts = t0 + (t_hz - t0) * jnp.linspace(0.0, 1.0, n_grid)
     p, _ = kepler_propagate(pos0, vel0, ts - t0)
-    gap = soi_gap(sky, launch_jd, ts, p[:, 0], p[:, 1])
+    gap = gap_at(ts, p)
     enter = (gap[:-1] <= 0.0) & (gap[1:] > 0.0)
     found = jnp.any(enter) | (gap[0] > 0.0)
     k = jnp.where(gap[0] > 0.0, 0, jnp.argmax(enter))
@@ -201,7 +212,7 @@ def coast_encounter(
         lo, hi = lohi
         mid = 0.5 * (lo + hi)
         pm, _ = kepler_propagate(pos0, vel0, mid - t0)
-        inside = soi_gap(sky, launch_jd, mid, pm[0], pm[1]) > 0.0
+        inside = gap_at(mid, pm) > 0.0
         return jnp.where(inside, lo, mid), jnp.where(inside, mid, hi)
 
     _, hi = jax.lax.fori_loop(0, N_ROOT, bisect, (ts[k], ts[jnp.minimum(k + 1, n_grid - 1)]))

@@ -44,12 +44,14 @@ import optax
 
 from ..model.controller import Controller, output_law
 from ..model.dynamics import rhs
+from ..model.dynamics3d import I_M, rhs3d
 from ..model.fitness import FEASIBLE_J
 from ..model.genome import LAUNCH_GENE_BOUNDS, N_INITIAL, Layout
 from ..model.metrics import Metrics
 from ..model.params import ModelParams
 from ..solve.batch import check_genomes, evaluate_batch
 from ..solve.diffrax_path import evaluate_one
+from ..solve.diffrax_path3d import evaluate_one_3d
 from ..solve.static import Static
 
 OPTIMIZERS = ("adam", "lbfgs")
@@ -122,6 +124,10 @@ class SmoothController(eqx.Module):
         """The network's raw outputs (as the base controller)."""
         return self.base.raw(inputs)
 
+    def throttle_law(self, demand: jax.Array) -> jax.Array:
+        """The smoothed throttle of a demand (read by model/dynamics3d.py's kernel)."""
+        return self.gate * soft_min_one(demand, self.width)
+
     def __call__(self, inputs: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(steering angle theta (rad), throttle in [0, 1]) at the controller inputs."""
         o = self.base.raw(inputs)
@@ -129,18 +135,24 @@ class SmoothController(eqx.Module):
         return -jnp.pi * e, self.gate * soft_min_one(demand, self.width)
 
 
-def smooth_vector_field(sm: Smoothing) -> Callable:
-    """A right-hand side (t, y, args) -> dy/dt: the exact :func:`rhs` with the smoothing `sm`.
+def smooth_vector_field(sm: Smoothing, dynamics: str = "planar") -> Callable:
+    """A right-hand side (t, y, args) -> dy/dt: the exact :func:`rhs` with the smoothing `sm`
+    (dynamics "3d": model/dynamics3d.py rhs3d on the 11-component state).
 
     The cut-offs are moved into the controller's throttle as logistic gates and the
     exact switches disabled, so the physics itself is the exact model's.
     """
+    three_d = dynamics == "3d"
+    i_m = I_M if three_d else 4
 
     def vf(t, y, args):
         craft, ctrl = args
         repl = {}
         gate = jnp.ones((), dtype=y.dtype)
-        r = jnp.sqrt(y[0] ** 2 + y[1] ** 2)
+        if three_d:
+            r = jnp.sqrt(y[0] ** 2 + y[1] ** 2 + y[2] ** 2)
+        else:
+            r = jnp.sqrt(y[0] ** 2 + y[1] ** 2)
         if sm.drop_r_cut:
             repl["r_cut"] = jnp.inf
         w = sm.cutoff_width
@@ -150,13 +162,13 @@ def smooth_vector_field(sm: Smoothing) -> Callable:
                 repl["r_cut"] = jnp.inf
             p_rel = jnp.minimum(r ** (-craft.kappa), craft.cap_rel)
             # mass in units of m0: the switch is w * m0 wide
-            gate = gate * jax.nn.sigmoid((y[4] - craft.m_floor) / w)
+            gate = gate * jax.nn.sigmoid((y[i_m] - craft.m_floor) / w)
             gate = gate * jax.nn.sigmoid((p_rel - craft.p_min_rel) / (w * craft.p_min_rel))
             repl["m_floor"] = -jnp.inf
             repl["p_min_rel"] = -jnp.inf
         if sm.throttle_width > 0.0 or w > 0.0:
             ctrl = SmoothController(ctrl, gate, float(sm.throttle_width))
-        return rhs(t, y, (craft._replace(**repl), ctrl))
+        return (rhs3d if three_d else rhs)(t, y, (craft._replace(**repl), ctrl))
 
     return vf
 
@@ -295,18 +307,19 @@ def _programs(
     """(init, step, exact) jitted functions over a batch of starts; cached per static setting."""
     opt = _optimizer(opt_name, lr, steps)
     adjoint = diffrax.RecursiveCheckpointAdjoint(checkpoints=checkpoints)
-    vf = smooth_vector_field(sm)
+    vf = smooth_vector_field(sm, static.layout.dynamics)
+    evaluate = evaluate_one_3d if static.layout.dynamics == "3d" else evaluate_one
 
     def genome_of(z, base, idx):
         return base.at[idx].set(z)
 
     def loss(z, base, idx, params):
-        m = evaluate_one(static, params, genome_of(z, base, idx), vector_field=vf, adjoint=adjoint)
+        m = evaluate(static, params, genome_of(z, base, idx), vector_field=vf, adjoint=adjoint)
         score, parts = penalised_objective(m, params, spec)
         return -score, (parts, m.t_200AU_yr, m.r_min_AU)
 
     def exact(z, base, idx, params):
-        m = evaluate_one(static, params, genome_of(z, base, idx))
+        m = evaluate(static, params, genome_of(z, base, idx))
         score, feasible = exact_score(m, params, spec)
         return score, feasible, {k: getattr(m, k) for k in HISTORY_KEYS}
 

@@ -67,7 +67,7 @@ class DateIslands(Islands):
     window's start; ``n_islands`` = len(days)); ``migrate_every`` = 0: no migration."""
 
     days: tuple[float, ...] = ()
-    day_gene: int = -1  # index of the launch-day gene (Layout.network_end)
+    day_gene: int = -1  # index of the launch-day gene (Layout.mission_start)
 
     def __post_init__(self) -> None:
         if len(self.days) != self.n_islands or self.island_size < 4:

@@ -36,12 +36,12 @@ from jax.sharding import PartitionSpec as P
 
 from ..model.constants import TU
 from ..model.controller import Controller
-from ..model.dynamics import make_craft
 from ..model.genome import GenomeError, Layout
 from ..model.metrics import Metrics, Outcome, compute_metrics
 from ..model.params import ModelParams
 from .diffrax_path import evaluate_one
-from .lane_pool import GRID_COMPONENTS, integrate_population
+from .diffrax_path3d import evaluate_one_3d
+from .lane_pool import integrate_population, kind_of
 from .static import Static, check_sky
 
 # genomes per vectorised metrics block: 32 took half the CPU time of 256 (512 genomes on one
@@ -80,6 +80,7 @@ def pool_width(static: Static, share: int) -> int:
 def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid):
     """compute_metrics of rows 0 ... n_valid - 1 (blocks of METRICS_BATCH; the rest stay 0)."""
     n, n_save = genomes.shape[0], static.n_save
+    kind = kind_of(static.layout)
     grid_ts = jnp.linspace(0.0, params.t_thrust / TU, n_save + 1)[:-1]
     idx = jnp.arange(n_save + 1)
 
@@ -91,11 +92,11 @@ def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid):
         )
         # components the pool does not keep on the grid are NaN:
         # compute_metrics reads them only at the end
-        grid_full = jnp.full((n_save + 1, 9), jnp.nan).at[:n_save, GRID_COMPONENTS].set(grid)
+        grid_full = jnp.full((n_save + 1, kind.n_state), jnp.nan).at[:n_save, kind.grid].set(grid)
         ys = jnp.where(
             (idx < n_grid)[:, None], grid_full, jnp.where((idx == n_grid)[:, None], y_f, jnp.inf)
         )
-        craft, _ = make_craft(params, genome)
+        craft, _ = kind.make_craft(params, genome)
         ctrl = Controller.from_genome(static.layout, genome)
         r_out = ev[2] if ev.shape[0] > 2 else None  # sky=real JGA: 5.2 AU before an encounter
         outcome = Outcome(ev[0], ev[1], ok, n_steps, n_acc, n_steps - n_acc, event_r_out=r_out)
@@ -155,7 +156,8 @@ def _evaluate(static: Static, params: ModelParams, genomes, n_valid):
     """(metrics, lane-steps paid per device; zeros on the published path)."""
     if not static.fast:
         # every row is integrated (a vmap runs all rows for the slowest one's steps anyway)
-        m = jax.vmap(evaluate_one, in_axes=(None, None, 0))(static, params, genomes)
+        one = evaluate_one_3d if static.layout.dynamics == "3d" else evaluate_one
+        m = jax.vmap(one, in_axes=(None, None, 0))(static, params, genomes)
         return m, jnp.zeros(1, jnp.int32)
     n = genomes.shape[0]
     devs = host_devices(static, n)

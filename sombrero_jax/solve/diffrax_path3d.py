@@ -27,7 +27,7 @@ from ..model import sky as sky_model
 from ..model.controller import Controller
 from ..model.dynamics import N_STATE
 from ..model.dynamics3d import N_STATE_3D, POS, make_craft3d, rhs3d
-from ..model.metrics import Outcome
+from ..model.metrics import Metrics, Outcome, compute_metrics
 from ..model.params import ModelParams
 from .diffrax_path import LaneBisection, integrate_thrust_phase, outcome_of
 from .static import Static
@@ -85,7 +85,7 @@ def solve_thrust_phase_3d(
     params: ModelParams,
     genome: jax.Array,
     *,
-    launch_dec_rad: float | jax.Array = 0.0,
+    launch_dec_rad: float | jax.Array | None = None,
     save_ts: jax.Array | None = None,
     vector_field: Callable[..., jax.Array] = rhs3d,
     adjoint: diffrax.AbstractAdjoint | None = None,
@@ -93,7 +93,8 @@ def solve_thrust_phase_3d(
     """Integrate one individual's 3D thrust phase (static.layout a Layout3D); returns (craft,
     controller, ts, ys (n_save + 1, 11), sol) in diffrax_path.solve_thrust_phase's layout (the
     save grid up to termination, the final state, inf padding). launch_dec_rad: the launch
-    excess' angle out of Earth's orbit plane (model/dynamics3d.py make_craft3d)."""
+    excess' angle out of Earth's orbit plane (model/dynamics3d.py make_craft3d; None: the
+    genome's declination gene where params.space is set, else 0)."""
     if static.layout.dynamics != "3d":
         raise ValueError(f"solve_thrust_phase_3d needs a Layout3D, got {static.layout!r}")
     ctrl = Controller.from_genome(static.layout, genome)
@@ -130,3 +131,12 @@ def solve_outcome_3d(static: Static, params: ModelParams, genome: jax.Array, **k
     solve_thrust_phase_3d's)."""
     craft, ctrl, ts, ys, sol = solve_thrust_phase_3d(static, params, genome, **kw)
     return craft, ctrl, ts, ys, outcome_3d(params, craft, sol, ts, ys)
+
+
+def evaluate_one_3d(
+    static: Static, params: ModelParams, genome: jax.Array, **solve_kw: Any
+) -> Metrics:
+    """Metrics of one 3D genome (L,) (diffrax_path.evaluate_one's 3D twin; solve_kw: see
+    solve_thrust_phase_3d)."""
+    craft, ctrl, ts, ys, out = solve_outcome_3d(static, params, genome, **solve_kw)
+    return compute_metrics(params, genome, craft, ctrl, ts, ys, out)

@@ -35,7 +35,8 @@ import numpy as np
 
 from ..model import sky as sky_model
 from ..model.constants import TU
-from ..model.dynamics import Craft, lane_net, make_craft, rhs_lanes
+from ..model.dynamics import N_STATE, Craft, lane_net, make_craft, rhs_lanes
+from ..model.dynamics3d import N_STATE_3D, make_craft3d, rhs3d_lanes
 from ..model.genome import Layout
 from .static import DT0
 
@@ -55,7 +56,35 @@ N_BISECT = 48  # sky=real SOI event root: bisection of the step (2^-48 of it)
 # state components kept on the save grid: the metrics read position, velocity, mass and the
 # polar angle there (the integrals dv, EP energy and r dt only at the final state)
 GRID_COMPONENTS = (0, 1, 2, 3, 4, 6)
-GRID_COMPONENTS_IDX = np.asarray(GRID_COMPONENTS)
+# the same for the 3D state (model/dynamics3d.py): x, y, z, vx, vy, vz, m, the orbit angle
+GRID_COMPONENTS_3D = (0, 1, 2, 3, 4, 5, 6, 8)
+
+
+class Kind(NamedTuple):
+    """What the pool integrates: the planar state (model/dynamics.py) or the 3D one
+    (model/dynamics3d.py, mission.dynamics=3d), chosen by the layout's dynamics."""
+
+    n_state: int
+    n_pos: int  # position components first (2 or 3)
+    grid: tuple[int, ...]  # components kept on the save grid
+    make_craft: object  # (params, genome) -> (Craft, y0)
+    rhs: object  # lane right-hand side (y sequence, craft, net, t) -> tuple of n_state arrays
+
+
+PLANAR = Kind(N_STATE, 2, GRID_COMPONENTS, make_craft, rhs_lanes)
+SPATIAL = Kind(N_STATE_3D, 3, GRID_COMPONENTS_3D, make_craft3d, rhs3d_lanes)
+
+
+def kind_of(layout: Layout) -> Kind:
+    """PLANAR or SPATIAL (layout.dynamics "3d")."""
+    return SPATIAL if layout.dynamics == "3d" else PLANAR
+
+
+def _radius(p):
+    """|position| of a sequence of 2 or 3 components (the planar expression for 2)."""
+    if len(p) == 2:
+        return jnp.sqrt(p[0] ** 2 + p[1] ** 2)
+    return jnp.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2)
 
 
 class Lanes(NamedTuple):
@@ -64,8 +93,8 @@ class Lanes(NamedTuple):
     gid: jnp.ndarray  # (W,) genome index; N = idle
     t0: jnp.ndarray  # (W,) TU, current time
     t1: jnp.ndarray  # (W,) TU, end of the step to try
-    y: jnp.ndarray  # (9, W) state at t0
-    f: jnp.ndarray  # (9, W) dy/dt at (t0, y) (first same as last)
+    y: jnp.ndarray  # (S, W) state at t0 (S = 9, or 11 under mission.dynamics=3d)
+    f: jnp.ndarray  # (S, W) dy/dt at (t0, y) (first same as last)
     ev: jnp.ndarray  # (E, W) event functions at (t0, y): r - r_out, r - r_in (sky=real:
     # the SOI gap in place of r - r_out for the JGA, and a third, r - r_out; _event_values)
     save_i: jnp.ndarray  # (W,) next save-grid index
@@ -78,10 +107,10 @@ class Lanes(NamedTuple):
 class PoolOut(NamedTuple):
     """Per-genome outcome of the thrust phase (genome axis first)."""
 
-    grid: jnp.ndarray  # (N, n_save, 6) GRID_COMPONENTS of the states on the save grid
+    grid: jnp.ndarray  # (N, n_save, G) Kind.grid components of the states on the save grid
     n_grid: jnp.ndarray  # (N,) grid points saved
     t_final: jnp.ndarray  # (N,) TU
-    y_final: jnp.ndarray  # (N, 9)
+    y_final: jnp.ndarray  # (N, S)
     event_mask: jnp.ndarray  # (N, E) which terminal event fired (outward 5.2 AU or, sky=real
     # JGA, the SOI entry; sun dive; sky=real: the outward 5.2 AU of the JGA)
     ok: jnp.ndarray  # (N,) finished successfully or by an event
@@ -123,43 +152,58 @@ def _interp_dot(coeffs, s):
     return ((4.0 * a * s + 3.0 * b) * s + 2.0 * c) * s + f0
 
 
-def _event_root(coeffs, g0, g1, radius):
+def _event_root(coeffs, g0, g1, radius, n_pos: int = 2):
     """Fraction s in [0, 1] of the step where |position(s)| = radius
     (Newton from the secant guess)."""
-    pos = tuple(q[0:2] for q in coeffs)
+    pos = tuple(q[0:n_pos] for q in coeffs)
 
     def newton(_, s):
         p, dp = _interp(pos, s), _interp_dot(pos, s)
-        r = jnp.sqrt(p[0] ** 2 + p[1] ** 2)
-        dr = (p[0] * dp[0] + p[1] * dp[1]) / r
+        r = _radius(p)
+        if n_pos == 2:
+            dr = (p[0] * dp[0] + p[1] * dp[1]) / r
+        else:
+            dr = (p[0] * dp[0] + p[1] * dp[1] + p[2] * dp[2]) / r
         return jnp.clip(s - (r - radius) / jnp.where(dr != 0.0, dr, 1.0), 0.0, 1.0)
 
     s0 = jnp.clip(g0 / jnp.where(g0 != g1, g0 - g1, 1.0), 0.0, 1.0)
     return jax.lax.fori_loop(0, N_NEWTON, newton, s0)
 
 
-def _event_values(params: ModelParams, t, x, y, launch_jd):
-    """The terminal events' functions (E, ...) at time t (TU) and position (x, y) (AU), as the
-    events of diffrax_path._events: E = 2 under sky=ideal, 3 under sky=real."""
-    r = jnp.sqrt(x * x + y * y)
+def _soi_gap(sky, launch_jd, t, p):
+    """The SOI gap at the position components p (2: planar, 3: the 3D distance to Jupiter)."""
+    if len(p) == 2:
+        return sky_model.soi_gap(sky, launch_jd, t, p[0], p[1])
+    return sky_model.soi_gap_3d(sky, launch_jd, t, jnp.stack(p, axis=-1))
+
+
+def _event_values(params: ModelParams, t, p, launch_jd):
+    """The terminal events' functions (E, ...) at time t (TU) and position p (a sequence of 2 or
+    3 arrays, AU), as the events of diffrax_path._events: E = 2 under sky=ideal, 3 under
+    sky=real."""
+    if len(p) == 2:
+        x, y = p
+        r = jnp.sqrt(x * x + y * y)
+    else:
+        r = jnp.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
     out_, in_ = r - params.r_jupiter_AU, r - params.r_sundive_AU
     if params.sky is None:
         return jnp.stack([out_, in_])
     sky, flyby = params.sky, params.flyby > 0.5
-    gap = sky_model.soi_gap(sky, launch_jd, t, x, y)
+    gap = _soi_gap(sky, launch_jd, t, tuple(p))
     return jnp.stack([jnp.where(flyby, gap, out_), in_, jnp.where(flyby, out_, -1.0)])
 
 
-def _soi_root(coeffs, sky, launch_jd, t0, h):
+def _soi_root(coeffs, sky, launch_jd, t0, h, n_pos: int = 2):
     """Fraction s in [0, 1] of the step where the SOI gap (sky=real) crosses 0 upwards: bisection
     (N_BISECT halvings), as diffrax_path's event root (Newton wanders off on a grazing entry)."""
-    pos = tuple(q[0:2] for q in coeffs)
+    pos = tuple(q[0:n_pos] for q in coeffs)
 
     def bisect(_, lohi):
         lo, hi = lohi
         mid = 0.5 * (lo + hi)
         p = _interp(pos, mid)
-        inside = sky_model.soi_gap(sky, launch_jd, t0 + mid * h, p[0], p[1]) > 0.0
+        inside = _soi_gap(sky, launch_jd, t0 + mid * h, tuple(p[i] for i in range(n_pos))) > 0.0
         return jnp.where(inside, lo, mid), jnp.where(inside, mid, hi)
 
     _, hi = jax.lax.fori_loop(0, N_BISECT, bisect, (jnp.zeros_like(h), jnp.ones_like(h)))
@@ -192,9 +236,9 @@ def _count_le(grid, t):
     return jnp.clip(k + 1, 0, n).astype(jnp.int32)
 
 
-def _stages(y0, f0, t0, t1, craft, net):
-    """The six new Dopri5 stages of the steps t0 -> t1 (W,): (ks (9, 7, W) stage increments
-    h f_i, f(t1, y1) (9, W))."""
+def _stages(y0, f0, t0, t1, craft, net, rhs=rhs_lanes):
+    """The six new Dopri5 stages of the steps t0 -> t1 (W,): (ks (S, 7, W) stage increments
+    h f_i, f(t1, y1) (S, W)); rhs: the lane right-hand side (Kind.rhs)."""
     h = t1 - t0
     ks = [h * f0]
     for row, c_i in zip(_A, _C):
@@ -203,7 +247,7 @@ def _stages(y0, f0, t0, t1, craft, net):
             if a_ij != 0.0:
                 yi = yi + a_ij * k
         ti = t1 if c_i == 1.0 else t0 + c_i * h
-        f = jnp.stack(rhs_lanes(tuple(yi[c] for c in range(yi.shape[0])), craft, net, ti))
+        f = jnp.stack(rhs(tuple(yi[c] for c in range(yi.shape[0])), craft, net, ti))
         ks.append(h * f)
     return jnp.stack(ks, axis=1), f
 
@@ -229,6 +273,8 @@ def integrate_population(
     of that width, and so on. Each width compiles one more copy of the step (~5 s); the default
     is one tail pool of width / 4.
     """
+    kind = kind_of(layout)
+    n_pos, grid_idx = kind.n_pos, np.asarray(kind.grid)
     n = genomes.shape[0]
     n_valid = jnp.int32(n) if n_valid is None else jnp.minimum(jnp.asarray(n_valid, jnp.int32), n)
     width = int(max(1, min(width, n)))
@@ -239,11 +285,11 @@ def integrate_population(
     rtol, atol = params.rtol, params.atol
 
     # everything a lane needs when it picks up genome q, for all q at once
-    crafts, y0s = jax.vmap(make_craft, in_axes=(None, 0))(params, genomes)
+    crafts, y0s = jax.vmap(kind.make_craft, in_axes=(None, 0))(params, genomes)
     genes_all = genomes.T  # (L, N)
-    y0s = y0s.T  # (9, N)
-    f0s = jnp.stack(rhs_lanes(y0s, crafts, lane_net(layout, genes_all), jnp.zeros(n)))
-    ev0s = _event_values(params, jnp.zeros(n), y0s[0], y0s[1], crafts.launch_jd)
+    y0s = y0s.T  # (S, N)
+    f0s = jnp.stack(kind.rhs(y0s, crafts, lane_net(layout, genes_all), jnp.zeros(n)))
+    ev0s = _event_values(params, jnp.zeros(n), tuple(y0s[:n_pos]), crafts.launch_jd)
     queue = dict(y=y0s, f=f0s, ev=ev0s, genes=genes_all, craft=crafts)
     n_ev = ev0s.shape[0]
 
@@ -266,10 +312,10 @@ def integrate_population(
         )
 
     out = PoolOut(
-        grid=jnp.full((n, n_save, len(GRID_COMPONENTS)), jnp.inf),
+        grid=jnp.full((n, n_save, len(kind.grid)), jnp.inf),
         n_grid=jnp.zeros(n, jnp.int32),
         t_final=jnp.zeros(n),
-        y_final=jnp.zeros((n, 9)),
+        y_final=jnp.zeros((n, kind.n_state)),
         event_mask=jnp.zeros((n, n_ev), bool),
         ok=jnp.zeros(n, bool),
         n_steps=jnp.zeros(n, jnp.int32),
@@ -282,7 +328,7 @@ def integrate_population(
         h = lanes.t1 - lanes.t0
         y0 = lanes.y
         ks, f1 = _stages(
-            y0, lanes.f, lanes.t0, lanes.t1, lanes.craft, lane_net(layout, lanes.genes)
+            y0, lanes.f, lanes.t0, lanes.t1, lanes.craft, lane_net(layout, lanes.genes), kind.rhs
         )
         y1 = y0 + _dot_rows(_A[-1], ks)  # the 5th-order solution (where f1 was evaluated: FSAL)
         y_err = _dot_rows(_B_ERR, ks)
@@ -291,7 +337,10 @@ def integrate_population(
         y_err = jnp.where(jnp.isnan(y_err), jnp.inf, y_err)
         y1_safe = jnp.where(jnp.any(jnp.isnan(y1), axis=0), y0, y1)
         scale = atol + rtol * jnp.maximum(jnp.abs(y0), jnp.abs(y1_safe))
-        err = jnp.sqrt(jnp.mean((y_err / scale) ** 2, axis=0))
+        if kind.n_state == N_STATE:
+            err = jnp.sqrt(jnp.mean((y_err / scale) ** 2, axis=0))
+        else:  # the RMS over the planar state's 9 components (solve/diffrax_path3d.py's norm)
+            err = jnp.sqrt(jnp.sum((y_err / scale) ** 2, axis=0) / N_STATE)
         keep = err < 1.0
         factor = jnp.clip(
             _PID.safety * (1.0 / err) ** (1.0 / _ERROR_ORDER),
@@ -306,7 +355,7 @@ def integrate_population(
 
         # terminal events (diffrax.Event sign tests: outward crossing, then sun dive, then
         # under sky=real the JGA's 5.2 AU; the first in this order wins, as in diffrax)
-        ev1 = _event_values(params, lanes.t1, y1[0], y1[1], lanes.craft.launch_jd)
+        ev1 = _event_values(params, lanes.t1, tuple(y1[:n_pos]), lanes.craft.launch_jd)
         ev_out = keep & (jnp.sign(lanes.ev[0]) <= 0) & (jnp.sign(ev1[0]) > 0)
         ev_in = keep & (jnp.sign(lanes.ev[1]) > 0) & (jnp.sign(ev1[1]) <= 0) & ~ev_out
         if n_ev > 2:
@@ -324,17 +373,17 @@ def integrate_population(
             if n_ev == 2:
                 g0 = jnp.where(ev_out, lanes.ev[0], lanes.ev[1])
                 g1 = jnp.where(ev_out, ev1[0], ev1[1])
-                return _event_root(coeffs, g0, g1, jnp.where(ev_out, r_out, r_in))
+                return _event_root(coeffs, g0, g1, jnp.where(ev_out, r_out, r_in), n_pos)
             g0 = jnp.where(ev_out, lanes.ev[0], jnp.where(ev_in, lanes.ev[1], lanes.ev[2]))
             g1 = jnp.where(ev_out, ev1[0], jnp.where(ev_in, ev1[1], ev1[2]))
             radius = jnp.where(ev_in, r_in, r_out)
-            s_r = _event_root(coeffs, g0, g1, radius)
+            s_r = _event_root(coeffs, g0, g1, radius, n_pos)
             soi = ev_out & active & (params.flyby > 0.5)
             # the SOI bisection (48 ephemeris evaluations per lane) only in the rare steps where a
             # lane enters it: run in every step with an event it halved the pool's throughput
             s_soi = jax.lax.cond(
                 jnp.any(soi),
-                lambda: _soi_root(coeffs, params.sky, lanes.craft.launch_jd, lanes.t0, h),
+                lambda: _soi_root(coeffs, params.sky, lanes.craft.launch_jd, lanes.t0, h, n_pos),
                 lambda: jnp.ones_like(h),
             )
             return jnp.where(soi, s_soi, s_r)
@@ -349,13 +398,13 @@ def integrate_population(
         inv_h = 1.0 / jnp.where(h != 0.0, h, 1.0)
         j = jnp.arange(save_chunk, dtype=jnp.int32)[:, None]
         # the saved components, lane-major so that the K x W x 6 values are written contiguously
-        coeffs_k = tuple(jnp.take(q, GRID_COMPONENTS_IDX, axis=0).T[None] for q in coeffs)
+        coeffs_k = tuple(jnp.take(q, grid_idx, axis=0).T[None] for q in coeffs)
 
         def save_body(c):
             grid, save_i, pend = c
             idx = save_i[None, :] + j  # (K, W)
             s = (grid_ts[jnp.minimum(idx, n_save - 1)] - lanes.t0[None, :]) * inv_h[None, :]
-            vals = _interp(coeffs_k, s[..., None])  # (K, W, 6)
+            vals = _interp(coeffs_k, s[..., None])  # (K, W, G)
             rows = jnp.where(j < pend[None, :], lanes.gid[None, :], n)
             grid = grid.at[rows, idx].set(vals, mode="drop")
             taken = jnp.minimum(pend, save_chunk)

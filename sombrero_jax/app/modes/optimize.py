@@ -60,7 +60,7 @@ from ..adapters import (
     static_of,
     strategy_of,
 )
-from ..files import atomic_write_text, load_genome, save_genome, write_csv
+from ..files import atomic_write_text, embedding_note, load_genome, save_genome, write_csv
 from ..plots import plot_history
 from ..report import print_summary, write_report
 from ..schema import ConfigError
@@ -417,7 +417,10 @@ def setup(
     spec = spec_of(cfg)
     # init.genome, else sweep.warm_start (re-optimised sweeps), else a cold start
     warm_path = None if resuming else choose_warm_start(cfg, run_dir)
-    warm = None if warm_path is None else load_genome(warm_path, spec.layout)[0]
+    warm, warm_note = None, None
+    if warm_path is not None:  # a planar genome under mission.dynamics=3d: flown in 3D
+        warm, warm_meta = load_genome(warm_path, spec.layout)
+        warm_note = embedding_note(warm_path, warm_meta)
     static = static_of(cfg)
     # under a hard array limit the stage-1 window's lower edge is r(T_max) + screen_r_margin_AU
     params = make_params(cfg, rtol=evo.screen_rtol, atol=evo.screen_atol, screen=True)
@@ -495,6 +498,8 @@ def setup(
             f"{cfg.solver.rtol:g} against r(T_max)",
             flush=True,
         )
+    if warm_note:
+        print(warm_note, flush=True)
     if resuming:
         print(
             f"resumed at generation {int(rs.search.generation)} "

@@ -53,8 +53,15 @@ from ...model.params import ModelParams
 from ...search import pareto as pa
 from ...solve.batch import evaluate_batch
 from ...solve.static import Static
-from ..adapters import layout_of, make_params, spec_of, static_of
-from ..files import atomic_write, atomic_write_text, load_genome, save_front, write_csv
+from ..adapters import layout_of, make_params, mission_pad_of, spec_of, static_of
+from ..files import (
+    atomic_write,
+    atomic_write_text,
+    embedding_note,
+    load_genome,
+    save_front,
+    write_csv,
+)
 from ..pareto_plots import plot_run
 from ..paths import CONF_DIR
 from ..schema import (
@@ -169,23 +176,26 @@ def seed_path(cfg: DictConfig, name: str) -> Path:
 def load_seeds(cfg: DictConfig) -> tuple[np.ndarray, list[str]]:
     """(genomes (K, L), their files) of pareto.seed_genomes; a sky=ideal genome gets mission
     genes appended under sky=real (launch day 0, r_p at its minimum or initial.flyby_rp_RJ, side
-    +1 or initial.flyby_side). A named seed of another layout (e.g. controller.inputs=phasing) is
+    +1 or initial.flyby_side; under mission.dynamics=3d the B-plane angle
+    initial.flyby_bplane_deg or 0), and a planar genome under 3d is flown in 3D (files.load_genome
+    embeds it; one line says so). A named seed of another layout (e.g. controller.inputs=phasing) is
     skipped with a note; a genome file that does not fit is a ConfigError."""
     layout = layout_of(cfg)
-    rp, side = cfg.initial.flyby_rp_RJ, cfg.initial.flyby_side
-    rp = float(cfg.mission.flyby_rp_min_RJ if rp is None else rp)
-    pad = (0.0, rp, 1.0 if side is None else float(side)) if layout.n_mission else None
+    pad = mission_pad_of(cfg)
     genomes, files = [], []
     for i, name in enumerate(cfg.pareto.seed_genomes):
         where = f"pareto.seed_genomes[{i}]={str(name)!r}"
         try:
             path = seed_path(cfg, str(name))
-            g, _ = load_genome(path, layout, pad_mission=pad)
+            g, meta = load_genome(path, layout, pad_mission=pad)
         except (ConfigError, GenomeError) as exc:
             if str(name) in ("best", "published", "cold"):
                 print(f"{where}: skipped ({exc})", flush=True)
                 continue
             raise ConfigError(f"{where} is invalid: {exc}") from None
+        note = embedding_note(path, meta)
+        if note:
+            print(f"{where}: {note}", flush=True)
         genomes.append(g)
         files.append(str(path))
     return np.asarray(genomes, dtype=np.float64).reshape(-1, layout.length), files

@@ -18,7 +18,7 @@ import numpy as np
 from ...search.refine import refine_genomes, refine_top_k
 from ..adapters import layout_of, refine_problem_of
 from ..evaluate import evaluate_population
-from ..files import load_genome, save_genome, write_csv, write_json
+from ..files import embedding_note, load_genome, save_genome, write_csv, write_json
 from ..plots import plot_refine_history
 from ..report import write_report
 from ..schema import resolve_genome_path, validate_launch_genes
@@ -78,7 +78,10 @@ def main(cfg: DictConfig, run_dir: str | Path) -> dict:
     run_dir.mkdir(parents=True, exist_ok=True)
     layout = layout_of(cfg)
     path = resolve_genome_path(cfg)
-    genome, _ = load_genome(path, layout)
+    genome, meta = load_genome(path, layout)
+    note = embedding_note(path, meta)
+    if note:
+        print(note, flush=True)
     validate_launch_genes(cfg, genome, source=f"genome={path.name}")
     rf = cfg.refine
     print(

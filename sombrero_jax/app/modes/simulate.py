@@ -8,9 +8,9 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from ..adapters import layout_of
+from ..adapters import layout_of, mission_pad_of
 from ..export import HISTORY_CSV, OEM_FILE, SPK_FILE, export
-from ..files import load_genome
+from ..files import describe_pad, embedding_note, load_genome
 from ..report import print_summary, published_settings, write_report
 from ..schema import CONF_DIR, resolve_genome_path, validate_launch_genes
 
@@ -20,24 +20,21 @@ def main(cfg: DictConfig, run_dir: Path) -> dict:
     returns the summary."""
     path = resolve_genome_path(cfg)
     layout = layout_of(cfg)
-    pad = None
-    if layout.n_mission:
-        # a sky=ideal genome (e.g. the published one) runs under the real sky with explicit
-        # mission genes: the window's first day (or initial.launch_date), r_p at its minimum and
-        # the counter-clockwise turn of the published model (or initial.flyby_rp_RJ / flyby_side)
-        rp, side = cfg.initial.flyby_rp_RJ, cfg.initial.flyby_side
-        pad = (
-            0.0,
-            float(cfg.mission.flyby_rp_min_RJ if rp is None else rp),
-            1.0 if side is None else float(side),
-        )
+    # a sky=ideal genome (e.g. the published one) runs under the real sky with explicit mission
+    # genes: the window's first day (or initial.launch_date), r_p at its minimum and the
+    # counter-clockwise turn of the published model (or initial.flyby_rp_RJ and flyby_side, under
+    # mission.dynamics=3d the B-plane angle initial.flyby_bplane_deg or 0)
+    pad = mission_pad_of(cfg)
     genome, meta = load_genome(path, layout, pad_mission=pad, index=cfg.pareto.index)
     if pad is not None and meta.get("sky", "ideal") == "ideal":
         print(
             f"{path.name} is a sky=ideal genome: mission genes appended (launch day 0 of the "
-            f"window, r_p = {pad[1]:g} R_J, side {pad[2]:+g})",
+            f"window, {describe_pad(layout, pad)})",
             flush=True,
         )
+    note = embedding_note(path, meta)
+    if note:
+        print(note, flush=True)
     validate_launch_genes(cfg, genome, source=f"genome={path.name}")
     print(f"simulating {path} ({cfg.case}, rtol = atol = {cfg.solver.rtol:g})", flush=True)
     summary = write_report(cfg, genome, run_dir)

@@ -33,8 +33,25 @@ from ...model.ephemeris import JD_J2000, jd_tdb_to_iso
 from ...model.fitness import FEASIBLE_J
 from ...model.metrics import Metrics
 from ...solve.batch import evaluate_batch
-from ..adapters import layout_of, make_params, static_of, window_dates_of, window_strategy_of
-from ..files import load_genome, read_csv, save_genome, write_json, write_table
+from ..adapters import (
+    dynamics_of,
+    layout_of,
+    make_params,
+    mission_pad_of,
+    static_of,
+    window_dates_of,
+    window_strategy_of,
+)
+from ..files import (
+    describe_pad,
+    embedding_note,
+    file_dynamics,
+    load_genome,
+    read_csv,
+    save_genome,
+    write_json,
+    write_table,
+)
 from ..paths import CONF_DIR
 from ..plots import plot_history, plot_window, plot_window_exit
 from ..schema import published_genome_path, resolve_genome_path
@@ -50,6 +67,15 @@ WINDOW_COLUMNS = (
     "v_inf_jupiter_ms",
     "exit_longitude_deg",
     "angle_to_nose_deg",
+)
+# mission.dynamics=3d appends the out-of-plane numbers (model/metrics.py) to window.csv
+WINDOW_COLUMNS_3D = (
+    "exit_latitude_deg",
+    "exit_offset_deg",
+    "launch_dec_deg",
+    "launch_dla_deg",
+    "inclination_deg",
+    "bplane_angle_deg",
 )
 START_GENOME = "window_start_genome.json"
 GENOMES_DIR = "window_genomes"
@@ -134,8 +160,12 @@ def effective_config(cfg: DictConfig, run_dir: Path) -> DictConfig:
     if cfg.resume is None and start is not None:
         path = _genome_file(cfg, str(start))
         layout = layout_of(cfg)
-        pad = (0.0, float(cfg.mission.flyby_rp_min_RJ), 1.0)  # launch day pinned per date later
+        # r_p at its minimum, the counter-clockwise turn; the launch day is pinned per date later
+        pad = mission_pad_of(cfg, fixed=False)
         genome, meta = load_genome(path, layout, pad_mission=pad)
+        note = embedding_note(path, meta)
+        if note:
+            print(note, flush=True)
         run_dir.mkdir(parents=True, exist_ok=True)
         save_genome(
             run_dir / START_GENOME,
@@ -144,10 +174,11 @@ def effective_config(cfg: DictConfig, run_dir: Path) -> DictConfig:
             case=cfg.case,
             note=f"mode=window start genome: {path}"
             + (
-                f" (a sky=ideal network; mission genes r_p = {pad[1]:g} R_J, side +1 appended)"
+                f" (a sky=ideal network; mission genes {describe_pad(layout, pad)} appended)"
                 if meta.get("sky", "ideal") == "ideal"
                 else ""
-            ),
+            )
+            + (f"; {note}" if note else ""),
         )
         with open_dict(eff):
             eff.init.genome = str((run_dir / START_GENOME).resolve())
@@ -157,7 +188,9 @@ def effective_config(cfg: DictConfig, run_dir: Path) -> DictConfig:
 def ideal_reference(cfg: DictConfig, evaluate=evaluate_batch) -> IdealReference:
     """window.ideal_payload_kg, or window.ideal_genome evaluated under sky=ideal with the map's
     spacecraft, launcher and initial.* at solver.rtol (no launch date, no exit constraint: the
-    idealised sky has neither)."""
+    idealised sky has neither), by the planar dynamics unless the genome is a 3D one (in the
+    idealised sky Earth and Jupiter move in the ecliptic: a planar genome flies the same
+    trajectory in 3D)."""
     wi = cfg.window
     if wi.ideal_payload_kg is not None:
         return IdealReference(float(wi.ideal_payload_kg), True, "window.ideal_payload_kg (config)")
@@ -169,6 +202,9 @@ def ideal_reference(cfg: DictConfig, evaluate=evaluate_batch) -> IdealReference:
         ideal.mission.exit_longitude_deg = None
         ideal.initial.launch_date = None
     path = _genome_file(cfg, str(wi.ideal_genome))
+    if file_dynamics(load_genome(path)[1]) == "planar":
+        with open_dict(ideal):
+            ideal.mission.dynamics = "planar"
     genome, _ = load_genome(path, layout_of(ideal))
     m = evaluate(static_of(ideal), make_params(ideal), jnp.asarray(genome)[None])
     pay, J = float(np.asarray(m.payload_kg)[0]), float(np.asarray(m.fitness)[0])
@@ -198,8 +234,14 @@ def _year(jd: np.ndarray) -> np.ndarray:
     return 2000.0 + (np.asarray(jd) - JD_J2000) / JD_YEAR_DAYS
 
 
-def rows_of(wm: WindowMap) -> list[tuple]:
-    """window.csv's rows (WINDOW_COLUMNS), in date order."""
+def columns_of(cfg: DictConfig) -> tuple[str, ...]:
+    """window.csv's columns: WINDOW_COLUMNS, and under mission.dynamics=3d WINDOW_COLUMNS_3D."""
+    return WINDOW_COLUMNS + (WINDOW_COLUMNS_3D if dynamics_of(cfg) == "3d" else ())
+
+
+def rows_of(wm: WindowMap, extra: tuple[str, ...] = ()) -> list[tuple]:
+    """window.csv's rows (WINDOW_COLUMNS, then the metrics named in ``extra``), in date
+    order."""
     m = wm.metrics
     return [
         (
@@ -212,6 +254,7 @@ def rows_of(wm: WindowMap) -> list[tuple]:
             float(m.v_inf_jupiter_ms[i]),
             float(m.exit_longitude_deg[i]),
             float(m.angle_to_nose_deg[i]),
+            *(float(getattr(m, name)[i]) for name in extra),
         )
         for i in range(len(wm.jds))
     ]
@@ -279,7 +322,8 @@ def write_outputs(
     """window.csv, window_genomes/, window_summary.json, window.png, window_exit.png; returns the
     summary."""
     cfg, run_dir = ctx.cfg, ctx.run_dir
-    write_table(run_dir / "window.csv", WINDOW_COLUMNS, rows_of(wm))
+    columns = columns_of(cfg)
+    write_table(run_dir / "window.csv", columns, rows_of(wm, columns[len(WINDOW_COLUMNS) :]))
     gdir = run_dir / GENOMES_DIR
     gdir.mkdir(exist_ok=True)
     layout = ctx.spec.layout
@@ -292,7 +336,8 @@ def write_outputs(
             case=cfg.case,
             note=f"mode=window: best genome at launch date {date} TDB (launch-day gene = days "
             f"after {jd_tdb_to_iso(window_dates_of(cfg).start_jd)}); re-run with mode=simulate "
-            f"mission.sky=real initial.launch_date={date}",
+            f"mission.sky=real initial.launch_date={date}"
+            + (" mission.dynamics=3d" if layout.dynamics == "3d" else ""),
             extra={"launch_date": date, "fitness": float(J), "payload_kg": float(pay)},
         )
     pay = wm.metrics.payload_kg
@@ -305,6 +350,7 @@ def write_outputs(
     wall = optimize.elapsed(ctx, rs)
     summary = {
         "case": cfg.case,
+        "dynamics": dynamics_of(cfg),
         "launch_window": list(cfg.mission.launch_window),
         "step_days": step,
         "n_dates": len(wm.jds),
@@ -335,7 +381,8 @@ def write_outputs(
     if cfg.mission.exit_longitude_deg is not None:
         cone = (float(cfg.mission.exit_longitude_deg), float(cfg.mission.exit_cone_deg))
     c3 = "C3 free" if cfg.initial.c3 is None else f"C3 = {float(cfg.initial.c3):g} km^2/s^2"
-    what = f"{cfg.case}, sky=real, {c3}" + (
+    space = ", 3D" if dynamics_of(cfg) == "3d" else ""
+    what = f"{cfg.case}, sky=real{space}, {c3}" + (
         "" if cone is None else f", exit within {cone[1]:g} deg of {cone[0]:g} deg"
     )
     plot_window(
