@@ -29,6 +29,7 @@ nav:
       - Thermal limit: thermal.md
       - The real sky: real-sky.md
       - Launch windows: windows.md
+      - Flying it in 3D: dynamics-3d.md
       - Pareto fronts: pareto.md
       - Performance: performance.md
   - Using it:
@@ -39,7 +40,7 @@ nav:
   - Developing:
       - Code layout and extending: development.md
       - Config validation design: design/config-validation.md
-      - 3D dynamics (in progress): design/dynamics-3d.md
+      - 3D dynamics design: design/dynamics-3d.md
   - Changelog: changelog.md
 
 validation:

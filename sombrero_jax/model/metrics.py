@@ -27,18 +27,20 @@ from .dynamics import (
 )
 from .dynamics3d import I_DV, I_EP, I_M, I_RDT, N_STATE_3D, rhs3d, thrust3d, thrust3d_lanes
 from .fitness import REL_TOL_5P2, staged_fitness
-from .flyby import jupiter_flyby, patched_conic, turn_angle
+from .flyby import jupiter_flyby, patched_conic, patched_conic_3d, turn_angle
 from .params import ModelParams
 from .sky import (
     angle_to_nose,
     angular_distance,
     body_state,
+    body_state_3d,
     coast_encounter,
     exit_longitude,
     jd_at,
     min_parabolic,
     mission_genes,
 )
+from .space import space_genes
 from .thermal import array_T_K, celsius, r_limit_AU
 
 if TYPE_CHECKING:
@@ -332,7 +334,7 @@ def compute_metrics(
         if params.sky is None:
             fb3 = metrics3d.ideal_flyby_3d(params, tf, yf, out.event_out)
         else:
-            fb3 = metrics3d.real_flyby_3d(params, genome, ts, ys, valid, out, tf, yf)
+            fb3 = _real_sky_flyby(params, genome, ts, ys, valid, out, tf, yf)
         reached, do_flyby = fb3.reached, fb3.do_flyby
         t_coast0, pos_post, vel_post, speed_enc = (
             fb3.t_coast0,
@@ -479,58 +481,76 @@ def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf
     up to the horizon), the patched-conic flyby about Jupiter's real velocity, the report fields.
 
     The direct case (mission.flyby=false) keeps the 5.2 AU event of the published model; only the
-    launch state and the dates differ.
+    launch state and the dates differ. An 11-component state (mission.dynamics=3d) meets
+    Jupiter's 3D position, and the flyby turns v_inf in 3D by the B-plane angle gene
+    (model/flyby.py patched_conic_3d; model/space.py space_genes).
     """
     nan = jnp.nan
     sky = params.sky
+    three_d = ys.shape[-1] == N_STATE_3D
+    pos_i, vel_i = (slice(0, 3), slice(3, 6)) if three_d else (slice(0, 2), slice(2, 4))
+    state_of = body_state_3d if three_d else body_state
     mg = mission_genes(sky, genome)
     jd0 = mg.launch_jd
     flyby_on = params.flyby > 0.5
-    r_f_AU = jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
+    r_f_AU = metrics3d.radius_3d(yf) if three_d else jnp.sqrt(yf[0] ** 2 + yf[1] ** 2)
     reached_5p2 = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
     enc_thrust = out.event_out & flyby_on
     # the coast: from the end of a thrust phase that ran to t_thrust or to 5.2 AU without an
     # encounter (as MODEL.md's thrust phase, which ends at the outward 5.2 AU crossing)
     coast_from = flyby_on & out.ok & ~out.event_out & ~out.event_in
-    enc = coast_encounter(sky, jd0, tf, yf[0:2], yf[2:4])
+    enc = coast_encounter(sky, jd0, tf, yf[pos_i], yf[vel_i])
     enc_coast = coast_from & enc.found
     encounter = enc_thrust | enc_coast
     reached = jnp.where(flyby_on, encounter, reached_5p2)
     t_e = jnp.where(enc_coast, enc.t, tf)
-    pos_e = jnp.where(enc_coast, enc.pos, yf[0:2])
-    vel_e = jnp.where(enc_coast, enc.vel, yf[2:4])
+    pos_e = jnp.where(enc_coast, enc.pos, yf[pos_i])
+    vel_e = jnp.where(enc_coast, enc.vel, yf[vel_i])
     jd_e = jd_at(jd0, t_e)
-    pj, vj = body_state(sky, "jupiter", jd_e)
-    fb = patched_conic(vel_e * V_EARTH, vj * V_EARTH, mg.rp_RJ * R_JUPITER, mg.side)
+    pj, vj = state_of(sky, "jupiter", jd_e)
+    rp = mg.rp_RJ * R_JUPITER
+    if three_d:
+        bplane = space_genes(params, genome).bplane_rad
+        fb = patched_conic_3d(vel_e * V_EARTH, vj * V_EARTH, rp, bplane)
+        # the turn's sign as the planar report's: + where v_inf turns counter-clockwise about +z
+        turn_sign = jnp.where(jnp.cos(bplane) >= 0.0, 1.0, -1.0)
+    else:
+        fb = patched_conic(vel_e * V_EARTH, vj * V_EARTH, rp, mg.side)
+        turn_sign = mg.side
     # closest approach to Jupiter before the encounter: every CLOSEST_STRIDE-th point of the
     # thrust phase's save grid (Jupiter at the grid times), its end, and the coast's grid; the SOI
     # radius where it was entered
     sub_ts, sub_ys, sub_ok = (a[::CLOSEST_STRIDE] for a in (ts, ys, valid))
-    pj_grid, _ = body_state(sky, "jupiter", jd_at(jd0, jnp.where(sub_ok, sub_ts, 0.0)))
-    d_grid = jnp.sqrt(jnp.sum((sub_ys[:, 0:2] - pj_grid) ** 2, axis=-1))
-    pj_end, _ = body_state(sky, "jupiter", jd_at(jd0, tf))
+    pj_grid, _ = state_of(sky, "jupiter", jd_at(jd0, jnp.where(sub_ok, sub_ts, 0.0)))
+    d_grid = jnp.sqrt(jnp.sum((sub_ys[:, pos_i] - pj_grid) ** 2, axis=-1))
+    pj_end, _ = state_of(sky, "jupiter", jd_at(jd0, tf))
     d_closest = jnp.minimum(
         jnp.minimum(
             min_parabolic(jnp.where(sub_ok, d_grid, jnp.inf)),
-            jnp.sqrt(jnp.sum((yf[0:2] - pj_end) ** 2)),
+            jnp.sqrt(jnp.sum((yf[pos_i] - pj_end) ** 2)),
         ),
         jnp.where(coast_from, enc.d_min_AU, jnp.inf),
     )
     d_closest = jnp.where(encounter, jnp.minimum(d_closest, sky.r_soi_AU), d_closest)
-    pos_m, vel_ms = yf[0:2] * AU, yf[2:4] * V_EARTH
+    pos_m, vel_ms = yf[pos_i] * AU, yf[vel_i] * V_EARTH
     do_flyby = encounter & flyby_on
-    earth, _ = body_state(sky, "emb", jd0)
+    earth, _ = state_of(sky, "emb", jd0)
     v_inf_J = jnp.sqrt(jnp.sum(fb.v_inf_in**2))
     extra = dict(
         launch_jd=jd0,
         flyby_jd=jnp.where(do_flyby, jd_e, nan),
-        earth_position_at_launch_AU=earth,
-        jupiter_position_at_flyby_AU=jnp.where(do_flyby, pj, nan),
+        earth_position_at_launch_AU=earth[0:2],
+        jupiter_position_at_flyby_AU=jnp.where(do_flyby, pj[0:2], nan),
         closest_approach_jupiter_AU=jnp.where(flyby_on, d_closest, nan),
         r_p_RJ=jnp.where(do_flyby, mg.rp_RJ, nan),
         v_inf_jupiter_ms=jnp.where(do_flyby, v_inf_J, nan),
-        turn_angle_deg=jnp.where(do_flyby, mg.side * jnp.degrees(fb.delta), nan),
+        turn_angle_deg=jnp.where(do_flyby, turn_sign * jnp.degrees(fb.delta), nan),
     )
+    if three_d:
+        extra.update(
+            bplane_angle_deg=jnp.where(do_flyby, jnp.degrees(bplane), nan),
+            jupiter_z_at_flyby_AU=jnp.where(do_flyby, pj[2], nan),
+        )
     return _RealFlyby(
         reached=reached,
         do_flyby=do_flyby,

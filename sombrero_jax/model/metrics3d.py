@@ -1,7 +1,7 @@
 """The metrics of the 3D dynamics (mission.dynamics=3d) that differ from the planar ones: the
-encounter with Jupiter's 3D position, the flyby turned in 3D by its B-plane angle, the exit
-asymptote in longitude and latitude, the launch asymptote's declination (DLA), the out-of-plane
-report fields. model/metrics.py calls these where the state has 11 components.
+published (sky=ideal) flyby in 3D, the exit asymptote in longitude and latitude, the launch
+asymptote's declination (DLA), the out-of-plane report fields. model/metrics.py calls these where
+the state has 11 components (its real-sky encounter and flyby branch on the state size itself).
 """
 
 from __future__ import annotations
@@ -17,18 +17,13 @@ from .fitness import REL_TOL_5P2
 from .flyby import patched_conic_3d, turn_angle
 from .sky import (
     body_state_3d,
-    coast_encounter,
     exit_direction_3d,
-    jd_at,
-    min_parabolic,
     mission_genes,
 )
 from .space import angle_between, direction_of, dla_rla_deg, inclination_deg, space_genes
 
 if TYPE_CHECKING:
     from .params import ModelParams
-
-CLOSEST_STRIDE = 2  # sky=real: save-grid points per distance to Jupiter (as model/metrics.py)
 
 
 def to_si_3d(y: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
@@ -87,76 +82,6 @@ def ideal_flyby_3d(params: ModelParams, tf, yf, event_out) -> Flyby3D:
         jnp.where(do_flyby, fb.vel_out, vel),
         jnp.sqrt(jnp.sum(vel**2)),
         extra,
-    )
-
-
-def real_flyby_3d(params: ModelParams, genome, ts, ys, valid, out, tf, yf) -> Flyby3D:
-    """sky=real: model/metrics.py _real_sky_flyby in 3D: the encounter is the 3D SOI entry (the
-    thrust phase's event, else the closed-form 3D coast after it), the flyby turns v_inf about
-    Jupiter's 3D velocity by the B-plane angle gene, the closest approach is the 3D distance."""
-    nan = jnp.nan
-    sky = params.sky
-    mg = mission_genes(sky, genome)
-    bplane = space_genes(params, genome).bplane_rad
-    jd0 = mg.launch_jd
-    flyby_on = params.flyby > 0.5
-    r_f_AU = radius_3d(yf)
-    reached_5p2 = out.event_out & (r_f_AU >= params.r_jupiter_AU * (1.0 - REL_TOL_5P2))
-    enc_thrust = out.event_out & flyby_on
-    coast_from = flyby_on & out.ok & ~out.event_out & ~out.event_in
-    enc = coast_encounter(sky, jd0, tf, yf[POS], yf[VEL])
-    enc_coast = coast_from & enc.found
-    encounter = enc_thrust | enc_coast
-    reached = jnp.where(flyby_on, encounter, reached_5p2)
-    t_e = jnp.where(enc_coast, enc.t, tf)
-    pos_e = jnp.where(enc_coast, enc.pos, yf[POS])
-    vel_e = jnp.where(enc_coast, enc.vel, yf[VEL])
-    jd_e = jd_at(jd0, t_e)
-    pj, vj = body_state_3d(sky, "jupiter", jd_e)
-    fb = patched_conic_3d(vel_e * V_EARTH, vj * V_EARTH, mg.rp_RJ * R_JUPITER, bplane)
-    sub_ts, sub_ys, sub_ok = (a[::CLOSEST_STRIDE] for a in (ts, ys, valid))
-    pj_grid, _ = body_state_3d(sky, "jupiter", jd_at(jd0, jnp.where(sub_ok, sub_ts, 0.0)))
-    d_grid = jnp.sqrt(jnp.sum((sub_ys[:, POS] - pj_grid) ** 2, axis=-1))
-    pj_end, _ = body_state_3d(sky, "jupiter", jd_at(jd0, tf))
-    d_closest = jnp.minimum(
-        jnp.minimum(
-            min_parabolic(jnp.where(sub_ok, d_grid, jnp.inf)),
-            jnp.sqrt(jnp.sum((yf[POS] - pj_end) ** 2)),
-        ),
-        jnp.where(coast_from, enc.d_min_AU, jnp.inf),
-    )
-    d_closest = jnp.where(encounter, jnp.minimum(d_closest, sky.r_soi_AU), d_closest)
-    pos_m, vel_ms = to_si_3d(yf)
-    do_flyby = encounter & flyby_on
-    earth, _ = body_state_3d(sky, "emb", jd0)
-    v_inf_J = jnp.sqrt(jnp.sum(fb.v_inf_in**2))
-    extra = dict(
-        launch_jd=jd0,
-        flyby_jd=jnp.where(do_flyby, jd_e, nan),
-        earth_position_at_launch_AU=earth[0:2],
-        jupiter_position_at_flyby_AU=jnp.where(do_flyby, pj[0:2], nan),
-        closest_approach_jupiter_AU=jnp.where(flyby_on, d_closest, nan),
-        r_p_RJ=jnp.where(do_flyby, mg.rp_RJ, nan),
-        v_inf_jupiter_ms=jnp.where(do_flyby, v_inf_J, nan),
-        # the turn's sign as the planar report's: + where v_inf turns counter-clockwise about +z
-        turn_angle_deg=jnp.where(
-            do_flyby,
-            jnp.where(jnp.cos(bplane) >= 0.0, 1.0, -1.0) * jnp.degrees(fb.delta),
-            nan,
-        ),
-        bplane_angle_deg=jnp.where(do_flyby, jnp.degrees(bplane), nan),
-        jupiter_z_at_flyby_AU=jnp.where(do_flyby, pj[2], nan),
-    )
-    return Flyby3D(
-        reached=reached,
-        do_flyby=do_flyby,
-        t_coast0=jnp.where(do_flyby, t_e, tf),
-        pos_post=jnp.where(do_flyby, pos_e * AU, pos_m),
-        vel_post=jnp.where(do_flyby, fb.vel_out, vel_ms),
-        speed_enc=jnp.where(
-            do_flyby, jnp.sqrt(jnp.sum((vel_e * V_EARTH) ** 2)), jnp.sqrt(jnp.sum(vel_ms**2))
-        ),
-        extra=extra,
     )
 
 

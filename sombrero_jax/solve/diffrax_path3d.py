@@ -8,8 +8,8 @@ so with this norm it takes the planar solver's steps and reproduces its numbers 
 would be sqrt(9 / 11) smaller and take other steps); out of the plane the norm is that much
 stricter than an RMS.
 
-Metrics (model/metrics.py) are planar; this module stops at the thrust phase's save grid and
-Outcome.
+evaluate_one_3d adds the metrics (model/metrics.py, whose 11-state branches are in
+model/metrics3d.py), as diffrax_path.evaluate_one does for the planar state.
 """
 
 from __future__ import annotations

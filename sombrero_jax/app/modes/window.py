@@ -76,6 +76,7 @@ WINDOW_COLUMNS_3D = (
     "launch_dla_deg",
     "inclination_deg",
     "bplane_angle_deg",
+    "jupiter_z_at_flyby_AU",
 )
 START_GENOME = "window_start_genome.json"
 GENOMES_DIR = "window_genomes"
