@@ -21,7 +21,13 @@ from sombrero_jax.model.constants import (
     R_JUPITER,
     V_EARTH,
 )
-from sombrero_jax.model.flyby import bplane_frame, patched_conic, patched_conic_3d, turn_angle
+from sombrero_jax.model.flyby import (
+    aim_miss,
+    bplane_frame,
+    patched_conic,
+    patched_conic_3d,
+    turn_angle,
+)
 
 
 @pytest.fixture
@@ -246,3 +252,22 @@ def test_angle_to_nose_3d_of_the_nose_and_its_antipode():
     assert math.degrees(float(sky.angle_to_nose_3d(jnp.asarray(ecl)))) == pytest.approx(
         NOSE_LAT_DEG
     )
+
+
+def test_aim_miss_is_zero_on_the_genes_asymptote_and_the_offset_off_it():
+    """An approach on the straight line through the genes' aim point (impact parameter b of r_p)
+    misses by 0 wherever it enters the SOI; shifted by d in the B-plane it misses by d; a shift
+    along the approach does not count."""
+    rng = np.random.default_rng(7)
+    v_in = rng.normal(size=3) * 20e3
+    rp, tb = 1.5 * R_JUPITER, 0.7
+    s, t, r = (np.asarray(a) for a in bplane_frame(jnp.asarray(v_in)))
+    b = rp * math.sqrt(1.0 + 2.0 * GM_JUPITER / (rp * (v_in @ v_in)))
+    aim = b * (math.cos(tb) * t + math.sin(tb) * r)
+    for far in (1e9, 4.8e10):  # m upstream
+        on = aim - far * s
+        assert float(aim_miss(jnp.asarray(on), jnp.asarray(v_in), rp, tb)) < 1e-6 * b
+        off = on + 3e8 * t
+        np.testing.assert_allclose(
+            float(aim_miss(jnp.asarray(off), jnp.asarray(v_in), rp, tb)), 3e8
+        )

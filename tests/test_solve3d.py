@@ -91,6 +91,9 @@ def test_3d_sees_jupiter_out_of_the_ecliptic(jga_real):
     assert m3["jupiter_encounter"]
     np.testing.assert_allclose(m3["jupiter_z_at_flyby_AU"], 0.124, atol=0.002)
     assert m3["bplane_angle_deg"] == 0.0
+    # the approach aims some 0.12 AU (Jupiter's height, ~260 R_J) from the genes' aim point:
+    # the targeting the patched conic leaves to a navigation correction
+    assert 150.0 < m3["aim_miss_RJ"] < 2000.0
     assert 1e-3 < abs(m3["exit_latitude_deg"]) < 1.0
     assert m3["payload_kg"] > 3500.0
 
@@ -165,10 +168,14 @@ def test_the_dla_limit_and_the_3d_exit_cone_enter_the_staged_fitness(jga_real):
     np.testing.assert_allclose(ok["launch_dla_deg"], 22.18, atol=0.05)
     np.testing.assert_allclose(ok["exit_offset_deg"], ok["angle_to_nose_deg"], atol=1e-9)
     assert ok["in_dla_limit"] and ok["in_exit_cone"] and ok["fitness"] > 7.5
-    dla_cut = p3._replace(space=p3.space._replace(dla_max_rad=jnp.radians(10.0)))
+    dla_cut = p3._replace(
+        space=p3.space._replace(dla_max_rad=jnp.asarray(np.radians(10.0), jnp.float64))
+    )
     m = _one(st3, dla_cut, g3)
     assert not m["in_dla_limit"] and m["fitness"] < 4.0 and m["fitness_stages"][4] == 0.0
-    cone_cut = p3._replace(sky=p3.sky._replace(exit_cone_rad=jnp.radians(3.0)))
+    cone_cut = p3._replace(
+        sky=p3.sky._replace(exit_cone_rad=jnp.asarray(np.radians(3.0), jnp.float64))
+    )
     m = _one(st3, cone_cut, g3)
     assert not m["in_exit_cone"] and m["fitness"] < 4.0 and m["fitness_stages"][4] == 0.0
 

@@ -236,7 +236,12 @@ def _out_of_plane_panel(ax, traj: dict, summary: dict, norm, jup: JupiterOverlay
     z_jup = abs(float(jup.at_flyby_3d[2])) if jup is not None and jup.at_flyby_3d is not None else 0
     top = max(float(np.nanmax(np.abs(z))), z_jup, 1e-3) * 1.3
     ax.set_ylim(-top, top)
-    ax.set_xlim(0.0, max(float(np.nanmax(r)), R_JUPITER_ORBIT_AU) * 1.05)
+    r_jup = (
+        float(np.sqrt(np.sum(np.asarray(jup.at_flyby_3d) ** 2)))
+        if jup is not None and jup.at_flyby_3d is not None
+        else R_JUPITER_ORBIT_AU
+    )
+    ax.set_xlim(0.0, max(float(np.nanmax(r)), r_jup, R_JUPITER_ORBIT_AU) * 1.08)
     ax.set_xlabel("heliocentric distance r [AU]")
     ax.set_ylabel("z above the ecliptic [AU]")
     ax.grid(alpha=0.3)

@@ -93,6 +93,7 @@ SPACE_KEYS = (
     "in_dla_limit",
     "bplane_angle_deg",
     "jupiter_z_at_flyby_AU",
+    "aim_miss_RJ",
 )
 
 # (key, label, unit, scale, format) for the printed table

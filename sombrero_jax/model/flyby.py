@@ -99,3 +99,20 @@ def patched_conic_3d(
     d = delta[..., None]
     v_out = jnp.sqrt(v2)[..., None] * (jnp.cos(d) * s - jnp.sin(d) * b_hat)
     return Flyby(v_out + v_jup, v_in, v_out, delta)
+
+
+def aim_miss(r_rel: jnp.ndarray, v_inf_in: jnp.ndarray, r_periapsis, theta_B) -> jnp.ndarray:
+    """Distance (m) in the B-plane between where the approach aims and where the flyby's genes
+    put the aim point: r_rel (..., 3) m, the craft's position relative to Jupiter at the SOI
+    entry; v_inf_in (..., 3) m/s. The approach's B vector is taken on the straight line through
+    r_rel along v_inf_in (B = r_rel - (r_rel . S) S); the genes' aim point is b (cos(theta_B) T +
+    sin(theta_B) R) with the impact parameter b = r_p sqrt(1 + 2 GM_J / (r_p v_inf^2)) of the
+    periapsis r_periapsis (m). The patched conic flies the genes' flyby from any SOI entry: this
+    is the targeting a navigation correction before the encounter has to supply."""
+    s, t, r = bplane_frame(v_inf_in)
+    b_app = r_rel - jnp.sum(r_rel * s, axis=-1, keepdims=True) * s
+    v2 = jnp.sum(v_inf_in * v_inf_in, axis=-1)
+    b = r_periapsis * jnp.sqrt(1.0 + 2.0 * GM_JUPITER / (r_periapsis * v2))
+    tb = jnp.asarray(theta_B)[..., None]
+    b_gene = b[..., None] * (jnp.cos(tb) * t + jnp.sin(tb) * r)
+    return jnp.sqrt(jnp.sum((b_app - b_gene) ** 2, axis=-1))

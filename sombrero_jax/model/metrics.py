@@ -27,7 +27,7 @@ from .dynamics import (
 )
 from .dynamics3d import I_DV, I_EP, I_M, I_RDT, N_STATE_3D, rhs3d, thrust3d, thrust3d_lanes
 from .fitness import REL_TOL_5P2, staged_fitness
-from .flyby import jupiter_flyby, patched_conic, patched_conic_3d, turn_angle
+from .flyby import aim_miss, jupiter_flyby, patched_conic, patched_conic_3d, turn_angle
 from .params import ModelParams
 from .sky import (
     angle_to_nose,
@@ -204,6 +204,8 @@ class Metrics(NamedTuple):
     in_dla_limit: jnp.ndarray  # |DLA| <= initial.dla_max_deg (true without a limit)
     bplane_angle_deg: jnp.ndarray  # the flyby's B-plane angle (sky=real JGA)
     jupiter_z_at_flyby_AU: jnp.ndarray  # Jupiter's height above the ecliptic at the flyby
+    aim_miss_RJ: jnp.ndarray  # B-plane distance from the SOI entry's straight-line aim to the
+    # genes' aim point (model/flyby.py aim_miss; R_J): the targeting the patched conic assumes
 
     def __getitem__(self, key: str | int | slice) -> jnp.ndarray | tuple:
         """A field by position (as any tuple) or by name, ``m["payload_kg"]``: the string keys of
@@ -329,6 +331,7 @@ def compute_metrics(
         in_dla_limit=jnp.asarray(True),
         bplane_angle_deg=nan,
         jupiter_z_at_flyby_AU=nan,
+        aim_miss_RJ=nan,
     )
     if three_d:
         if params.sky is None:
@@ -343,7 +346,7 @@ def compute_metrics(
             fb3.speed_enc,
         )
         sky_extra = dict(fb3.extra)
-        for k in ("bplane_angle_deg", "jupiter_z_at_flyby_AU"):
+        for k in ("bplane_angle_deg", "jupiter_z_at_flyby_AU", "aim_miss_RJ"):
             space_fields[k] = sky_extra.pop(k)
         r_flyby_AU = jnp.sqrt(jnp.sum(pos_post**2)) / AU
         ex3 = metrics3d.exit_and_launch_3d(params, genome, ys, valid, pos_post, vel_post)
@@ -550,6 +553,11 @@ def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf
         extra.update(
             bplane_angle_deg=jnp.where(do_flyby, jnp.degrees(bplane), nan),
             jupiter_z_at_flyby_AU=jnp.where(do_flyby, pj[2], nan),
+            aim_miss_RJ=jnp.where(
+                do_flyby,
+                aim_miss((pos_e - pj) * AU, fb.v_inf_in, rp, bplane) / R_JUPITER,
+                nan,
+            ),
         )
     return _RealFlyby(
         reached=reached,

@@ -73,6 +73,7 @@ def ideal_flyby_3d(params: ModelParams, tf, yf, event_out) -> Flyby3D:
         turn_angle_deg=jnp.where(do_flyby, jnp.degrees(turn_angle(v2, rp)), nan),
         bplane_angle_deg=jnp.where(do_flyby, 0.0, nan),
         jupiter_z_at_flyby_AU=jnp.where(do_flyby, 0.0, nan),
+        aim_miss_RJ=nan,
     )
     return Flyby3D(
         reached,

@@ -77,6 +77,7 @@ WINDOW_COLUMNS_3D = (
     "inclination_deg",
     "bplane_angle_deg",
     "jupiter_z_at_flyby_AU",
+    "aim_miss_RJ",
 )
 START_GENOME = "window_start_genome.json"
 GENOMES_DIR = "window_genomes"
