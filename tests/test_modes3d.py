@@ -90,8 +90,10 @@ def test_each_strategy_evolves_3d_genomes_with_their_out_of_plane_genes(runs_3d,
     assert out["fitness_screen"] > 4.0  # feasible: the planar warm start flies in 3D
 
 
-@pytest.mark.parametrize("name", sorted(SMALL))
-def test_each_strategy_resumes_a_3d_run_bitwise_after_ctrl_c(runs_3d, name, tmp_path):
+# the resume logic of each strategy is tested in test_strategies.py; here one GA-state and one
+# evosax-state strategy carry 3D genomes through a checkpoint
+@pytest.mark.parametrize("name", ["islands", "portfolio"])
+def test_a_3d_run_resumes_bitwise_after_ctrl_c(runs_3d, name, tmp_path):
     d0, _ = runs_3d[name]
     cfg = load_config("direct", SMALL[name] + COMMON)
     out = optimize.main(cfg, tmp_path, evaluate=interrupted_at_call(5))

@@ -185,3 +185,16 @@ def test_the_embedded_genome_keeps_the_planar_controller(jga_real):
     for (b, w), (b3, w3) in zip(split_layers(st.layout, g), split_layers(st3.layout, g3)):
         np.testing.assert_array_equal(b3[: b.shape[0]], b)
         np.testing.assert_array_equal(w3[: w.shape[0], : w.shape[1]], w)
+
+
+def test_one_3d_program_serves_every_population_size_and_model_number(jga_real):
+    """Populations of 1, 5 and 1,100 genomes (two buckets) and other traced numbers (a DLA limit,
+    a launch window start) reuse the 3D evaluator compiled for the first call."""
+    _, (st3, p3, g3) = jga_real
+    _one(st3, p3, g3)  # compiled (or already, by the tests above)
+    before = evaluate_batch._cache_size()
+    other = p3._replace(space=p3.space._replace(dla_max_rad=jnp.asarray(0.5, jnp.float64)))
+    for n, params in ((1, p3), (5, other), (1100, p3)):
+        m = evaluate_batch(st3, params, jnp.asarray(np.tile(g3, (n, 1))))
+        assert m.payload_kg.shape == (n,)
+    assert evaluate_batch._cache_size() == before

@@ -361,7 +361,8 @@ def _space_lines(summary: dict) -> list[str]:
                 else f", |DLA| <= initial.dla_max_deg = {limit:g}: {g('in_dla_limit')}"
             )
             + f"; flyby B-plane angle {_fmt(g('bplane_angle_deg'), '{:.1f}')} deg, Jupiter z "
-            f"{_fmt(g('jupiter_z_at_flyby_AU'), '{:+.4f}')} AU"
+            f"{_fmt(g('jupiter_z_at_flyby_AU'), '{:+.4f}')} AU, the SOI entry aims "
+            f"{_fmt(g('aim_miss_RJ'), '{:.0f}')} R_J from the genes' aim point"
         )
     return lines
 
