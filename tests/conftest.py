@@ -3,6 +3,10 @@ so that the (slow) JAX compiles are shared across tests."""
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -56,3 +60,13 @@ def interrupted_at_call(n: int):
         return evaluate_batch(static, params, genomes)
 
     return evaluate
+
+
+def load_benchmark(name: str):
+    """The module benchmarks/NAME.py (the benchmarks are scripts, not a package)."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(spec.name, mod)  # dataclasses look their module up there
+    spec.loader.exec_module(sys.modules[spec.name])
+    return sys.modules[spec.name]

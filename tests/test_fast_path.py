@@ -9,7 +9,6 @@ published payloads.
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
 import subprocess
 import sys
@@ -19,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import load_benchmark
 
 from sombrero_jax import load_config
 from sombrero_jax.app.adapters import make_params, spec_of, static_of
@@ -36,13 +36,7 @@ N_MUTANTS = 16
 
 
 def _scipy_baseline():
-    spec = importlib.util.spec_from_file_location(
-        "scipy_baseline", ROOT / "benchmarks" / "scipy_baseline.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(spec.name, mod)  # dataclasses look their module up there
-    spec.loader.exec_module(sys.modules[spec.name])
-    return sys.modules[spec.name]
+    return load_benchmark("scipy_baseline")
 
 
 @pytest.fixture(scope="module")

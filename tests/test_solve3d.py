@@ -5,6 +5,7 @@ asymptote, and the fitness stages that read them."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
@@ -198,3 +199,25 @@ def test_one_3d_program_serves_every_population_size_and_model_number(jga_real):
         m = evaluate_batch(st3, params, jnp.asarray(np.tile(g3, (n, 1))))
         assert m.payload_kg.shape == (n,)
     assert evaluate_batch._cache_size() == before
+
+
+def test_a_step_that_crosses_5p2_au_and_then_enters_the_soi_stops_at_5p2_au(jga_real):
+    """A coast step at the screening tolerance crosses 5.2 AU and enters Jupiter's SOI: the
+    thrust phase ends at the earlier crossing, 5.2 AU (then the coast misses the SOI at 0.337
+    AU), as diffrax_path's one event (the maximum of the terms) does. The lane pool used to let
+    the SOI entry win and kept thrusting past 5.2 AU into the SOI: the optimiser found that
+    genome (3,649 kg, "feasible" at rtol 1e-7, not at 1e-9)."""
+    _, (st3, _, _) = jga_real
+    over = REAL[1:] + ["mission.sky=real", "mission.dynamics=3d"]
+    cfg = load_config("jga", [o.replace("2037-10-11", "2037-10-27") for o in over])
+    g, _ = load_genome(
+        Path(__file__).parent / "data" / "jga_3d_2037-10-27_soi_after_5p2.json", st3.layout
+    )
+    p = make_params(cfg, rtol=1e-7, atol=1e-7)
+    fast = _one(st3, p, g)
+    slow = _one(dataclasses.replace(st3, fast=False), p, g)
+    for m in (fast, slow):
+        assert not m["jupiter_encounter"] and m["fitness"] < 4.0
+        np.testing.assert_allclose(m["r_final_AU"], 5.2, rtol=1e-9)
+        np.testing.assert_allclose(m["closest_approach_jupiter_AU"], 0.3367, atol=5e-4)
+    np.testing.assert_allclose(fast["payload_kg"], slow["payload_kg"], rtol=1e-8)

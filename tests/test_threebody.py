@@ -13,14 +13,13 @@ heliocentric energy by up to GM_sun |offset| / r_J^2: |dv_inf| <= GM_sun 2 r_SOI
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import load_benchmark
 
 from sombrero_jax import load_config
 from sombrero_jax.app.adapters import sky_params_of
@@ -36,13 +35,7 @@ V_INF_IN_KMS = (-35.9, -0.7, 0.7)  # its approach about Jupiter (ecliptic J2000)
 
 
 def _check_module():
-    spec = importlib.util.spec_from_file_location(
-        "threebody_check", ROOT / "benchmarks" / "threebody_check.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(spec.name, mod)  # dataclasses look their module up there
-    spec.loader.exec_module(sys.modules[spec.name])
-    return sys.modules[spec.name]
+    return load_benchmark("threebody_check")
 
 
 tb = _check_module()

@@ -361,12 +361,7 @@ def compute_metrics(
         ideal = _ideal_flyby_report(params, yf, do_flyby)
         exit_lon = ideal.pop("exit_lon")
         sky_extra = dict(
-            launch_jd=nan,
-            flyby_jd=nan,
-            earth_position_at_launch_AU=jnp.full(2, nan),
-            jupiter_position_at_flyby_AU=jnp.where(do_flyby, yf[0:2], nan),
-            closest_approach_jupiter_AU=nan,
-            r_p_RJ=jnp.where(do_flyby, params.flyby_rp_RJ, nan),
+            **metrics3d.ideal_sky_fields(params, yf, do_flyby),
             **ideal,
         )
         in_cone = jnp.asarray(True)

@@ -48,6 +48,20 @@ class Flyby3D(NamedTuple):
     extra: dict  # Metrics fields of the sky and the flyby
 
 
+def ideal_sky_fields(params: ModelParams, yf, do_flyby) -> dict:
+    """The real-sky Metrics fields under sky=ideal: no dates or ephemeris positions; Jupiter (the
+    published model's) where the craft crosses 5.2 AU; r_p of the published flyby."""
+    nan = jnp.nan
+    return dict(
+        launch_jd=nan,
+        flyby_jd=nan,
+        earth_position_at_launch_AU=jnp.full(2, nan),
+        jupiter_position_at_flyby_AU=jnp.where(do_flyby, yf[0:2], nan),
+        closest_approach_jupiter_AU=nan,
+        r_p_RJ=jnp.where(do_flyby, params.flyby_rp_RJ, nan),
+    )
+
+
 def ideal_flyby_3d(params: ModelParams, tf, yf, event_out) -> Flyby3D:
     """sky=ideal: the published flyby at the 5.2 AU event (Jupiter on its circular orbit in the
     ecliptic at the craft's position, v_Jup = V_J z_hat x r_hat), turned in 3D with the B-plane
@@ -63,12 +77,7 @@ def ideal_flyby_3d(params: ModelParams, tf, yf, event_out) -> Flyby3D:
     fb = patched_conic_3d(vel, v_jup, rp, jnp.zeros(()))
     v2 = jnp.sum(fb.v_inf_in**2)
     extra = dict(
-        launch_jd=nan,
-        flyby_jd=nan,
-        earth_position_at_launch_AU=jnp.full(2, nan),
-        jupiter_position_at_flyby_AU=jnp.where(do_flyby, yf[0:2], nan),
-        closest_approach_jupiter_AU=nan,
-        r_p_RJ=jnp.where(do_flyby, params.flyby_rp_RJ, nan),
+        **ideal_sky_fields(params, yf, do_flyby),
         v_inf_jupiter_ms=jnp.where(do_flyby, jnp.sqrt(v2), nan),
         turn_angle_deg=jnp.where(do_flyby, jnp.degrees(turn_angle(v2, rp)), nan),
         bplane_angle_deg=jnp.where(do_flyby, 0.0, nan),

@@ -353,42 +353,59 @@ def integrate_population(
         t0n = jnp.minimum(t0n, t_end)
         t1n = jnp.where(t1n > t_floor, jnp.where(keep, t_end, t0n + 0.5 * (t_end - t0n)), t1n)
 
-        # terminal events (diffrax.Event sign tests: outward crossing, then sun dive, then
-        # under sky=real the JGA's 5.2 AU; the first in this order wins, as in diffrax)
+        # terminal events (diffrax.Event sign tests: outward crossing, then sun dive; the first
+        # in this order wins, as in diffrax's tuple of events). Under sky=real diffrax_path has
+        # one event, the maximum of the terms: it stops at the earliest crossing in the step, so
+        # here the crossing with the smallest root wins (a large coast step can cross 5.2 AU and
+        # enter Jupiter's SOI)
         ev1 = _event_values(params, lanes.t1, tuple(y1[:n_pos]), lanes.craft.launch_jd)
-        ev_out = keep & (jnp.sign(lanes.ev[0]) <= 0) & (jnp.sign(ev1[0]) > 0)
-        ev_in = keep & (jnp.sign(lanes.ev[1]) > 0) & (jnp.sign(ev1[1]) <= 0) & ~ev_out
-        if n_ev > 2:
-            ev_stop = keep & (jnp.sign(lanes.ev[2]) <= 0) & (jnp.sign(ev1[2]) > 0) & ~ev_out
-            ev_stop = ev_stop & ~ev_in
-            fired_mask = (ev_out, ev_in, ev_stop)
-        else:
-            fired_mask = (ev_out, ev_in)
-        fired = ev_out | ev_in
-        if n_ev > 2:
-            fired = fired | ev_stop
+        c_out = keep & (jnp.sign(lanes.ev[0]) <= 0) & (jnp.sign(ev1[0]) > 0)
+        c_in = keep & (jnp.sign(lanes.ev[1]) > 0) & (jnp.sign(ev1[1]) <= 0)
         coeffs = _interp_coeffs(y0, y1, ks)
+        if n_ev == 2:
+            ev_out, ev_in = c_out, c_in & ~c_out
+            fired_mask = (ev_out, ev_in)
+            fired = ev_out | ev_in
 
-        def root():
-            if n_ev == 2:
+            def root():
                 g0 = jnp.where(ev_out, lanes.ev[0], lanes.ev[1])
                 g1 = jnp.where(ev_out, ev1[0], ev1[1])
                 return _event_root(coeffs, g0, g1, jnp.where(ev_out, r_out, r_in), n_pos)
-            g0 = jnp.where(ev_out, lanes.ev[0], jnp.where(ev_in, lanes.ev[1], lanes.ev[2]))
-            g1 = jnp.where(ev_out, ev1[0], jnp.where(ev_in, ev1[1], ev1[2]))
-            radius = jnp.where(ev_in, r_in, r_out)
-            s_r = _event_root(coeffs, g0, g1, radius, n_pos)
-            soi = ev_out & active & (params.flyby > 0.5)
-            # the SOI bisection (48 ephemeris evaluations per lane) only in the rare steps where a
-            # lane enters it: run in every step with an event it halved the pool's throughput
-            s_soi = jax.lax.cond(
-                jnp.any(soi),
-                lambda: _soi_root(coeffs, params.sky, lanes.craft.launch_jd, lanes.t0, h, n_pos),
-                lambda: jnp.ones_like(h),
-            )
-            return jnp.where(soi, s_soi, s_r)
 
-        s_ev = jax.lax.cond(jnp.any(fired & active), root, lambda: jnp.ones_like(h))
+            s_ev = jax.lax.cond(jnp.any(fired & active), root, lambda: jnp.ones_like(h))
+        else:
+            c_stop = keep & (jnp.sign(lanes.ev[2]) <= 0) & (jnp.sign(ev1[2]) > 0)
+            fired = c_out | c_in | c_stop
+
+            def roots():
+                """Root fractions of the three crossings (1 where a term does not cross)."""
+                s_in = _event_root(coeffs, lanes.ev[1], ev1[1], r_in, n_pos)
+                s_stop = _event_root(coeffs, lanes.ev[2], ev1[2], r_out, n_pos)
+                s_r = _event_root(coeffs, lanes.ev[0], ev1[0], r_out, n_pos)  # the direct case
+                soi = c_out & active & (params.flyby > 0.5)
+                # the SOI bisection (48 ephemeris evaluations per lane) only in the rare steps
+                # where a lane enters it: run in every step with an event it halved the pool's
+                # throughput
+                s_soi = jax.lax.cond(
+                    jnp.any(soi),
+                    lambda: _soi_root(
+                        coeffs, params.sky, lanes.craft.launch_jd, lanes.t0, h, n_pos
+                    ),
+                    lambda: jnp.ones_like(h),
+                )
+                return jnp.where(soi, s_soi, s_r), s_in, s_stop
+
+            ones = jnp.ones_like(h)
+            s_o, s_i, s_s = jax.lax.cond(jnp.any(fired & active), roots, lambda: (ones, ones, ones))
+            big = jnp.inf
+            s_o, s_i, s_s = (
+                jnp.where(c, v, big) for c, v in ((c_out, s_o), (c_in, s_i), (c_stop, s_s))
+            )
+            ev_out = c_out & (s_o <= s_i) & (s_o <= s_s)
+            ev_in = c_in & ~ev_out & (s_i <= s_s)
+            ev_stop = c_stop & ~ev_out & ~ev_in
+            fired_mask = (ev_out, ev_in, ev_stop)
+            s_ev = jnp.where(ev_out, s_o, jnp.where(ev_in, s_i, jnp.where(ev_stop, s_s, 1.0)))
         t_ev = lanes.t0 + s_ev * h
 
         # save-grid points inside the accepted step (up to the event time)
