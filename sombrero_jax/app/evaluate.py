@@ -78,10 +78,7 @@ def dense_trajectory(
     three_d = static.layout.dynamics == "3d"
     pos, vel, rest = state_parts(ys)
     m0 = float(craft.m0)
-    if three_d:
-        r_AU, speed = np.sqrt(np.sum(pos**2, axis=1)), np.sqrt(np.sum(vel**2, axis=1))
-    else:
-        r_AU, speed = np.hypot(pos[:, 0], pos[:, 1]), np.hypot(vel[:, 0], vel[:, 1])
+    r_AU, speed = radius_speed(np.hstack([pos, vel]))
     n_planar = static.layout.n_planar_inputs if three_d else static.layout.n_inputs
     phasing = {}
     if n_planar > 4:  # controller.inputs=phasing
@@ -124,6 +121,15 @@ def dense_trajectory(
         "in_z_over_r": th.inputs[:, n_planar],
         "in_vz_over_v": th.inputs[:, n_planar + 1],
     }
+
+
+def radius_speed(states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(r, |v|) (AU, v_E) of scaled positions and velocities (n, 4) (planar) or (n, 6) (3D)."""
+    d = states.shape[1] // 2
+    if d == 2:
+        return np.hypot(states[:, 0], states[:, 1]), np.hypot(states[:, 2], states[:, 3])
+    pos, vel = states[:, :d], states[:, d:]
+    return np.sqrt(np.sum(pos**2, axis=1)), np.sqrt(np.sum(vel**2, axis=1))
 
 
 def state_parts(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -34,13 +34,12 @@ from oem.components import EphemerisSegment, HeaderSection, MetaDataSection
 
 from ..model import sky as sky_model
 from ..model.coast import hyperbolic_time_to_radius
-from ..model.constants import AU, MU_SCALED, R_JUPITER, TU, V_EARTH, YEAR
+from ..model.constants import AU, MU_SCALED, TU, V_EARTH, YEAR
 from ..model.dynamics3d import N_STATE_3D
 from ..model.ephemeris import DAY_S, JD_J2000, jd_tdb_to_iso
-from ..model.flyby import patched_conic, patched_conic_3d
-from ..model.space import space_genes
+from ..model.metrics import real_sky_turn
 from .adapters import make_params, sky_of
-from .evaluate import ThrustPhase, state_parts, thrust_phase_at
+from .evaluate import ThrustPhase, radius_speed, state_parts, thrust_phase_at
 from .files import write_table
 
 if TYPE_CHECKING:
@@ -139,9 +138,11 @@ def plan_trajectory(cfg: DictConfig, genome: np.ndarray, end: ThrustPhase | None
             t_fb, pos_fb, vel_fb = float(enc.t), np.asarray(enc.pos), np.asarray(enc.vel)
     pos_c, vel_c, t_c = pos_f, vel_f, tf
     if t_fb is not None:
-        vel_c = _flyby_velocity(params, genome, jd0, t_fb, vel_fb)
+        jd = sky_model.jd_at(jd0, t_fb)
+        turn = real_sky_turn(params, jnp.asarray(genome), jd, jnp.asarray(vel_fb))
+        vel_c = np.asarray(turn.flyby.vel_out) / V_EARTH
         pos_c, t_c = np.asarray(pos_fb), t_fb
-    tof = float(hyperbolic_time_to_radius(*_plane_state(pos_c, vel_c), mi.r_target_AU * AU))
+    tof = float(hyperbolic_time_to_radius(pos_c * AU, vel_c * V_EARTH, mi.r_target_AU * AU))
     reaches = math.isfinite(tof)
     t_final = t_c + tof / TU if reaches else max(mi.t_target_yr * YEAR / TU, t_c)
     first = [Arc(0.0, tf, None)]
@@ -153,35 +154,6 @@ def plan_trajectory(cfg: DictConfig, genome: np.ndarray, end: ThrustPhase | None
         segments += ((Arc(t_fb, t_final, (t_fb, pos_c, vel_c)),),)
     dynamics = "3d" if three_d else "planar"
     return Plan(cfg, genome, jd0, tf, segments, t_fb, reaches, dynamics)
-
-
-def _flyby_velocity(params, genome: np.ndarray, jd0: float, t_fb: float, vel: np.ndarray):
-    """Heliocentric velocity (scaled) after the patched-conic flyby at t_fb (TU) of the craft
-    arriving with vel (scaled): about Jupiter's DE421 velocity, r_p from the mission genes; in
-    3D (vel (3,)) about Jupiter's 3D velocity with the genome's B-plane angle
-    (model/space.py space_genes), else turned by the side gene."""
-    mg = sky_model.mission_genes(params.sky, jnp.asarray(genome))
-    jd = sky_model.jd_at(jd0, t_fb)
-    r_p = mg.rp_RJ * R_JUPITER
-    if vel.shape[-1] == 3:
-        _, vj = sky_model.body_state_3d(params.sky, "jupiter", jd)
-        theta_b = space_genes(params, jnp.asarray(genome)).bplane_rad
-        fb = patched_conic_3d(jnp.asarray(vel) * V_EARTH, vj * V_EARTH, r_p, theta_b)
-    else:
-        _, vj = sky_model.body_state(params.sky, "jupiter", jd)
-        fb = patched_conic(jnp.asarray(vel) * V_EARTH, vj * V_EARTH, r_p, mg.side)
-    return np.asarray(fb.vel_out) / V_EARTH
-
-
-def _plane_state(pos: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """SI (pos m, vel m/s) of a scaled state, for model/coast.py's planar hyperbola: a 3D state
-    is written in its own orbit plane ((r, 0), (r . v / r, |r x v| / r)), which keeps r, v, the
-    angular momentum and the sign of r . v (the conic and where the craft is on it)."""
-    if pos.shape[-1] == 3:
-        r = float(np.sqrt(np.sum(pos**2)))
-        h = float(np.sqrt(np.sum(np.cross(pos, vel) ** 2)))
-        pos, vel = np.array([r, 0.0]), np.array([float(np.dot(pos, vel)) / r, h / r])
-    return pos * AU, vel * V_EARTH
 
 
 def states_at(plan: Plan, segment: int, t_TU: np.ndarray) -> np.ndarray:
@@ -289,15 +261,6 @@ def _merged(t: np.ndarray, t_last: float) -> np.ndarray:
     if kept[-1] != t_last:
         kept.append(t_last)
     return np.asarray(kept)
-
-
-def radius_speed(states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(r, |v|) (AU, v_E) of scaled states (n, 4) (planar) or (n, 6) (3D)."""
-    d = states.shape[1] // 2
-    if d == 2:
-        return np.hypot(states[:, 0], states[:, 1]), np.hypot(states[:, 2], states[:, 3])
-    pos, vel = states[:, :d], states[:, d:]
-    return np.sqrt(np.sum(pos**2, axis=1)), np.sqrt(np.sum(vel**2, axis=1))
 
 
 def km_states(scaled: np.ndarray) -> np.ndarray:

@@ -13,9 +13,8 @@ from ..model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso, planar
 from ..model.fitness import FEASIBLE_J
 from ..model.metrics import Metrics
 from ..model.reference import CONVERGED, PAPER
-from ..model.sky import body_state_3d
 from . import plots as P
-from .adapters import array_of, dynamics_of, r_SOM_of, sky_of, sky_params_of
+from .adapters import array_of, dynamics_of, r_SOM_of, sky_of
 from .ephemeris_data import load_ephemeris
 from .evaluate import dense_trajectory, evaluate_population
 from .files import jsonable, write_csv, write_json
@@ -262,8 +261,8 @@ def jupiter_overlay(cfg: DictConfig, summary: dict) -> P.JupiterOverlay:
         track = np.asarray(
             planar(eph, "jupiter", np.clip(jd_f + np.linspace(-60, 60, 25), lo, hi))[0]
         )
-        if summary.get("dynamics") == "3d":  # its height above the ecliptic (model units)
-            at_flyby_3d = np.asarray(body_state_3d(sky_params_of(cfg), "jupiter", jd_f)[0])
+        if summary.get("dynamics") == "3d":  # with its height above the ecliptic (AU)
+            at_flyby_3d = np.append(at_flyby, summary["jupiter_z_at_flyby_AU"])
     return P.JupiterOverlay(
         orbit=orbit,
         at_flyby=at_flyby,

@@ -41,6 +41,13 @@ def som_candidate(m: Metrics, params: ModelParams, craft: Craft) -> jnp.ndarray:
     )
 
 
+def _fail_exit_stage(j4, j5, fail, excess, scale):
+    """(j4, j5) where ``fail``: j5 = 0 and j4 shrunk by 1 / (1 + max(excess, 0) / scale) (and
+    0.999), so that J < 4 <= every feasible trajectory."""
+    shrink = 1.0 / (1.0 + jnp.maximum(excess, 0.0) / scale)
+    return jnp.where(fail, jnp.minimum(j4, 1.0) * shrink * 0.999, j4), jnp.where(fail, 0.0, j5)
+
+
 def staged_fitness(
     m: Metrics, params: ModelParams, craft: Craft
 ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
@@ -85,17 +92,14 @@ def staged_fitness(
             off = jnp.radians(m.exit_offset_deg)
         excess = off - params.sky.exit_cone_rad
         outside = ~jnp.isnan(params.sky.exit_lon_rad) & m.hyperbolic & ~m.in_exit_cone
-        shrink = 1.0 / (1.0 + jnp.maximum(excess, 0.0) / EXIT_EXCESS_SCALE_RAD)
-        j4 = jnp.where(outside, jnp.minimum(j4, 1.0) * shrink * 0.999, j4)
-        j5 = jnp.where(outside, 0.0, j5)
+        j4, j5 = _fail_exit_stage(j4, j5, outside, excess, EXIT_EXCESS_SCALE_RAD)
         if params.space is not None:
             # initial.dla_max_deg: a launch asymptote beyond it scores as an exit outside the
             # cone, shrunk by its excess (NaN excess: no limit or no asymptote, in_dla_limit)
             dla_excess = jnp.radians(jnp.abs(m.launch_dla_deg)) - params.space.dla_max_rad
             bad = ~m.in_dla_limit
-            shrink = 1.0 / (1.0 + jnp.where(bad, jnp.maximum(dla_excess, 0.0), 0.0) / DLA_SCALE_RAD)
-            j4 = jnp.where(bad, jnp.minimum(j4, 1.0) * shrink * 0.999, j4)
-            j5 = jnp.where(bad, 0.0, j5)
+            excess = jnp.where(bad, dla_excess, 0.0)
+            j4, j5 = _fail_exit_stage(j4, j5, bad, excess, DLA_SCALE_RAD)
 
     g1 = cand
     g2 = g1 & pass1

@@ -27,7 +27,7 @@ from .dynamics import (
 )
 from .dynamics3d import I_DV, I_EP, I_M, I_RDT, N_STATE_3D, rhs3d, thrust3d, thrust3d_lanes
 from .fitness import REL_TOL_5P2, staged_fitness
-from .flyby import aim_miss, jupiter_flyby, patched_conic, patched_conic_3d, turn_angle
+from .flyby import Flyby, aim_miss, jupiter_flyby, patched_conic, patched_conic_3d, turn_angle
 from .params import ModelParams
 from .sky import (
     angle_to_nose,
@@ -345,9 +345,7 @@ def compute_metrics(
             fb3.vel_post,
             fb3.speed_enc,
         )
-        sky_extra = dict(fb3.extra)
-        for k in ("bplane_angle_deg", "jupiter_z_at_flyby_AU", "aim_miss_RJ"):
-            space_fields[k] = sky_extra.pop(k)
+        sky_extra = fb3.extra  # with the 3D flyby's entries of space_fields
         r_flyby_AU = jnp.sqrt(jnp.sum(pos_post**2)) / AU
         ex3 = metrics3d.exit_and_launch_3d(params, genome, ys, valid, pos_post, vel_post)
         space_fields.update(ex3.fields)
@@ -454,8 +452,7 @@ def compute_metrics(
             ex3.angle_to_nose_deg if three_d else jnp.degrees(angle_to_nose(exit_lon))
         ),
         in_exit_cone=in_cone,
-        **sky_extra,
-        **space_fields,
+        **{**space_fields, **sky_extra},
     )
     J, stages, cand = staged_fitness(m, params, craft)
     return m._replace(fitness=J, fitness_stages=stages, som_candidate=cand)
@@ -464,17 +461,34 @@ def compute_metrics(
 CLOSEST_STRIDE = 2  # sky=real: save-grid points per distance to Jupiter (~6 days apart by default)
 
 
-class _RealFlyby(NamedTuple):
-    reached: jnp.ndarray  # the SOI was entered (JGA) / the 5.2 AU event fired (direct)
-    do_flyby: jnp.ndarray
-    t_coast0: jnp.ndarray  # TU, start of the closed-form coast to r_target
-    pos_post: jnp.ndarray  # (2,) m, its state (after the flyby)
-    vel_post: jnp.ndarray  # (2,) m/s
-    speed_enc: jnp.ndarray  # m/s, heliocentric speed entering the flyby (end of thrust without)
-    extra: dict  # the sky fields of Metrics
+class Turn(NamedTuple):
+    """The sky=real patched-conic flyby at an encounter (real_sky_turn)."""
+
+    flyby: Flyby  # SI vectors, (2,) planar or (3,) in 3D
+    jupiter_pos: jnp.ndarray  # AU, Jupiter's heliocentric position there
+    sign: jnp.ndarray  # + where v_inf turns counter-clockwise about +z (the report's sign)
+    bplane_rad: jnp.ndarray | None  # the B-plane angle (3D; None planar)
 
 
-def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf, yf) -> _RealFlyby:
+def real_sky_turn(params: ModelParams, genome, jd, vel) -> Turn:
+    """The patched-conic flyby of sky=real at JD jd of a craft arriving with the heliocentric
+    velocity vel (scaled): about Jupiter's DE421 velocity with r_p from the mission genes, turned
+    by the side gene (vel (2,)) or, in 3D (vel (3,)), about Jupiter's 3D velocity by the B-plane
+    angle gene (model/space.py space_genes)."""
+    mg = mission_genes(params.sky, genome)
+    rp = mg.rp_RJ * R_JUPITER
+    if vel.shape[-1] == 3:
+        pj, vj = body_state_3d(params.sky, "jupiter", jd)
+        bplane = space_genes(params, genome).bplane_rad
+        fb = patched_conic_3d(vel * V_EARTH, vj * V_EARTH, rp, bplane)
+        return Turn(fb, pj, jnp.where(jnp.cos(bplane) >= 0.0, 1.0, -1.0), bplane)
+    pj, vj = body_state(params.sky, "jupiter", jd)
+    return Turn(patched_conic(vel * V_EARTH, vj * V_EARTH, rp, mg.side), pj, mg.side, None)
+
+
+def _real_sky_flyby(
+    params: ModelParams, genome, ts, ys, valid, out: Outcome, tf, yf
+) -> metrics3d.FlybyOutcome:
     """sky=real: the encounter (the thrust phase's SOI event, else the closed-form coast after it
     up to the horizon), the patched-conic flyby about Jupiter's real velocity, the report fields.
 
@@ -505,16 +519,8 @@ def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf
     pos_e = jnp.where(enc_coast, enc.pos, yf[pos_i])
     vel_e = jnp.where(enc_coast, enc.vel, yf[vel_i])
     jd_e = jd_at(jd0, t_e)
-    pj, vj = state_of(sky, "jupiter", jd_e)
-    rp = mg.rp_RJ * R_JUPITER
-    if three_d:
-        bplane = space_genes(params, genome).bplane_rad
-        fb = patched_conic_3d(vel_e * V_EARTH, vj * V_EARTH, rp, bplane)
-        # the turn's sign as the planar report's: + where v_inf turns counter-clockwise about +z
-        turn_sign = jnp.where(jnp.cos(bplane) >= 0.0, 1.0, -1.0)
-    else:
-        fb = patched_conic(vel_e * V_EARTH, vj * V_EARTH, rp, mg.side)
-        turn_sign = mg.side
+    turn = real_sky_turn(params, genome, jd_e, vel_e)
+    fb, pj, rp = turn.flyby, turn.jupiter_pos, mg.rp_RJ * R_JUPITER
     # closest approach to Jupiter before the encounter: every CLOSEST_STRIDE-th point of the
     # thrust phase's save grid (Jupiter at the grid times), its end, and the coast's grid; the SOI
     # radius where it was entered
@@ -542,19 +548,19 @@ def _real_sky_flyby(params: ModelParams, genome, ts, ys, valid, out: Outcome, tf
         closest_approach_jupiter_AU=jnp.where(flyby_on, d_closest, nan),
         r_p_RJ=jnp.where(do_flyby, mg.rp_RJ, nan),
         v_inf_jupiter_ms=jnp.where(do_flyby, v_inf_J, nan),
-        turn_angle_deg=jnp.where(do_flyby, turn_sign * jnp.degrees(fb.delta), nan),
+        turn_angle_deg=jnp.where(do_flyby, turn.sign * jnp.degrees(fb.delta), nan),
     )
     if three_d:
         extra.update(
-            bplane_angle_deg=jnp.where(do_flyby, jnp.degrees(bplane), nan),
+            bplane_angle_deg=jnp.where(do_flyby, jnp.degrees(turn.bplane_rad), nan),
             jupiter_z_at_flyby_AU=jnp.where(do_flyby, pj[2], nan),
             aim_miss_RJ=jnp.where(
                 do_flyby,
-                aim_miss((pos_e - pj) * AU, fb.v_inf_in, rp, bplane) / R_JUPITER,
+                aim_miss((pos_e - pj) * AU, fb.v_inf_in, rp, turn.bplane_rad) / R_JUPITER,
                 nan,
             ),
         )
-    return _RealFlyby(
+    return metrics3d.FlybyOutcome(
         reached=reached,
         do_flyby=do_flyby,
         t_coast0=jnp.where(do_flyby, t_e, tf),

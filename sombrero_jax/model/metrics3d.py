@@ -36,14 +36,15 @@ def radius_3d(y: jnp.ndarray) -> jnp.ndarray:
     return jnp.sqrt(jnp.sum(y[..., POS] ** 2, axis=-1))
 
 
-class Flyby3D(NamedTuple):
-    """The encounter, flyby and report fields of a 3D thrust phase (SI unless stated)."""
+class FlybyOutcome(NamedTuple):
+    """The encounter, flyby and report fields of a thrust phase (SI unless stated): what
+    model/metrics.py's real-sky flyby and ideal_flyby_3d return."""
 
     reached: jnp.ndarray  # sky=real JGA: the SOI was entered; else the 5.2 AU event fired
     do_flyby: jnp.ndarray
     t_coast0: jnp.ndarray  # TU, start of the closed-form coast to r_target
-    pos_post: jnp.ndarray  # (3,) m, its state (after the flyby)
-    vel_post: jnp.ndarray  # (3,) m/s
+    pos_post: jnp.ndarray  # (2,) m ((3,) in 3D), its state (after the flyby)
+    vel_post: jnp.ndarray  # (2,) m/s ((3,) in 3D)
     speed_enc: jnp.ndarray  # m/s, heliocentric speed entering the flyby (end of thrust without)
     extra: dict  # Metrics fields of the sky and the flyby
 
@@ -62,7 +63,7 @@ def ideal_sky_fields(params: ModelParams, yf, do_flyby) -> dict:
     )
 
 
-def ideal_flyby_3d(params: ModelParams, tf, yf, event_out) -> Flyby3D:
+def ideal_flyby_3d(params: ModelParams, tf, yf, event_out) -> FlybyOutcome:
     """sky=ideal: the published flyby at the 5.2 AU event (Jupiter on its circular orbit in the
     ecliptic at the craft's position, v_Jup = V_J z_hat x r_hat), turned in 3D with the B-plane
     angle 0: in the plane the published counter-clockwise turn."""
@@ -84,7 +85,7 @@ def ideal_flyby_3d(params: ModelParams, tf, yf, event_out) -> Flyby3D:
         jupiter_z_at_flyby_AU=jnp.where(do_flyby, 0.0, nan),
         aim_miss_RJ=nan,
     )
-    return Flyby3D(
+    return FlybyOutcome(
         reached,
         do_flyby,
         tf,

@@ -181,11 +181,11 @@ def _event_values(params: ModelParams, t, p, launch_jd):
     """The terminal events' functions (E, ...) at time t (TU) and position p (a sequence of 2 or
     3 arrays, AU), as the events of diffrax_path._events: E = 2 under sky=ideal, 3 under
     sky=real."""
-    if len(p) == 2:
+    if len(p) == 2:  # the planar expression (its bits: the published program)
         x, y = p
         r = jnp.sqrt(x * x + y * y)
     else:
-        r = jnp.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+        r = _radius(p)
     out_, in_ = r - params.r_jupiter_AU, r - params.r_sundive_AU
     if params.sky is None:
         return jnp.stack([out_, in_])
