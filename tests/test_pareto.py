@@ -17,6 +17,7 @@ import pytest
 from conftest import interrupted_at_call
 
 from sombrero_jax import evaluate_population, load_config, load_genome
+from sombrero_jax.app import pareto_thermal as pt
 from sombrero_jax.app import schema_modes
 from sombrero_jax.app.adapters import layout_of, make_params, static_of
 from sombrero_jax.app.files import read_csv
@@ -314,6 +315,43 @@ def test_three_objectives_give_a_three_column_front(algorithm, tmp_path):
     T_at = lambda r: float(celsius(T_of_r(r, ALPHA_NET_DEFAULT, EPS_DEFAULT, EPS_DEFAULT)))  # noqa: E731
     assert np.all((F[:, 2] >= T_at(0.70)) & (F[:, 2] <= T_at(0.25)))
     assert (tmp_path / "pareto.png").is_file()
+    # what a hotter array buys: each entry of pareto_thermal.csv is the best feasible front point
+    # (at the report's tolerance, pareto.csv) within its flight time and allowed temperature
+    front = read_csv(tmp_path / pareto.FRONT_CSV)
+    table = read_csv(tmp_path / pareto.THERMAL_CSV)
+    ok = front["feasible"] > 0.5
+    for t in pt.THERMAL_TIMES_YR:
+        for T, got in zip(table["T_allowed_C"], table[pt.column_of(t)]):
+            sel = ok & (front["t_200AU_yr"] <= t) & (front["T_array_max_C"] <= T)
+            want = front["payload_kg"][sel].max() if sel.any() else np.nan
+            np.testing.assert_equal(got, want)
+    assert (tmp_path / pareto.THERMAL_PNG).is_file()
+    assert set(out["thermal"]["marginal_kg_per_50C"]) == {f"{t:g}" for t in pt.THERMAL_TIMES_YR}
+
+
+def test_payload_vs_allowed_temperature_is_monotone_and_its_slope_is_the_sweeps_rule():
+    # a synthetic front: payload = 10 kg per degC above 300 degC, times 20 .. 30 yr
+    T = np.array([300.0, 350.0, 400.0, 450.0, 500.0])
+    t200 = np.array([24.0, 24.0, 24.0, 24.0, 29.0])
+    pay = 10.0 * (T - 300.0)
+    table = pt.attainment_table(t200, T, pay)
+    p25 = table[pt.column_of(25.0)]
+    assert np.isnan(p25[0])  # nothing at or below 200 degC
+    assert np.all(np.diff(p25[~np.isnan(p25)]) >= 0.0)  # a hotter limit never loses payload
+    assert np.isnan(table[pt.column_of(20.0)]).all()
+    # the least-squares slope within +-50 degC of 400 degC of the staircase 500, 500, 1000, 1000,
+    # 1500 kg (350 ... 450 degC): 10 kg per degC, i.e. 500 kg per 50 degC
+    marg = pt.marginals(table)
+    assert marg[20.0] is None
+    assert marg[25.0] == pytest.approx(500.0)
+    # a longer flight time never carries less; only the 30-yr curve reaches the 29-yr point
+    p30 = table[pt.column_of(30.0)]
+    assert np.all(p30[~np.isnan(p25)] >= p25[~np.isnan(p25)])
+    assert (p25[-1], p30[-1]) == (1500.0, 2000.0)
+    # the sweep's stated slope (docs/thermal.md, collector: +104.8 kg from unrounded payloads)
+    sweep = pt.sweep_of("direct", pt.emission_of(0.9, 0.9, 0.9))
+    assert pt.sweep_marginal(sweep) == pytest.approx(104.8, abs=0.5)
+    assert pt.emission_of(0.9, 0.9, 0.0) == "one-sided" and pt.emission_of(0.8, 0.9, 0.9) is None
 
 
 @pytest.mark.slow

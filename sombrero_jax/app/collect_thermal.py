@@ -87,7 +87,23 @@ def marginal_kg_per_step(
     sides; None otherwise."""
     temps_C = np.array([_num(r, T_MAX) for r in rs])
     p = np.array([_counted_kg(r) for r in rs])
-    near = np.abs(temps_C - at_C) <= half_width_C
+    return marginal_slope(temps_C, p, at_C=at_C, step_C=step_C, half_width_C=half_width_C)
+
+
+def marginal_slope(
+    temps_C: np.ndarray,
+    payload_kg: np.ndarray,
+    *,
+    at_C: float = PAPER_T_MAX_C,
+    step_C: float = MARGINAL_STEP_C,
+    half_width_C: float = MARGINAL_STEP_C,
+) -> float | None:
+    """Payload gained (kg) per step_C (degC) at at_C: the slope of a least-squares line through
+    the points (temps_C, payload_kg) within +-half_width_C of at_C, with points on both sides;
+    None otherwise (also used for the Pareto front's payload vs allowed array temperature)."""
+    temps_C = np.asarray(temps_C, dtype=np.float64)
+    p = np.asarray(payload_kg, dtype=np.float64)
+    near = (np.abs(temps_C - at_C) <= half_width_C) & np.isfinite(p)
     if not (np.any(near & (temps_C < at_C)) and np.any(near & (temps_C > at_C))):
         return None
     slope = np.polyfit(temps_C[near], p[near], 1)[0]

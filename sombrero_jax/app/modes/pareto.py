@@ -53,6 +53,7 @@ from ...model.params import ModelParams
 from ...search import pareto as pa
 from ...solve.batch import evaluate_batch
 from ...solve.static import Static
+from .. import pareto_thermal as pt
 from ..adapters import layout_of, make_params, mission_pad_of, spec_of, static_of
 from ..files import (
     atomic_write,
@@ -76,6 +77,8 @@ CHECKPOINT = "pareto_checkpoint.pkl"
 CONFIG_FILE = "pareto_config.yaml"
 FRONT_CSV = "pareto.csv"
 FRONT_NPZ = "pareto_genomes.npz"
+THERMAL_CSV = "pareto_thermal.csv"
+THERMAL_PNG = "pareto_thermal.png"
 _CHECKPOINT_VERSION = 1
 HISTORY_COLUMNS = (
     "generation", "evaluations", "hypervolume", "front_size", "feasible_fraction",
@@ -446,11 +449,46 @@ def finish(ctx: ParetoContext, st: ParetoState, interrupted: bool) -> dict:
             f"sweep {r['sweep_kg']:.1f} kg, {rel})",
             flush=True,
         )
-    print(
-        f"wrote {FRONT_CSV}, {FRONT_NPZ}, pareto.png, hypervolume.png, history.csv to {run_dir}",
-        flush=True,
-    )
+    written = f"{FRONT_CSV}, {FRONT_NPZ}, pareto.png, hypervolume.png, history.csv"
+    if pt.applies(ctx.names):
+        out["thermal"] = _thermal(ctx, cols)
+        written += f", {THERMAL_CSV}, {THERMAL_PNG}"
+    print(f"wrote {written} to {run_dir}", flush=True)
     return out
+
+
+def _thermal(ctx: ParetoContext, cols: dict) -> dict:
+    """pareto_thermal.csv / .png of a front with payload, t_200AU and T_array_max: the best
+    payload per flight time and allowed peak temperature, the payload per 50 degC at 400 degC,
+    beside the thermal_limit sweep where its arrays and case match (app/pareto_thermal.py)."""
+    cfg = ctx.cfg
+    feas = cols["feasible"] > 0.5
+    table = pt.attainment_table(
+        cols["t_200AU_yr"][feas], cols["T_array_max_C"][feas], cols["payload_kg"][feas]
+    )
+    write_csv(ctx.run_dir / THERMAL_CSV, table)
+    arr = cfg.spacecraft.array
+    emission = pt.emission_of(float(arr.alpha_net), float(arr.eps_front), float(arr.eps_rear))
+    sweep = pt.sweep_of(str(cfg.case), emission)
+    label = f"{pt.THERMAL_SWEEP_SOURCE}, {emission}, t_target {pt.THERMAL_SWEEP_T_YR:g} yr"
+    pt.plot_thermal(
+        table, ctx.run_dir / THERMAL_PNG, sweep=sweep, sweep_label=label,
+        title=f"{cfg.case}: payload vs allowed array peak temperature, from the front",
+    )  # fmt: skip
+    marg = pt.marginals(table)
+    sweep_marg = pt.sweep_marginal(sweep)
+    for t, v in marg.items():
+        text = "-" if v is None else f"{v:+.1f} kg"
+        print(f"payload per 50 degC of allowed array temperature at 400 degC, t_200AU <= {t:g} "
+              f"yr: {text}", flush=True)  # fmt: skip
+    if sweep_marg is not None:
+        print(f"  the thermal_limit sweep ({emission}, hard, t_target "
+              f"{pt.THERMAL_SWEEP_T_YR:g} yr): {sweep_marg:+.1f} kg", flush=True)  # fmt: skip
+    return dict(
+        marginal_kg_per_50C={f"{t:g}": v for t, v in marg.items()},
+        sweep_marginal_kg_per_50C=sweep_marg,
+        emission=emission,
+    )
 
 
 def main(cfg: DictConfig, run_dir: str | Path, *, evaluate: Evaluator | None = None) -> dict:
