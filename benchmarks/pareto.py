@@ -25,10 +25,11 @@ mission.r_min_tol_AU=0.02).
 One fixed reference point and normalisation for every method: payload in tonnes (negated) and
 t_200AU in years, reference (0 kg, 40 yr), the hypervolume in t x yr (app/modes/pareto.py
 DEFAULT_REFERENCE). The report prints per method the hypervolume at 25 / 50 / 100 % of the budget
-(median / best / worst over seeds), the front size, the wall time and the payload regret at 20 /
-25 / 30 / 35 yr against the single-objective table (SWEEP_T_TARGET: the sweep's optimum minus
-the front's best payload with t_200AU <= t, at the screening tolerance). Results (one JSON per
-run) stay under ``--out``; a finished run is not run again.
+(median / best / worst over seeds), in how many seeds its final hypervolume beats the
+epsilon-constraint sweep's of the same seed, the front size, the wall time and the payload regret
+at 20 / 25 / 30 / 35 yr against the single-objective table (SWEEP_T_TARGET: the sweep's optimum
+minus the front's best payload with t_200AU <= t, at the screening tolerance). Results (one JSON
+per run) stay under ``--out``; a finished run is not run again.
 """
 
 from __future__ import annotations
@@ -198,7 +199,13 @@ def report(records: list[dict], budget: int) -> None:
         print(f"\n{case}, budget {budget} evaluations, hypervolume in t x yr (reference 0 kg, "
               "40 yr): median (best / worst) over seeds")  # fmt: skip
         head = ["method", "seeds"] + [f"HV @ {int(f * 100)} %" for f in FRACTIONS]
-        head += ["front size", "wall s"] + [f"regret {t:g} yr (kg)" for t, _ in table]
+        head += ["beats eps", "front size", "wall s"]
+        head += [f"regret {t:g} yr (kg)" for t, _ in table]
+        eps_hv = {
+            r["seed"]: _hv_at(r["trace"], budget)
+            for r in records
+            if r["method"] == "eps" and r["case"] == case
+        }
         print("| " + " | ".join(head) + " |")
         print("|" + "---|" * len(head))
         for m in methods:
@@ -207,6 +214,9 @@ def report(records: list[dict], budget: int) -> None:
                 continue
             row = [m, str(len(rs))]
             row += [_mbw([_hv_at(r["trace"], f * budget) for r in rs]) for f in FRACTIONS]
+            paired = [r for r in rs if r["seed"] in eps_hv]
+            wins = sum(_hv_at(r["trace"], budget) > eps_hv[r["seed"]] for r in paired)
+            row += ["-" if m == "eps" or not paired else f"{wins} / {len(paired)}"]
             row += [_mbw([float(r["front_size"]) for r in rs], "{:.0f}")]
             row += [_mbw([r["wall_s"] for r in rs], "{:.0f}", lower_is_better=True)]
             for t, ref in table:
