@@ -417,9 +417,9 @@ def static_of(cfg: DictConfig, *, n_save: int | None = None) -> Static:
         int(n_save or so.n_save),
         int(so.max_steps),
         fast=bool(so.fast),
-        lanes=int(so.lanes),
+        lanes=so.lanes,
         devices=int(so.devices),
-        bucket=int(so.bucket),
+        bucket=so.bucket,
         sky=sky_of(cfg),
     )
 

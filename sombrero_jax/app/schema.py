@@ -22,7 +22,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
@@ -35,7 +35,8 @@ from ..model.ephemeris import iso_to_jd_tdb, jd_tdb_to_iso
 from ..model.genome import DYNAMICS, INPUT_SETS, LAUNCH_GENE_BOUNDS
 from ..model.reference import PUBLISHED_DESIGN
 from ..model.thermal import ABS_ZERO_C, ALPHA_NET_DEFAULT, EPS_DEFAULT, LIMITS, T_of_r, celsius
-from ..solve.static import DEFAULT_BUCKET, DEFAULT_LANES, SKIES
+from ..solve.devices import AUTO, CPU, GPU
+from ..solve.static import SKIES
 from ._checks import (  # noqa: F401  (CHECK, Choice, Integer, Range, Unbounded: re-exported)
     CHECK,
     Choice,
@@ -360,6 +361,22 @@ class ControllerConfig:
     inputs: str = choice("published", tuple(INPUT_SETS), joined=True)
 
 
+class IntegerOrAuto(Integer):
+    """An integer ``>= min`` or "auto" (solve/devices.py resolves it for the backend)."""
+
+    def allowed(self) -> str:
+        return f"an integer >= {self.min} or {AUTO!r} {self.note}".rstrip()
+
+    def check(self, path: str, value: Any, cfg: DictConfig) -> None:
+        return None if value == AUTO else super().check(path, value, cfg)
+
+
+def _auto(note: str) -> Any:
+    """solver.lanes / solver.bucket: "auto" (the default) or an integer >= 1."""
+    spec = IntegerOrAuto(1, note=note)
+    return field(default=AUTO, metadata={**integer(1, 1).metadata, CHECK: spec})
+
+
 @dataclass
 class SolverConfig:
     """Dopri5 + PID on the scaled state (AU, v_E, TU, m0)."""
@@ -371,19 +388,13 @@ class SolverConfig:
     dense_points: int = integer(4000, 16)  # save points of the reported trajectory
     # lane-pool Dopri5 + vectorised RHS (same method); false = MODEL.md's vmap(diffeqsolve)
     fast: bool = True
-    # fast path: most trajectories integrated at once per CPU device (the default bucket's
-    # share of a device uses 64; solve/batch.py pool_width)
-    lanes: int = integer(DEFAULT_LANES, 1)
-    # fast path: CPU devices a population is split over (0 = all; see README Performance)
-    devices: int = integer(0, 0, note="(0 = all CPU devices)")
-    # genomes per compiled evaluator call: a population of any size is padded to a multiple of
-    # it and evaluated bucket by bucket, one compile per process (padding costs no integration
-    # on the fast path; a call still pays ~10 ms for the bucket's buffers: 14 ms instead of
-    # 1.4 ms for one genome, 64 instead of 55 ms for 128). 1024, measured against 512 and 2048
-    # (docs/results.md 7), has the smallest worst case: 2048 is 4-9 % faster at N = 4096 (fewer
-    # lane-pool tails) but 3-4 % slower at N = 256-512, 512 is 3-5 % faster at N <= 512 but 9 %
-    # slower at N = 4096. The published path (solver.fast=false) evaluates chunks of at most 32
-    bucket: int = integer(DEFAULT_BUCKET, 1)
+    # fast path: the widest lane pool per device (solve/batch.py pool_width; auto: devices.py)
+    lanes: Union[int, str] = _auto(f"(auto: {CPU.lanes} per CPU device, {GPU.lanes} per GPU)")
+    devices: int = integer(0, 0, note="(devices a population is split over; 0 = all: CPU or GPU)")
+    # genomes per compiled call: any population is padded to buckets, one compile per process
+    # (padding rows cost no integration; ~10 ms of buffers per call; solver.fast=false: chunks of
+    # <= 32). auto: 1024 on a CPU (least worst case of 512, 1024, 2048), lanes x devices on a GPU
+    bucket: Union[int, str] = _auto(f"(auto: {CPU.bucket} on a CPU, lanes x devices on a GPU)")
 
 
 CASES = ("direct", "jga")  # conf/case/<case>.yaml

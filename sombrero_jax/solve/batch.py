@@ -18,9 +18,15 @@ Two solver paths give the same numbers (``Static.fast``, config ``solver.fast``)
 - fast (``fast=True``, the default): the same Dopri5 method, step-size control
   and events driven by :mod:`.lane_pool` (refilled lanes instead of a vmap that
   waits for its slowest member) on the vectorised right-hand side
-  ``model.dynamics.rhs_lanes``, with the population split over the host's
-  CPU devices (see ``app/host.py``). The metrics are computed by the same code
-  (``compute_metrics``) from the same save grid.
+  ``model.dynamics.rhs_lanes``, with the population split over the devices of JAX's
+  default backend (the host's CPU devices, see ``app/host.py``, or the GPUs), one lane pool
+  each. The metrics are computed by the same code (``compute_metrics``) from the same save grid.
+
+The pool's width and the metric blocks follow the platform (solve/devices.py: the CPU's
+measured numbers, a GPU's wide pools). Each device's pool runs its own while loops inside
+``shard_map``: their predicates read only that device's lanes and queue, and no collective
+runs inside a loop, so a device whose share is done stops while the others go on (the results
+are gathered once, after every loop).
 """
 
 from __future__ import annotations
@@ -39,20 +45,11 @@ from ..model.controller import Controller
 from ..model.genome import GenomeError, Layout
 from ..model.metrics import Metrics, Outcome, compute_metrics
 from ..model.params import ModelParams
+from .devices import split_devices, tuning
 from .diffrax_path import evaluate_one
 from .diffrax_path3d import evaluate_one_3d
 from .lane_pool import integrate_population, kind_of
 from .static import Static, check_sky
-
-# genomes per vectorised metrics block: 32 took half the CPU time of 256 (512 genomes on one
-# device: 38 vs 80 ms; 16: 43, 64: 49 ms), and a small population computes at most 31 padding rows
-METRICS_BATCH = 32
-MIN_LANES = 64  # narrowest lane pool (x1.1-1.5 faster than 128 for 256-512 genomes per device)
-# a device's share of a bucket is at least this many times its pool width: 64 lanes for the
-# default bucket on 1 or 2 devices (one device, bucket 2048: 64 lanes 9 % faster than 128 at
-# N = 256, 3.5 % slower at N = 4096)
-LANE_SHARE = 32
-
 
 # the published path (a vmap: every row, padding included, runs as long as the slowest one)
 # evaluates chunks of min(bucket, PUBLISHED_BUCKET) rows. Measured (2 cores, shared): N = 21,
@@ -66,19 +63,24 @@ def bucket_rows(static: Static) -> int:
     return static.bucket if static.fast else min(static.bucket, PUBLISHED_BUCKET)
 
 
-def pool_width(static: Static, share: int) -> int:
-    """Lane-pool width for a device holding ``share`` rows of a bucket (a compile-time number).
+def pool_width(static: Static, share: int, platform: str | None = None) -> int:
+    """Lane-pool width for a device holding ``share`` rows of a bucket (a compile-time number)
+    on ``platform`` (default: JAX's default backend's).
 
-    min(lanes, max(MIN_LANES, share // LANE_SHARE)). A population smaller than the bucket
+    min(lanes, max(min_lanes, share // lane_share)) with the platform's numbers
+    (solve/devices.py): on a CPU min(lanes, max(64, share // 32)), 64 lanes for the default
+    bucket on 1 or 2 devices; on a GPU min(lanes, share). A population smaller than the bucket
     leaves the rows from n_valid on idle; once its queue is empty the last live lanes run in
     the compacted pool (a quarter of the width, solve/lane_pool.py), so a small population
     pays little for the wide pool.
     """
-    return min(static.lanes, max(MIN_LANES, share // LANE_SHARE))
+    t = tuning(jax.devices()[0].platform if platform is None else platform)
+    return min(static.lanes, max(t.min_lanes, share // t.lane_share))
 
 
-def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid):
-    """compute_metrics of rows 0 ... n_valid - 1 (blocks of METRICS_BATCH; the rest stay 0)."""
+def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid, batch: int):
+    """compute_metrics of rows 0 ... n_valid - 1 (vectorised blocks of ``batch`` genomes, the
+    platform's metrics_batch; the rest stay 0)."""
     n, n_save = genomes.shape[0], static.n_save
     kind = kind_of(static.layout)
     grid_ts = jnp.linspace(0.0, params.t_thrust / TU, n_save + 1)[:-1]
@@ -113,7 +115,7 @@ def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid):
         out.n_steps,
         out.n_accepted,
     )
-    blk = min(METRICS_BATCH, n)
+    blk = min(batch, n)
 
     def block(start):
         # a start past n - blk is clamped by dynamic_slice (and the same by the update below):
@@ -134,22 +136,23 @@ def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid):
     return jax.lax.fori_loop(0, n_blocks, body, init)
 
 
-def _evaluate_pool(static: Static, params: ModelParams, genomes, n_valid):
-    """Fast path on one device: lane-pool thrust phases of rows 0 ... n_valid - 1, their metrics."""
-    width = pool_width(static, genomes.shape[0])
+def _evaluate_pool(static: Static, params: ModelParams, genomes, n_valid, platform: str):
+    """Fast path on one device of ``platform``: lane-pool thrust phases of rows 0 ...
+    n_valid - 1, their metrics. Everything here is that device's own (under shard_map: its
+    share, its n_valid), so its while loops stop on its own lanes."""
+    width = pool_width(static, genomes.shape[0], platform)
     out, stats = integrate_population(
         static.layout, static.n_save, static.max_steps, params, genomes, n_valid, width=width
     )
-    return _metrics_rows(static, params, genomes, out, n_valid), stats.lane_steps[None]
+    batch = tuning(platform).metrics_batch
+    return _metrics_rows(static, params, genomes, out, n_valid, batch), stats.lane_steps[None]
 
 
 def host_devices(static: Static, n: int) -> list[jax.Device]:
-    """The CPU devices a batch of n rows is split over (one device off the CPU)."""
-    devs = jax.devices()
-    if devs[0].platform != "cpu":
-        return devs[:1]
-    k = len(devs) if static.devices <= 0 else min(static.devices, len(devs))
-    return devs[: max(1, min(k, n))]
+    """The devices a batch of n rows is split over: those of JAX's default backend (the CPU
+    devices, or the GPUs; at most solver.devices of them where > 0), at most n."""
+    devs = split_devices(static.devices)
+    return devs[: max(1, min(len(devs), n))]
 
 
 def _evaluate(static: Static, params: ModelParams, genomes, n_valid):
@@ -161,10 +164,13 @@ def _evaluate(static: Static, params: ModelParams, genomes, n_valid):
         return m, jnp.zeros(1, jnp.int32)
     n = genomes.shape[0]
     devs = host_devices(static, n)
+    platform = devs[0].platform
     if len(devs) == 1:
-        return _evaluate_pool(static, params, genomes, n_valid)
+        return _evaluate_pool(static, params, genomes, n_valid, platform)
     # one lane pool per device, each on an equal share (padded with copies of the last genome);
-    # device d takes genomes d, d + k, ... so that a population ordered by cost still balances
+    # device d takes genomes d, d + k, ... so that a population ordered by cost still balances.
+    # Inside shard_map each device traces _evaluate_pool on its share alone: the pool's loop
+    # predicates are local and nothing in it communicates, so the devices do not step in lockstep
     k = len(devs)
     per = -(-n // k)
     padded = jnp.concatenate(
@@ -175,7 +181,7 @@ def _evaluate(static: Static, params: ModelParams, genomes, n_valid):
     valid_d = jnp.clip(-((jnp.arange(k, dtype=jnp.int32) - n_valid) // k), 0, per)
     mesh = Mesh(np.asarray(devs), ("pop",))
     sharded = jax.shard_map(
-        lambda p, g, v: _evaluate_pool(static, p, g, v[0]),
+        lambda p, g, v: _evaluate_pool(static, p, g, v[0], platform),
         mesh=mesh,
         in_specs=(P(), P("pop"), P("pop")),
         out_specs=(P("pop"), P("pop")),
@@ -191,7 +197,9 @@ def _evaluate(static: Static, params: ModelParams, genomes, n_valid):
     return jax.tree.map(undeal, m), lane_steps
 
 
-# LLVM may use 512-bit vectors on CPUs that have them (XLA's default prefers 256): ~10 % faster
+# LLVM may use 512-bit vectors on CPUs that have them (XLA's default prefers 256): ~10 % faster.
+# (a field of XLA's DebugOptions, which every backend's compile options carry; only the CPU
+# compiler reads it)
 _CPU_OPTIONS = {"xla_cpu_prefer_vector_width": 512}
 
 

@@ -6,11 +6,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..model.genome import N_MISSION, Layout
+from .devices import AUTO, CPU, backend, check_setting, resolve
 
 SKIES = ("ideal", "real")  # mission.sky
 
-DEFAULT_LANES = 128  # lane-pool width per CPU device (solver.lanes)
-DEFAULT_BUCKET = 1024  # genomes per compiled evaluator call (solver.bucket; docs/performance.md)
+DEFAULT_LANES = CPU.lanes  # lane-pool width per CPU device (solver.lanes=auto on a CPU)
+# genomes per compiled evaluator call (solver.bucket=auto on a CPU; docs/performance.md)
+DEFAULT_BUCKET = CPU.bucket
 DT0 = 1e-3  # TU, the first step both solver paths try
 
 
@@ -20,22 +22,35 @@ class Static:
 
     fast: solve with the lane pool (solve/batch.py; false: vmap of diffeqsolve,
     solve/diffrax_path.py); lanes: its largest width per device (solve/batch.py:pool_width);
-    devices: CPU devices to split a population over (0 = all); bucket: genomes per compiled
-    call (a population of any size is padded to a multiple of it and evaluated bucket by
-    bucket, so that one compile serves every population size; the published path uses
-    chunks of at most solve/batch.py:PUBLISHED_BUCKET).
+    devices: devices of the backend to split a population over (0 = all: the CPU devices, or
+    the GPUs); bucket: genomes per compiled call (a population of any size is padded to a
+    multiple of it and evaluated bucket by bucket, so that one compile serves every population
+    size; the published path uses chunks of at most solve/batch.py:PUBLISHED_BUCKET).
+
+    lanes and bucket may be given as "auto" (solver.lanes=auto, solver.bucket=auto): they are
+    resolved here, once, for JAX's default backend and the devices the population is split over
+    (solve/devices.py:resolve; the backend starts if it had not). A Static therefore always holds
+    integers, and an auto Static equals (and is the same jit key as) the one with the integers it
+    resolved to: 128 and 1024 on a CPU.
     """
 
     layout: Layout = Layout()
     n_save: int = 512
     max_steps: int = 20000
     fast: bool = True
-    lanes: int = DEFAULT_LANES
+    lanes: int = DEFAULT_LANES  # or "auto"
     devices: int = 0
-    bucket: int = DEFAULT_BUCKET
+    bucket: int = DEFAULT_BUCKET  # or "auto"
     sky: str = "ideal"
 
     def __post_init__(self) -> None:
+        check_setting("lanes", self.lanes)
+        check_setting("bucket", self.bucket)
+        lanes, bucket = self.lanes, self.bucket
+        if AUTO in (lanes, bucket):
+            lanes, bucket = resolve(lanes, bucket, *backend(self.devices))
+        object.__setattr__(self, "lanes", int(lanes))  # frozen: set once, here (plain ints)
+        object.__setattr__(self, "bucket", int(bucket))
         want = N_MISSION if self.sky == "real" else 0
         if self.sky not in SKIES or self.layout.n_mission != want:
             raise ValueError(
