@@ -371,9 +371,9 @@ class ParetoConfig:
     algorithm: str = choice("nsga2", PARETO_ALGORITHMS)
     population_size: int = integer(256, 8, max=8192)
     # evaluations the run may spend (seed copies included); a run stops before the generation
-    # that would exceed it. 512,000: 2,000 generations of 256, under 10 min on 2 cores
-    # (docs/pareto.md)
-    budget_evals: int = integer(512_000, 8, max=1_280_000)
+    # that would exceed it. 1,280,000: 5,000 generations of 256, 4-6 min on 2 cores; the front
+    # then lies within 2 % of the single-objective optima at 20-35 yr (docs/pareto.md)
+    budget_evals: int = integer(1_280_000, 8, max=1_280_000)
     # yr: the flight times the front covers; a t_200AU outside is infeasible (a constraint)
     t_range_yr: list[float] = bounded([15.0, 40.0], 0.0, inf, each=True)
     # jittered copies of these genomes start the first population: "best" (the case's best-known
