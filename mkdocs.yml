@@ -35,6 +35,7 @@ nav:
   - Using it:
       - Configuration: configuration.md
       - Experiments: experiments.md
+      - Parallel runs and clusters: cluster.md
       - Trajectory export: export.md
       - Python API: api.md
   - Developing:

@@ -17,7 +17,12 @@ into the multirun dir (or --out):
 - thermal.csv and payload_vs_T_max.png (when spacecraft.array.T_max_C varies): payload vs the
   arrays' temperature limit, one curve per case x emission (eps_rear) x limit (hard, tilt), with
   the paper's 400 degC / 0.3 AU point; main() prints the marginal payload per 50 degC at 400 degC
-  of each curve and where tilt beats hard (app/collect_thermal.py).
+  of each curve and where tilt beats hard (app/collect_thermal.py);
+- a chunked window map (mode=window jobs with window.chunks > 1 and window.chunk = 0 .. N-1):
+  the chunks merged into one window.csv, window_genomes/, window_summary.json, window.png and
+  window_exit.png, as one process writes them (app/collect_window.py; several maps in one
+  multirun: one folder window_map_K each). A mode=window job's row in sweep.csv holds its
+  window_summary.json scalars (status ``window``).
 """
 
 from __future__ import annotations
@@ -53,6 +58,8 @@ from .collect_rows import num as _num
 from .collect_rows import plot_line as _line
 from .collect_rows import varying as _varying
 from .collect_thermal import format_thermal, plot_payload_vs_T_max, thermal_table
+from .collect_window import SUMMARY as WINDOW_SUMMARY
+from .collect_window import Merged, merge_chunks
 from .files import atomic_write
 from .schema import dotted_items
 from .sweep import CONFIG_FILES
@@ -144,6 +151,7 @@ def read_job(job: Path, root: Path) -> dict:
     cfg_file = next((job / n for n in CONFIG_FILES if (job / n).is_file()), None)
     cfg = OmegaConf.load(cfg_file) if cfg_file is not None else None
     summary = _read_json(job / "summary.json")
+    window = _read_json(job / WINDOW_SUMMARY) if summary is None else None
     ov = _override_values(overrides)
     for path in dict.fromkeys(CONFIG_COLUMNS + tuple(ov)):
         v = OmegaConf.select(cfg, path, default=None) if cfg is not None else None
@@ -156,8 +164,15 @@ def read_job(job: Path, root: Path) -> dict:
         row[path] = _scalar(v)
     sens = _read_json(job / "sensitivity.json")
     row["status"] = (
-        "ok" if summary is not None else ("sensitivity" if sens is not None else "no summary.json")
+        "ok"
+        if summary is not None
+        else "window"
+        if window is not None
+        else ("sensitivity" if sens is not None else "no summary.json")
     )
+    for k, v in dotted_items(window or {}).items():
+        if _scalar(v) is not None or v is None:
+            row.setdefault(k, v)
     if summary is not None:
         for k, v in dotted_items(summary).items():
             if _scalar(v) is not None or v is None:  # lists and other non-scalars are left out
@@ -474,9 +489,11 @@ def collect(
     out: str | Path | None = None,
     reference: str = "published",
     plots: bool = True,
+    merged: list[Merged] | None = None,
 ) -> tuple[list[dict], list[Path]]:
-    """Read every job under root; write sweep.csv (+ plots) into out (default root). Returns
-    (rows, files)."""
+    """Read every job under root; write sweep.csv (+ plots) into out (default root), and merge
+    chunked window maps (``merged``, where given, receives them; a map lacking a chunk raises
+    CollectError after the rest is written). Returns (rows, files)."""
     root = Path(root)
     if not root.is_dir():
         raise CollectError(f"multirun dir {str(root)!r}: no such directory")
@@ -493,6 +510,13 @@ def collect(
     files = [out_dir / "sweep.csv"]
     write_rows_csv(files[0], rows)
     files += _gather_maps(root, jobs, rows, out_dir)
+    maps, problems = merge_chunks(jobs, out_dir, plots=plots)
+    for m in maps:
+        files += list(m.files)
+    if merged is not None:
+        merged.extend(maps)
+    if problems:
+        raise CollectError("; ".join(problems) + f" (wrote {', '.join(str(f) for f in files)})")
     ok_rows = [r for r in rows if r["status"] == "ok" and math.isfinite(_num(r, "payload_kg"))]
     thermal = len(_varying(ok_rows, T_MAX)) > 1
     if thermal:
@@ -632,14 +656,26 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--no-plots", action="store_true")
     a = ap.parse_args(argv)
+    maps: list[Merged] = []
     try:
         rows, files = collect(
-            a.multirun_dir, out=a.out, reference=a.reference, plots=not a.no_plots
+            a.multirun_dir, out=a.out, reference=a.reference, plots=not a.no_plots, merged=maps
         )
     except CollectError as exc:
         print(f"sombrero_jax.collect: error: {exc}", file=sys.stderr)
         return 2
     print(format_rows(rows))
+    for m in maps:
+        s = m.summary
+        best = (
+            "no feasible date"
+            if s["best_launch_date"] is None
+            else f"best {s['best_launch_date'][:10]} {s['best_payload_kg']:.1f} kg"
+        )
+        print(
+            f"window map of {len(m.jobs)} chunks -> {m.out_dir}: {s['n_feasible']} of "
+            f"{s['n_dates']} dates feasible, {best}"
+        )
     seeds = seed_summary(rows)
     if seeds:
         files.append(Path(a.out or a.multirun_dir) / "seeds.csv")

@@ -21,8 +21,9 @@ from ..search.ranking import RANKINGS
 from ..search.refine import OBJECTIVES as REFINE_OBJECTIVES
 from ..search.refine import OPTIMIZERS as REFINE_OPTIMIZERS
 from ..search.strategy import CMA_INIT_MEANS, RESTARTS, STRATEGIES
-from ._checks import bounded, choice, integer, rule
+from ._checks import Derived, bounded, choice, integer, rule
 from ._checks import fail as _fail
+from .adapters import window_dates_of  # the dates as the map makes them
 
 inf = math.inf
 
@@ -311,6 +312,21 @@ def _warm_start_not_blank(sw, prefix: str) -> None:
 WINDOW_GENOMES = ("cold", "published")
 
 
+def _window_n_dates(cfg) -> int | None:
+    """The number of launch dates of a mode=window config (window.chunks' upper bound); None
+    where the window is not set or not valid (its own check reports it)."""
+    if cfg.initial.launch_date is not None or cfg.mission.launch_window is None:
+        return None
+    try:
+        n = len(window_dates_of(cfg).days)
+    except (TypeError, ValueError):
+        return None
+    return n if n >= 1 else None  # an end before the start
+
+
+WINDOW_N_DATES = Derived(_window_n_dates, ("window.step_days",))
+
+
 @dataclass
 class WindowConfig:
     """mode=window: payload vs launch date over mission.launch_window, every date re-optimised
@@ -334,6 +350,18 @@ class WindowConfig:
     # = window.ideal_genome evaluated under sky=ideal with the same settings at solver.rtol
     ideal_payload_kg: Optional[float] = bounded(None, 0.0, inf, lo_incl=True)
     ideal_genome: str = "cold"  # "cold" | "published" | a sky=ideal genome file
+    # a map split over processes (a hydra multirun, docs/cluster.md): chunk i of `chunks` maps
+    # the i-th contiguous share of the dates (dates [i D / chunks, (i + 1) D / chunks) of D);
+    # `python -m sombrero_jax.collect MULTIRUN_DIR` merges the chunks into one map. 1 = one
+    # process maps every date
+    chunks: int = bounded(
+        1, 1, WINDOW_N_DATES, lo_incl=True, hi_incl=True, note="(at most one chunk per date)"
+    )
+    chunk: int = integer(0, 0, note="(< window.chunks)")
+    # dates of the neighbouring chunks each chunk also maps (and does not write), so that its
+    # own dates get the same migrants as in one process: with chunk_halo >= generations //
+    # migrate_every a chunk's rows are bitwise those of the one-process map
+    chunk_halo: int = integer(0, 0, note="(dates on each side)")
 
 
 @rule(WindowConfig)
@@ -342,6 +370,17 @@ def _window_genomes_not_blank(wi, prefix: str) -> None:
         v = getattr(wi, name)
         if v is not None and not str(v).strip():
             _fail(f"{prefix}{name}", v, f"one of {WINDOW_GENOMES} or the path of a genome file")
+
+
+@rule(WindowConfig)
+def _window_chunk_in_range(wi, prefix: str) -> None:
+    chunks, chunk = int(wi.chunks), int(wi.chunk)
+    if chunks < 1:  # also where the number of dates is not known (the window is checked later)
+        _fail(f"{prefix}chunks", wi.chunks, "an integer >= 1")
+    if not 0 <= chunk < chunks:
+        _fail(
+            f"{prefix}chunk", wi.chunk, f"an integer in [0, {chunks - 1}] ({prefix}chunks={chunks})"
+        )
 
 
 # mode=pareto (app/modes/pareto.py, search/pareto.py): the objectives it can trade (the keys of
@@ -393,6 +432,10 @@ class ParetoConfig:
     # 0.2: of p_m x sigma_m in {0.05, 0.1, 0.2, 0.3} x {0.1, 0.2, 0.3}, the highest hypervolume
     # after 51,200 evaluations (direct, docs/pareto.md)
     sigma_m: float = bounded(0.2, 0.0, 10.0, lo_incl=True, hi_incl=True)
+    # mutation=ga: sigma falls geometrically from sigma_m to this over the budget (a late
+    # exploitation phase; 0.05: the higher median hypervolume of 0.02 / 0.05 / none over seeds
+    # 1-4, docs/pareto.md); null = sigma_m throughout
+    sigma_m_final: Optional[float] = bounded(0.05, 0.0, 10.0, hi_incl=True)
     mutation_eta: float = bounded(20.0, 0.0, 1000.0, hi_incl=True)
     # the hypervolume's reference point, one value per objective in its own unit (kg, yr, degC,
     # AU); null = payload 0 kg, t_200AU the range's upper end, T_array_max 600 degC, r_min 0 AU

@@ -208,17 +208,37 @@ class ConstrainRepair(Repair):
 
 class GeneMutation(Mutation):
     """The GA's mutation (search/ga.py mutate: each gene with probability p_m, g *= 1 + N(0,
-    sigma_m), the launch genes at sigma_m / 10, additive below their floor) in genome space, as a
-    pymoo operator; its JAX key is drawn from pymoo's random state (seeded, checkpointed)."""
+    sigma), the launch genes at sigma / 10, additive below their floor) in genome space, as a
+    pymoo operator; its JAX key is drawn from pymoo's random state (seeded, checkpointed).
 
-    def __init__(self, frame: Frame, p_m: float, sigma_m: float):
+    sigma goes geometrically from sigma_m at the start of the run to sigma_final at its end
+    (:meth:`set_progress`, called by the driver before each ask with the budget's spent share;
+    sigma_final None: sigma_m throughout)."""
+
+    def __init__(self, frame: Frame, p_m: float, sigma_m: float, sigma_final: float | None = None):
         super().__init__()
         self.frame, self.p_m, self.sigma_m = frame, float(p_m), float(sigma_m)
+        self.sigma_final = None if sigma_final is None else float(sigma_final)
+        self.sigma = self.sigma_m
+
+    def set_progress(self, frac: float) -> None:
+        """sigma for a run that has spent the share ``frac`` (clipped to [0, 1]) of its budget."""
+        if self.sigma_final is not None and self.sigma_m > 0.0:
+            f = min(max(float(frac), 0.0), 1.0)
+            self.sigma = self.sigma_m * (self.sigma_final / self.sigma_m) ** f
 
     def _do(self, problem, X, *args, random_state=None, **kwargs):
         key = jax.random.PRNGKey(int(random_state.integers(2**31 - 1)))
-        g = mutate(key, self.frame.spec, jnp.asarray(self.frame.decode(X)), self.p_m, self.sigma_m)
+        g = mutate(key, self.frame.spec, jnp.asarray(self.frame.decode(X)), self.p_m, self.sigma)
         return np.clip(self.frame.encode(np.asarray(g)), self.frame.xl, self.frame.xu)
+
+
+def set_progress(algorithm, frac: float) -> None:
+    """Tell the algorithm's mutation how much of the budget is spent (GeneMutation anneals its
+    sigma; pymoo's polynomial mutation has no schedule)."""
+    mutation = algorithm.mating.mutation
+    if isinstance(mutation, GeneMutation):
+        mutation.set_progress(frac)
 
 
 @dataclass(frozen=True)
@@ -257,17 +277,22 @@ def make_algorithm(
     p_m: float = 0.1,
     sigma_m: float = 0.2,
     mutation_eta: float = 20.0,
+    sigma_m_final: float | None = None,
 ):
     """A pymoo algorithm set up for ask / tell: population len(x0) (the first ask returns x0,
     repaired), SBX crossover (distribution index crossover_eta), the GA's mutation
-    (:class:`GeneMutation`, ``mutation="ga"``) or pymoo's polynomial mutation (``"pm"``, index
-    mutation_eta), the constraint repair, no termination (the caller stops), its random state
-    seeded by ``seed``."""
+    (:class:`GeneMutation`, ``mutation="ga"``, its sigma annealed from sigma_m to sigma_m_final
+    over the run) or pymoo's polynomial mutation (``"pm"``, index mutation_eta), the constraint
+    repair, no termination (the caller stops), its random state seeded by ``seed``."""
     common = dict(
         pop_size=len(x0),
         sampling=np.asarray(x0, dtype=np.float64),
         crossover=SBX(eta=crossover_eta, prob=0.9),
-        mutation=GeneMutation(frame, p_m, sigma_m) if mutation == "ga" else PM(eta=mutation_eta),
+        mutation=(
+            GeneMutation(frame, p_m, sigma_m, sigma_m_final)
+            if mutation == "ga"
+            else PM(eta=mutation_eta)
+        ),
         repair=ConstrainRepair(frame),
         eliminate_duplicates=True,
     )

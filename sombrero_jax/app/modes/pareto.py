@@ -290,6 +290,7 @@ def setup(
     ops = dict(
         crossover_eta=float(pc.crossover_eta), mutation=str(pc.mutation), p_m=float(pc.p_m),
         sigma_m=float(pc.sigma_m), mutation_eta=float(pc.mutation_eta),
+        sigma_m_final=None if pc.sigma_m_final is None else float(pc.sigma_m_final),
     )  # fmt: skip
     algorithm = pa.make_algorithm(str(pc.algorithm), frame, len(names), x0, seed=cfg.seed, **ops)
     st = ParetoState(algorithm=algorithm, archive=pa.Archive.empty(frame.spec.length, len(names)))
@@ -320,6 +321,7 @@ def generation(ctx: ParetoContext, st: ParetoState) -> ParetoState:
     t = time.perf_counter()
     alg = st.algorithm
     st.rng_before_ask = alg.random_state.bit_generator.state
+    pa.set_progress(alg, st.evals / ctx.budget)  # the mutation's annealed sigma
     pop = alg.ask()
     if pop is None or len(pop) == 0:  # pymoo could not make new offspring: it has terminated
         st.rng_before_ask = None

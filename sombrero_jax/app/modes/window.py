@@ -14,16 +14,31 @@ Writes into the run directory: window.csv (one row per date, WINDOW_COLUMNS), wi
 genome=window_genomes/DATE.json`` re-runs it), window_summary.json, window.png (payload vs
 launch date, the sky=ideal payload dashed), window_exit.png (polar: exit longitude per date),
 history.csv / history.png, checkpoint.npz and optimize_config.yaml (the effective config).
+
+A map split over processes (window.chunks = N > 1, window.chunk = i, docs/cluster.md): the run
+maps the i-th contiguous share of the dates (:func:`chunk_bounds`) and writes the same files for
+them, plus window_map.npz (the map's arrays); ``python -m sombrero_jax.collect MULTIRUN_DIR``
+merges the chunks of a multirun into one map with :func:`write_map` (app/collect_window.py).
+Date k of the map draws from the same PRNG stream in every chunk (:class:`ChunkIslands`), so a
+chunk's dates differ from the one-process map only where migration from a neighbouring date
+crosses the chunk's edge: each chunk's first and last dates start from the start genome alone
+and have no neighbour beyond the edge. ``window.chunk_halo = H`` also maps the H dates beyond
+each edge (and does not write them); with H >= generations // migrate_every (the migrations of
+the run) a chunk's rows are bitwise those of the one-process map.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import io
 import math
 import time
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from omegaconf import DictConfig, open_dict
@@ -31,7 +46,10 @@ from omegaconf import DictConfig, open_dict
 from ...model.constants import NOSE_LON_DEG
 from ...model.ephemeris import JD_J2000, jd_tdb_to_iso
 from ...model.fitness import FEASIBLE_J
+from ...model.genome import Layout
 from ...model.metrics import Metrics
+from ...search.islands import Islands
+from ...search.window import DateIslands
 from ...solve.batch import evaluate_batch
 from ..adapters import (
     dynamics_of,
@@ -43,6 +61,7 @@ from ..adapters import (
     window_strategy_of,
 )
 from ..files import (
+    atomic_write,
     describe_pad,
     embedding_note,
     file_dynamics,
@@ -54,7 +73,7 @@ from ..files import (
 )
 from ..paths import CONF_DIR
 from ..plots import plot_history, plot_window, plot_window_exit
-from ..schema import published_genome_path, resolve_genome_path
+from ..schema import ConfigError, published_genome_path, resolve_genome_path
 from . import optimize
 
 WINDOW_COLUMNS = (
@@ -82,6 +101,7 @@ WINDOW_COLUMNS_3D = (
 START_GENOME = "window_start_genome.json"
 GENOMES_DIR = "window_genomes"
 SUMMARY = "window_summary.json"
+MAP_ARRAYS = "window_map.npz"  # a chunk's map (jds, genomes, metrics), for the merge
 JD_YEAR_DAYS = 365.25  # a Julian year, for the decimal years of the polar plot
 # a peak of the map is the best feasible date within +-PEAK_SEPARATION_DAYS (half the 398.9 d
 # Earth-Jupiter synodic period, so one peak per synodic period at most; the measured spacing of
@@ -130,6 +150,89 @@ class WindowMap(NamedTuple):
     feasible: np.ndarray  # (D,) J >= FEASIBLE_J at solver.rtol
 
 
+class Chunk(NamedTuple):
+    """The dates one mode=window run maps, as indices into the window's dates."""
+
+    index: int  # window.chunk
+    count: int  # window.chunks
+    lo: int  # its own dates are [lo, hi): searched and written
+    hi: int
+    run_lo: int  # the dates searched: its own and window.chunk_halo on each side
+    run_hi: int
+
+    @property
+    def n_run(self) -> int:
+        return self.run_hi - self.run_lo
+
+
+def chunk_bounds(n_dates: int, chunks: int, chunk: int) -> tuple[int, int]:
+    """[lo, hi) of chunk ``chunk`` of ``chunks``: contiguous shares of the n_dates dates that
+    differ in size by one at most and together hold every date once."""
+    return chunk * n_dates // chunks, (chunk + 1) * n_dates // chunks
+
+
+def chunk_of(cfg: DictConfig) -> Chunk:
+    """The dates of window.chunk of window.chunks (every date where the fields are absent: the
+    saved config of an older run), with window.chunk_halo dates on each side inside the
+    window."""
+    n_dates = len(window_dates_of(cfg).days)
+    wi = cfg.window
+    count, index = int(getattr(wi, "chunks", 1)), int(getattr(wi, "chunk", 0))
+    halo = int(getattr(wi, "chunk_halo", 0)) if count > 1 else 0
+    lo, hi = chunk_bounds(n_dates, count, index)
+    if hi <= lo:
+        raise ConfigError(
+            f"window.chunks={count} is invalid: allowed [1, {n_dates}] (at most one chunk per date)"
+        )
+    return Chunk(index, count, lo, hi, max(lo - halo, 0), min(hi + halo, n_dates))
+
+
+@dataclass(frozen=True)
+class ChunkIslands(DateIslands):
+    """The launch-date islands of a chunk of the map: island k is date ``first + k`` of the
+    whole map and draws from that date's stream, ``fold_in(key, first + k)`` (search/islands.py),
+    so the same seed gives a date the same search in every chunk."""
+
+    first: int = 0  # the index of the chunk's first island among the map's dates
+
+    def init(
+        self,
+        key: jax.Array,
+        warm: jax.Array | None = None,
+        release: float | jax.Array = 0.0,
+        spec=None,
+    ):
+        whole = Islands(
+            self.spec,
+            n_islands=self.first + self.n_islands,
+            island_size=self.island_size,
+            migrate_every=self.migrate_every,
+            migrants=self.migrants,
+            copy_fraction=self.copy_fraction,
+            jitter_sigma=self.jitter_sigma,
+        )
+        state = whole.init(key, warm, release, spec)  # the first dates' islands are dropped
+        islands = self._pinned(jax.tree.map(lambda a: a[self.first :], state.islands))
+        k = jnp.argmax(islands.best_fitness)
+        return state._replace(
+            islands=islands,
+            best_genome=islands.best_genome[k],
+            best_fitness=islands.best_fitness[k],
+        )
+
+
+def strategy_of(cfg: DictConfig, spec) -> DateIslands:
+    """The map's launch-date islands (adapters.window_strategy_of), only the chunk's dates (and
+    its halo) where window.chunks > 1."""
+    whole = window_strategy_of(cfg, spec)
+    c = chunk_of(cfg)
+    if c.count == 1:
+        return whole
+    fields = {f.name: getattr(whole, f.name) for f in dataclasses.fields(whole)}
+    fields.update(n_islands=c.n_run, days=whole.days[c.run_lo : c.run_hi])
+    return ChunkIslands(**fields, first=c.run_lo)
+
+
 def _genome_file(cfg: DictConfig, value: str) -> Path:
     """The file of window.start_genome / ideal_genome: "cold", "published" or a path."""
     if value == "cold":
@@ -141,19 +244,20 @@ def _genome_file(cfg: DictConfig, value: str) -> Path:
 
 def effective_config(cfg: DictConfig, run_dir: Path) -> DictConfig:
     """The config optimize's driver runs: evolution.* from window.* (the islands strategy, one
-    island of window.population per date, window.generations, no explicit evaluation budget) and
+    island of window.population per date searched (the chunk's, :func:`chunk_of`),
+    window.generations, no explicit evaluation budget) and
     init.genome = the start genome (init.genome, else window.start_genome) with its mission genes,
     written to the run dir."""
     eff = cfg.copy()
-    dates = window_dates_of(cfg)
+    n_dates = chunk_of(cfg).n_run
     wi = cfg.window
     with open_dict(eff):
         evo = eff.evolution
         evo.strategy = "islands"
-        evo.population_size = len(dates.days) * int(wi.population)
+        evo.population_size = n_dates * int(wi.population)
         evo.generations = int(wi.generations)
         evo.budget_evals = 0
-        evo.islands.n_islands = len(dates.days)
+        evo.islands.n_islands = n_dates
         evo.islands.migrate_every = int(wi.migrate_every) if bool(wi.warm_from_neighbours) else 0
         evo.islands.migrants = 1
         eff.sweep.warm_start = None
@@ -219,13 +323,43 @@ def ideal_reference(cfg: DictConfig, evaluate=evaluate_batch) -> IdealReference:
 
 
 def evaluate_map(ctx: optimize.RunContext, rs: optimize.RunState) -> WindowMap:
-    """Every date's best genome at the converged tolerance (solver.rtol / atol), one call."""
+    """Every date's best genome at the converged tolerance (solver.rtol / atol), one call (a
+    chunk: its own dates, not the halo)."""
     genomes, _ = ctx.strategy.per_date_best(rs.search)
-    genomes = np.asarray(genomes)
+    c = chunk_of(ctx.cfg)
+    genomes = np.asarray(genomes)[c.lo - c.run_lo : c.hi - c.run_lo]
     dates = window_dates_of(ctx.cfg)
     m = ctx.evaluate(ctx.static, make_params(ctx.cfg), jnp.asarray(genomes))
     m = Metrics(*(np.asarray(x) for x in m))
-    return WindowMap(dates.jds, genomes, m, m.fitness >= FEASIBLE_J)
+    return WindowMap(dates.jds[c.lo : c.hi], genomes, m, m.fitness >= FEASIBLE_J)
+
+
+def save_map(path: Path, wm: WindowMap) -> None:
+    """A map's arrays as .npz (atomically): jds, genomes, feasible and metrics.<field>."""
+    buf = io.BytesIO()
+    arrays = {f"metrics.{k}": np.asarray(v) for k, v in wm.metrics._asdict().items()}
+    np.savez(buf, jds=wm.jds, genomes=wm.genomes, feasible=wm.feasible, **arrays)
+    atomic_write(path, buf.getvalue())
+
+
+def load_map(path: Path) -> WindowMap:
+    """The map :func:`save_map` wrote."""
+    with np.load(path) as z:
+        try:
+            m = Metrics(*(z[f"metrics.{k}"] for k in Metrics._fields))
+        except KeyError as exc:
+            raise ValueError(f"{path}: not a window map of this version ({exc})") from None
+        return WindowMap(z["jds"], z["genomes"], m, z["feasible"])
+
+
+def concat_maps(maps: list[WindowMap]) -> WindowMap:
+    """Maps of consecutive chunks as one map, in their order."""
+    return WindowMap(
+        np.concatenate([w.jds for w in maps]),
+        np.concatenate([w.genomes for w in maps]),
+        Metrics(*(np.concatenate(x) for x in zip(*(w.metrics for w in maps)))),
+        np.concatenate([w.feasible for w in maps]),
+    )
 
 
 def _iso(jd: float) -> str | None:
@@ -317,18 +451,55 @@ def peaks_of(wm: WindowMap, step_days: float) -> list[Peak]:
     return out
 
 
+class RunFacts(NamedTuple):
+    """What a map's search cost (window_summary.json)."""
+
+    generations: int
+    evaluations: int
+    cost_s: float  # setup, compiles and generations, earlier processes included
+    interrupted: bool
+
+
 def write_outputs(
     ctx: optimize.RunContext, rs: optimize.RunState, wm: WindowMap, ideal: IdealReference, *,
     interrupted: bool,
 ) -> dict:  # fmt: skip
-    """window.csv, window_genomes/, window_summary.json, window.png, window_exit.png; returns the
-    summary."""
-    cfg, run_dir = ctx.cfg, ctx.run_dir
+    """window.csv, window_genomes/, window_summary.json, window.png, window_exit.png (and a
+    chunk's window_map.npz); returns the summary."""
+    cfg = ctx.cfg
+    facts = RunFacts(
+        int(rs.search.generation),
+        int(rs.evals) + len(wm.jds),
+        optimize.elapsed(ctx, rs),
+        bool(interrupted),
+    )
+    c = chunk_of(cfg)
+    extra = None
+    if c.count > 1:
+        extra = {
+            "chunks": c.count,
+            "chunk": c.index,
+            "chunk_halo": int(cfg.window.chunk_halo),
+            "chunk_first_date": jd_tdb_to_iso(wm.jds[0]),
+            "chunk_last_date": jd_tdb_to_iso(wm.jds[-1]),
+            "dates_searched": c.n_run,
+        }
+        save_map(ctx.run_dir / MAP_ARRAYS, wm)
+    return write_map(cfg, ctx.run_dir, wm, ideal, ctx.spec.layout, facts, extra=extra)
+
+
+def write_map(
+    cfg: DictConfig, run_dir: Path, wm: WindowMap, ideal: IdealReference, layout: Layout,
+    facts: RunFacts, *, extra: dict | None = None, plots: bool = True,
+) -> dict:  # fmt: skip
+    """window.csv, window_genomes/, window_summary.json (with ``extra``'s keys), window.png and
+    window_exit.png of a map (a run's, a chunk's or chunks merged); returns the summary."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
     columns = columns_of(cfg)
     write_table(run_dir / "window.csv", columns, rows_of(wm, columns[len(WINDOW_COLUMNS) :]))
     gdir = run_dir / GENOMES_DIR
     gdir.mkdir(exist_ok=True)
-    layout = ctx.spec.layout
     for jd, g, J, pay in zip(wm.jds, wm.genomes, wm.metrics.fitness, wm.metrics.payload_kg):
         date = jd_tdb_to_iso(jd)
         save_genome(
@@ -349,7 +520,6 @@ def write_outputs(
     openings = openings_of(wm, step)
     peaks = peaks_of(wm, step)
     spacing = np.diff([p.jd for p in peaks])
-    wall = optimize.elapsed(ctx, rs)
     summary = {
         "case": cfg.case,
         "dynamics": dynamics_of(cfg),
@@ -358,7 +528,7 @@ def write_outputs(
         "n_dates": len(wm.jds),
         "n_feasible": int(ok.sum()),
         "population_per_date": int(cfg.window.population),
-        "generations": int(rs.search.generation),
+        "generations": int(facts.generations),
         "warm_from_neighbours": bool(cfg.window.warm_from_neighbours),
         "initial_c3": cfg.initial.c3,
         "exit_longitude_deg": cfg.mission.exit_longitude_deg,
@@ -372,12 +542,15 @@ def write_outputs(
         "peaks": [p._asdict() for p in peaks],
         "peak_spacing_days": [float(x) for x in spacing],
         "period_days": float(np.mean(spacing)) if len(spacing) else None,
-        "cost_s": wall,  # the search: setup, compiles and generations, earlier processes included
-        "evaluations": int(rs.evals) + len(wm.jds),
-        "interrupted": bool(interrupted),
+        "cost_s": float(facts.cost_s),  # the search: setup, compiles and generations
+        "evaluations": int(facts.evaluations),
+        "interrupted": bool(facts.interrupted),
         "solver_rtol": float(cfg.solver.rtol),
+        **(extra or {}),
     }
     write_json(run_dir / SUMMARY, summary)
+    if not plots:
+        return summary
     year = _year(wm.jds)
     cone = None
     if cfg.mission.exit_longitude_deg is not None:
@@ -445,7 +618,16 @@ def main(cfg: DictConfig, run_dir: str | Path, *, evaluate=None) -> dict:
     run_dir = Path(run_dir)
     eff = effective_config(cfg, run_dir)
     t = time.perf_counter()
-    ctx, rs = optimize.setup(eff, run_dir, evaluate, strategy_for=window_strategy_of)
+    ctx, rs = optimize.setup(eff, run_dir, evaluate, strategy_for=strategy_of)
+    c = chunk_of(ctx.cfg)
+    if c.count > 1:
+        d = window_dates_of(ctx.cfg).jds
+        print(
+            f"window: chunk {c.index} of {c.count}, dates {c.lo}-{c.hi - 1} of {len(d)} "
+            f"({jd_tdb_to_iso(d[c.lo])[:10]} .. {jd_tdb_to_iso(d[c.hi - 1])[:10]}), searched "
+            f"with {c.lo - c.run_lo} + {c.run_hi - c.hi} halo dates",
+            flush=True,
+        )
     print(
         f"window: {ctx.strategy.n_islands} dates x {ctx.strategy.island_size} genomes, "
         f"{ctx.G} generations, one batched evaluation of "
@@ -475,8 +657,21 @@ def main(cfg: DictConfig, run_dir: str | Path, *, evaluate=None) -> dict:
         title=f"{ctx.cfg.case} window map: the best date's fitness",
     )
     _print_map(summary, wm)
-    print(f"wrote window.csv, {GENOMES_DIR}/, {SUMMARY}, window.png, window_exit.png to {run_dir}")
+    npz = f", {MAP_ARRAYS}" if c.count > 1 else ""
+    print(
+        f"wrote window.csv, {GENOMES_DIR}/, {SUMMARY}, window.png, window_exit.png{npz} to "
+        f"{run_dir}"
+    )
     return summary
 
 
-__all__ = ["WINDOW_COLUMNS", "effective_config", "ideal_reference", "main"]
+__all__ = [
+    "WINDOW_COLUMNS",
+    "ChunkIslands",
+    "chunk_bounds",
+    "chunk_of",
+    "effective_config",
+    "ideal_reference",
+    "main",
+    "write_map",
+]
