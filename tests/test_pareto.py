@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 
+import jax
 import jax.numpy as jnp
 import moocore
 import numpy as np
@@ -19,14 +20,15 @@ from conftest import interrupted_at_call
 from sombrero_jax import evaluate_population, load_config, load_genome
 from sombrero_jax.app import pareto_thermal as pt
 from sombrero_jax.app import schema_modes
-from sombrero_jax.app.adapters import layout_of, make_params, static_of
+from sombrero_jax.app.adapters import layout_of, make_params, spec_of, static_of
 from sombrero_jax.app.files import read_csv
 from sombrero_jax.app.modes import pareto
 from sombrero_jax.app.schema import ConfigError, best_genome_path, published_genome_path
-from sombrero_jax.model.genome import GenomeError
+from sombrero_jax.model.genome import N_INITIAL, GenomeError
 from sombrero_jax.model.metrics import Metrics
 from sombrero_jax.model.thermal import ALPHA_NET_DEFAULT, EPS_DEFAULT, T_of_r, celsius
 from sombrero_jax.search import pareto as pa
+from sombrero_jax.search.ga import random_genomes
 from sombrero_jax.solve.batch import evaluate_batch
 
 # one small run shared by the tests: 16 genomes (4 jittered copies of free_direct.json), then
@@ -413,3 +415,30 @@ def test_real_sky_thermal_limit_and_fixed_launch_genes_give_a_feasible_front(
         assert np.all(csv["r_min_screen_AU"] > 0.242)
     if "initial.c3=0" in overrides:
         assert np.all(csv["c3_km2_s2"] == 0.0)
+
+
+def test_annealed_mutation_falls_geometrically_from_sigma_m_to_its_final_value():
+    frame = pa.Frame.of(spec_of(load_config("direct", ["mode=pareto"])))
+    mut = pa.GeneMutation(frame, p_m=0.1, sigma_m=0.2, sigma_final=0.05)
+    sigmas = []
+    for frac in (-0.5, 0.0, 0.5, 1.0, 2.0):
+        mut.set_progress(frac)
+        sigmas.append(mut.sigma)
+    assert sigmas[0] == sigmas[1] == 0.2  # before the start: clipped
+    assert sigmas[2] == pytest.approx(0.1)  # the geometric mean of 0.2 and 0.05
+    assert sigmas[3] == sigmas[4] == pytest.approx(0.05)
+    constant = pa.GeneMutation(frame, p_m=0.1, sigma_m=0.2)
+    constant.set_progress(0.9)
+    assert constant.sigma == 0.2
+    # the mutation's spread follows sigma: the relative change of the mutated genes
+    genomes = np.asarray(random_genomes(jax.random.PRNGKey(0), frame.spec, 64))
+    x = frame.encode(genomes)
+    spread = {}
+    for frac in (0.0, 1.0):
+        mut.set_progress(frac)
+        y = mut._do(None, x, random_state=np.random.default_rng(5))
+        g = frame.decode(y)
+        net = slice(N_INITIAL, frame.spec.layout.network_end)
+        rel = np.abs(g[:, net] / genomes[:, net] - 1.0)
+        spread[frac] = float(np.median(rel[rel > 1e-12]))
+    assert spread[1.0] < 0.5 * spread[0.0]
