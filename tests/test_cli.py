@@ -123,3 +123,20 @@ def test_every_mode_has_exactly_one_driver():
 
     assert tuple(MODE_DRIVERS) == MODES
     assert all(callable(importlib.import_module(m).main) for m in MODE_DRIVERS.values())
+
+
+def test_a_launcher_whose_plugin_is_missing_is_refused_with_the_package_to_install(monkeypatch):
+    from sombrero_jax.app import cli
+
+    real = cli.importlib.util.find_spec
+    monkeypatch.setattr(
+        cli.importlib.util,
+        "find_spec",
+        lambda name, *a: None if name.startswith("hydra_plugins.hydra_joblib") else real(name, *a),
+    )
+    why = cli.missing_launcher(["-m", "+case=direct", "hydra/launcher=per_core"])
+    assert "hydra/launcher=per_core needs hydra-joblib-launcher" in why
+    assert 'pip install "sombrero_jax[cluster]"' in why
+    # an installed one (the test extra has submitit), and no launcher at all, pass
+    assert cli.missing_launcher(["hydra/launcher=submitit_local"]) is None
+    assert cli.missing_launcher(["+case=direct", "seed=1,2"]) is None

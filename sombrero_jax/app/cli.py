@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import logging
 import sys
 from pathlib import Path
@@ -40,10 +41,51 @@ def dispatch(cfg: DictConfig, run_dir: Path) -> dict:
 
 register_configs()
 
+# hydra/launcher=NAME (hydra's own names and the presets of conf/hydra/launcher/) -> the plugin
+# package it needs, and the pip requirement that provides it
+LAUNCHER_PLUGINS = {
+    "joblib": ("hydra_plugins.hydra_joblib_launcher", "hydra-joblib-launcher"),
+    "per_core": ("hydra_plugins.hydra_joblib_launcher", "hydra-joblib-launcher"),
+    "submitit_local": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "submitit_slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "local": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "ray": ("hydra_plugins.hydra_ray_launcher", "hydra-ray-launcher"),
+}
+
+
+def missing_launcher(argv: list[str]) -> str | None:
+    """The error for a ``hydra/launcher=NAME`` argument whose plugin is not installed (None: it
+    is, or no launcher is named)."""
+    for arg in argv:
+        key, _, name = arg.partition("=")
+        if key.lstrip("+~") != "hydra/launcher" or name not in LAUNCHER_PLUGINS:
+            continue
+        module, requirement = LAUNCHER_PLUGINS[name]
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except ModuleNotFoundError:
+            found = False
+        if not found:
+            extra = (
+                "" if name == "ray" else ' (the cluster extra: pip install "sombrero_jax[cluster]")'
+            )
+            return f"hydra/launcher={name} needs {requirement}, which is not installed{extra}"
+    return None
+
+
+def main() -> float | None:
+    """The CLI: refuses a launcher whose plugin is missing, then runs hydra."""
+    why = missing_launcher(sys.argv[1:])
+    if why is not None:
+        print(f"sombrero_jax: error: {why}", file=sys.stderr, flush=True)
+        sys.exit(2)
+    return _hydra_main()
+
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base=None)
-def main(cfg: DictConfig) -> float | None:
-    """The CLI: one hydra job (a run, or one job of a multirun)."""
+def _hydra_main(cfg: DictConfig) -> float | None:
+    """One hydra job (a run, or one job of a multirun)."""
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     # before JAX starts its CPU backend (SOMBRERO_CPU_DEVICES; default one device per core)
     configure_cpu_devices()
