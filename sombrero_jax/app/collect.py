@@ -62,7 +62,7 @@ from .collect_window import SUMMARY as WINDOW_SUMMARY
 from .collect_window import Merged, merge_chunks
 from .files import atomic_write
 from .schema import dotted_items
-from .sweep import CONFIG_FILES
+from .sweep import dir_config
 
 # config values written for every job (plus every overridden path)
 CONFIG_COLUMNS = (
@@ -148,8 +148,7 @@ def read_job(job: Path, root: Path) -> dict:
     ov_file = job / ".hydra" / "overrides.yaml"
     overrides = list(OmegaConf.to_container(OmegaConf.load(ov_file))) if ov_file.is_file() else []
     row["overrides"] = " ".join(str(o) for o in overrides)
-    cfg_file = next((job / n for n in CONFIG_FILES if (job / n).is_file()), None)
-    cfg = OmegaConf.load(cfg_file) if cfg_file is not None else None
+    cfg = dir_config(job)
     summary = _read_json(job / "summary.json")
     window = _read_json(job / WINDOW_SUMMARY) if summary is None else None
     ov = _override_values(overrides)

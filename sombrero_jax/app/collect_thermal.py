@@ -41,12 +41,15 @@ THERMAL_INFEASIBLE_LABEL = (
 )
 
 
-def _emission(r: dict) -> str:
+def emission_name(eps_front: float, eps_rear: float) -> str:
     """'one-sided' (eps_rear = 0), 'two-sided' (eps_rear = eps_front) or 'eps_rear = x'."""
-    er, ef = _num(r, EPS_REAR), _num(r, EPS_FRONT)
-    if er == 0.0:
+    if eps_rear == 0.0:
         return "one-sided"
-    return "two-sided" if er == ef else f"eps_rear = {er:g}"
+    return "two-sided" if eps_rear == eps_front else f"eps_rear = {eps_rear:g}"
+
+
+def _emission(r: dict) -> str:
+    return emission_name(_num(r, EPS_FRONT), _num(r, EPS_REAR))
 
 
 def _counted_kg(r: dict) -> float:

@@ -24,7 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 from .adapters import layout_of, window_dates_of
 from .modes import window
 from .modes.window import MAP_ARRAYS, SUMMARY
-from .sweep import CONFIG_FILES
+from .sweep import dir_config
 
 
 class WindowChunkError(ValueError):
@@ -50,11 +50,6 @@ class Merged(NamedTuple):
     files: tuple[Path, ...]
 
 
-def _config(job: Path) -> DictConfig | None:
-    f = next((job / n for n in CONFIG_FILES if (job / n).is_file()), None)
-    return OmegaConf.load(f) if f is not None else None
-
-
 def chunk_jobs(jobs: list[Path]) -> list[ChunkJob]:
     """The job dirs of chunked window maps (window_summary.json with ``chunks`` > 1 and
     window_map.npz), in the order given."""
@@ -69,7 +64,7 @@ def chunk_jobs(jobs: list[Path]) -> list[ChunkJob]:
             continue
         if int(summary.get("chunks") or 1) <= 1:
             continue
-        cfg = _config(job)
+        cfg = dir_config(job)
         if cfg is None:
             continue
         out.append(ChunkJob(job, int(summary["chunk"]), int(summary["chunks"]), cfg, summary))

@@ -13,13 +13,14 @@ front point under T may sit anywhere outside r(T).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from .collect_thermal import MARGINAL_STEP_C, PAPER_T_MAX_C, marginal_slope
+from ..model.thermal import ALPHA_NET_DEFAULT, EPS_DEFAULT
+from ..search import pareto as pa
+from .collect_thermal import MARGINAL_STEP_C, PAPER_T_MAX_C, emission_name, marginal_slope
 
 THERMAL_TIMES_YR = (20.0, 25.0, 30.0)
 THERMAL_GRID_C = tuple(200.0 + 25.0 * k for k in range(13))  # 200, 225, ..., 500 degC
@@ -47,13 +48,14 @@ def applies(names: tuple[str, ...]) -> bool:
 
 
 def emission_of(alpha_net: float, eps_front: float, eps_rear: float) -> str | None:
-    """'two-sided' / 'one-sided' for the arrays of the sweep (alpha_net = eps_front = 0.9,
-    eps_rear 0.9 or 0), None for any other arrays (no sweep to compare with)."""
-    if not (math.isclose(alpha_net, 0.9) and math.isclose(eps_front, 0.9)):
+    """The sweep's emission name (collect_thermal.emission_name: 'two-sided' / 'one-sided') for
+    its arrays (alpha_net = eps_front = the defaults, eps_rear the default or 0), None for any
+    other arrays (no sweep to compare with)."""
+    if alpha_net != ALPHA_NET_DEFAULT or eps_front != EPS_DEFAULT:
         return None
-    if math.isclose(eps_rear, 0.9):
-        return "two-sided"
-    return "one-sided" if eps_rear == 0.0 else None
+    if eps_rear not in (EPS_DEFAULT, 0.0):
+        return None
+    return emission_name(eps_front, eps_rear)
 
 
 def attainment_table(
@@ -66,18 +68,15 @@ def attainment_table(
 ) -> dict[str, np.ndarray]:
     """Columns T_allowed_C and payload_<t>yr_kg: per allowed temperature, the largest payload of
     the points (feasible ones only: the caller selects) with t_200AU <= t and T_array_max <= T
-    (NaN where none)."""
+    (search/pareto.py attainment of the points under T; NaN where none)."""
     t200_yr = np.asarray(t200_yr, dtype=np.float64)
     T_max_C = np.asarray(T_max_C, dtype=np.float64)
     payload_kg = np.asarray(payload_kg, dtype=np.float64)
     out = {"T_allowed_C": np.asarray(temps_C, dtype=np.float64)}
     for t in times_yr:
-        col = np.full(len(temps_C), math.nan)
-        for i, T in enumerate(temps_C):
-            sel = (t200_yr <= t) & (T_max_C <= T)
-            if sel.any():
-                col[i] = payload_kg[sel].max()
-        out[column_of(t)] = col
+        out[column_of(t)] = np.array(
+            [pa.attainment(t200_yr[T_max_C <= T], payload_kg[T_max_C <= T], t) for T in temps_C]
+        )
     return out
 
 
@@ -85,16 +84,23 @@ def column_of(t_yr: float) -> str:
     return f"payload_{t_yr:g}yr_kg"
 
 
+def curves(table: dict[str, np.ndarray]) -> list[tuple[float, np.ndarray]]:
+    """(t yr, best payload per allowed temperature) of each payload column of a table."""
+    return [
+        (float(col[len("payload_") : -len("yr_kg")]), v)
+        for col, v in table.items()
+        if col.startswith("payload_")
+    ]
+
+
 def marginals(table: dict[str, np.ndarray]) -> dict[float, float | None]:
     """{t (yr): payload (kg) per 50 degC of allowed temperature at 400 degC} (None: the front
     has no points on both sides of 400 degC within 50 degC)."""
     T = table["T_allowed_C"]
-    out = {}
-    for col, v in table.items():
-        if col.startswith("payload_"):
-            t = float(col[len("payload_") : -len("yr_kg")])
-            out[t] = marginal_slope(T, v, at_C=PAPER_T_MAX_C, step_C=MARGINAL_STEP_C)
-    return out
+    return {
+        t: marginal_slope(T, v, at_C=PAPER_T_MAX_C, step_C=MARGINAL_STEP_C)
+        for t, v in curves(table)
+    }
 
 
 def plot_thermal(
@@ -110,10 +116,8 @@ def plot_thermal(
     fig = Figure(figsize=(7.2, 4.8), layout="constrained")
     ax = fig.subplots()
     T = table["T_allowed_C"]
-    for col, v in table.items():
-        if col.startswith("payload_"):
-            t = col[len("payload_") : -len("yr_kg")]
-            ax.plot(T, v, "o-", ms=4, lw=1.3, label=f"front: t_200AU <= {t} yr")
+    for t, v in curves(table):
+        ax.plot(T, v, "o-", ms=4, lw=1.3, label=f"front: t_200AU <= {t:g} yr")
     if sweep:
         sT, sp = (np.asarray(a) for a in zip(*sweep))
         ax.plot(sT, sp, "*", ms=11, color="tab:red", zorder=4, label=sweep_label)

@@ -101,12 +101,20 @@ def scales_of(cfg: DictConfig) -> dict[str, float]:
 CONFIG_FILES = (".hydra/config.yaml", "optimize_config.yaml")
 
 
+def dir_config(job: Path) -> DictConfig | None:
+    """The config saved in a job dir (the first of CONFIG_FILES there; None if there is none)."""
+    for name in CONFIG_FILES:
+        if (job / name).is_file():
+            return OmegaConf.load(job / name)
+    return None
+
+
 def job_config(genome_path: Path) -> DictConfig | None:
     """The config saved with a job's best_genome.json (None if there is none)."""
     for d in (genome_path.parent, genome_path.parent.parent):
-        for name in CONFIG_FILES:
-            if (d / name).is_file():
-                return OmegaConf.load(d / name)
+        cfg = dir_config(d)
+        if cfg is not None:
+            return cfg
     return None
 
 

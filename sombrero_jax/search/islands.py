@@ -63,7 +63,9 @@ def migrate(islands: GAState, migrants: int = 1) -> GAState:
 
 @dataclass(frozen=True)
 class Islands:
-    """K = ``n_islands`` GA populations of ``island_size`` each (evolution.islands.*)."""
+    """K = ``n_islands`` GA populations of ``island_size`` each (evolution.islands.*).
+    ``first_island``: the index of island 0 among a larger set (a chunk of a window map), so that
+    island k draws the stream of island first_island + k."""
 
     spec: GenomeSpec
     n_islands: int = 4
@@ -72,6 +74,7 @@ class Islands:
     migrants: int = 1
     copy_fraction: float = 0.5
     jitter_sigma: float = 0.05
+    first_island: int = 0
 
     generational = True
 
@@ -89,9 +92,10 @@ class Islands:
         release: float | jax.Array = 0.0,
         spec: GenomeSpec | None = None,
     ) -> IslandState:
-        """Generation 0 of every island (island k from ``fold_in(key, k)``)."""
+        """Generation 0 of every island (island k from ``fold_in(key, first_island + k)``)."""
         key = jnp.asarray(key, dtype=jnp.uint32).reshape(2)
-        keys = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(key, jnp.arange(self.n_islands))
+        index = self.first_island + jnp.arange(self.n_islands)
+        keys = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(key, index)
         spec = spec or self.spec
         one = lambda k: ga.init(  # noqa: E731
             k, spec, self.island_size, warm, self.copy_fraction, self.jitter_sigma, release

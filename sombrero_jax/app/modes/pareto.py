@@ -79,7 +79,8 @@ FRONT_CSV = "pareto.csv"
 FRONT_NPZ = "pareto_genomes.npz"
 THERMAL_CSV = "pareto_thermal.csv"
 THERMAL_PNG = "pareto_thermal.png"
-_CHECKPOINT_VERSION = 1
+# 2 (2026-12-24): the GA mutation holds its annealed sigma (pareto.sigma_m_final)
+_CHECKPOINT_VERSION = 2
 HISTORY_COLUMNS = (
     "generation", "evaluations", "hypervolume", "front_size", "feasible_fraction",
     "best_payload_kg", "min_t_200AU_yr", "evals_per_s", "elapsed_s",

@@ -19,7 +19,7 @@ A map split over processes (window.chunks = N > 1, window.chunk = i, docs/cluste
 maps the i-th contiguous share of the dates (:func:`chunk_bounds`) and writes the same files for
 them, plus window_map.npz (the map's arrays); ``python -m sombrero_jax.collect MULTIRUN_DIR``
 merges the chunks of a multirun into one map with :func:`write_map` (app/collect_window.py).
-Date k of the map draws from the same PRNG stream in every chunk (:class:`ChunkIslands`), so a
+Date k of the map draws from the same PRNG stream in every chunk (Islands.first_island), so a
 chunk's dates differ from the one-process map only where migration from a neighbouring date
 crosses the chunk's edge: each chunk's first and last dates start from the start genome alone
 and have no neighbour beyond the edge. ``window.chunk_halo = H`` also maps the H dates beyond
@@ -33,12 +33,10 @@ import dataclasses
 import io
 import math
 import time
-from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 from omegaconf import DictConfig, open_dict
@@ -48,7 +46,6 @@ from ...model.ephemeris import JD_J2000, jd_tdb_to_iso
 from ...model.fitness import FEASIBLE_J
 from ...model.genome import Layout
 from ...model.metrics import Metrics
-from ...search.islands import Islands
 from ...search.window import DateIslands
 from ...solve.batch import evaluate_batch
 from ..adapters import (
@@ -187,40 +184,6 @@ def chunk_of(cfg: DictConfig) -> Chunk:
     return Chunk(index, count, lo, hi, max(lo - halo, 0), min(hi + halo, n_dates))
 
 
-@dataclass(frozen=True)
-class ChunkIslands(DateIslands):
-    """The launch-date islands of a chunk of the map: island k is date ``first + k`` of the
-    whole map and draws from that date's stream, ``fold_in(key, first + k)`` (search/islands.py),
-    so the same seed gives a date the same search in every chunk."""
-
-    first: int = 0  # the index of the chunk's first island among the map's dates
-
-    def init(
-        self,
-        key: jax.Array,
-        warm: jax.Array | None = None,
-        release: float | jax.Array = 0.0,
-        spec=None,
-    ):
-        whole = Islands(
-            self.spec,
-            n_islands=self.first + self.n_islands,
-            island_size=self.island_size,
-            migrate_every=self.migrate_every,
-            migrants=self.migrants,
-            copy_fraction=self.copy_fraction,
-            jitter_sigma=self.jitter_sigma,
-        )
-        state = whole.init(key, warm, release, spec)  # the first dates' islands are dropped
-        islands = self._pinned(jax.tree.map(lambda a: a[self.first :], state.islands))
-        k = jnp.argmax(islands.best_fitness)
-        return state._replace(
-            islands=islands,
-            best_genome=islands.best_genome[k],
-            best_fitness=islands.best_fitness[k],
-        )
-
-
 def strategy_of(cfg: DictConfig, spec) -> DateIslands:
     """The map's launch-date islands (adapters.window_strategy_of), only the chunk's dates (and
     its halo) where window.chunks > 1."""
@@ -228,9 +191,11 @@ def strategy_of(cfg: DictConfig, spec) -> DateIslands:
     c = chunk_of(cfg)
     if c.count == 1:
         return whole
-    fields = {f.name: getattr(whole, f.name) for f in dataclasses.fields(whole)}
-    fields.update(n_islands=c.n_run, days=whole.days[c.run_lo : c.run_hi])
-    return ChunkIslands(**fields, first=c.run_lo)
+    # date k of the chunk is date run_lo + k of the map and draws that date's stream, so the same
+    # seed gives a date the same search in every chunk
+    return dataclasses.replace(
+        whole, n_islands=c.n_run, days=whole.days[c.run_lo : c.run_hi], first_island=c.run_lo
+    )
 
 
 def _genome_file(cfg: DictConfig, value: str) -> Path:
@@ -667,7 +632,6 @@ def main(cfg: DictConfig, run_dir: str | Path, *, evaluate=None) -> dict:
 
 __all__ = [
     "WINDOW_COLUMNS",
-    "ChunkIslands",
     "chunk_bounds",
     "chunk_of",
     "effective_config",
