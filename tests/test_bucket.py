@@ -165,3 +165,26 @@ def test_wrapper_traces_inside_a_callers_jit(setup):
         jax.ShapeDtypeStruct((BUCKET + 5, pop.shape[1]), jnp.float64),
     )
     assert shapes.fitness.shape == (BUCKET + 5,) and shapes.fitness_stages.shape == (BUCKET + 5, 5)
+
+
+def test_pool_without_save_grid_takes_the_same_steps(setup):
+    """save_grid=False (benchmarks/lane_step.py's 'no save' column) changes only the grid: the
+    same steps, final states and grid-point counts, and no point written."""
+    from sombrero_jax.solve.lane_pool import integrate_population
+
+    static, params, pop = setup
+    genomes = jnp.asarray(pop[:12])
+    outs = [
+        jax.jit(
+            lambda p, g, s=save: integrate_population(
+                static.layout, static.n_save, static.max_steps, p, g, width=8, save_grid=s
+            )[0]
+        )(params, genomes)
+        for save in (True, False)
+    ]
+    with_grid, without = (jax.tree.map(np.asarray, o) for o in outs)
+    for field in ("n_grid", "t_final", "y_final", "event_mask", "ok", "n_steps", "n_accepted"):
+        np.testing.assert_array_equal(getattr(with_grid, field), getattr(without, field))
+    assert np.all(np.isinf(without.grid))
+    written = np.arange(static.n_save)[None, :] < with_grid.n_grid[:, None]
+    assert written.sum() > 100 and np.all(np.isfinite(with_grid.grid[written]))

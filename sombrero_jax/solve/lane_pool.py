@@ -263,6 +263,7 @@ def integrate_population(
     width: int = 128,
     tail_widths: tuple[int, ...] | None = None,
     save_chunk: int = 8,
+    save_grid: bool = True,
 ) -> tuple[PoolOut, PoolStats]:
     """Thrust phases of genomes (N, L); returns (PoolOut, PoolStats).
 
@@ -271,7 +272,8 @@ def integrate_population(
     PoolOut values (n_grid 0, ok false). width: lanes integrated at once; once the queue
     is empty and fewer than tail_widths[0] lanes are live, they are compacted into a pool
     of that width, and so on. Each width compiles one more copy of the step (~5 s); the default
-    is one tail pool of width / 4.
+    is one tail pool of width / 4. save_grid=False skips the save grid (PoolOut.grid stays inf,
+    n_grid counts the points it would hold): benchmarks/lane_step.py measures what saving costs.
     """
     kind = kind_of(layout)
     n_pos, grid_idx = kind.n_pos, np.asarray(kind.grid)
@@ -427,9 +429,12 @@ def integrate_population(
             taken = jnp.minimum(pend, save_chunk)
             return grid, save_i + taken, pend - taken
 
-        grid, save_i, _ = jax.lax.while_loop(
-            lambda c: jnp.any(c[2] > 0), save_body, (out.grid, lanes.save_i, pending)
-        )
+        if save_grid:
+            grid, save_i, _ = jax.lax.while_loop(
+                lambda c: jnp.any(c[2] > 0), save_body, (out.grid, lanes.save_i, pending)
+            )
+        else:
+            grid, save_i = out.grid, lanes.save_i + pending
 
         n_steps = lanes.n_steps + 1
         n_acc = lanes.n_acc + keep.astype(jnp.int32)
