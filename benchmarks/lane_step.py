@@ -60,7 +60,9 @@ def count_flops(fn, *args) -> dict[str, int]:
     import jax
     import jax.extend
 
+    # integer_pow (x**2 in the output law) and square count one, as the multiply they are
     arith = {"add", "sub", "mul", "div", "neg", "max", "min", "abs", "sqrt", "rsqrt", "sign"}
+    arith |= {"integer_pow", "square"}
     transc = {"tanh", "exp", "log", "pow", "atan2", "sin", "cos", "exp2", "logistic"}
     counts = {"arithmetic": 0, "transcendental": 0, "select/compare": 0}
 
@@ -158,11 +160,12 @@ def profile_width(width: int, repeats: int, n_pop: int = 1024, seed: int = 0) ->
         run = compiled(pool, params, genomes)
         wall = _timed(run, params, genomes, repeats=max(2, repeats // 2))
         out, stats = run(params, genomes)
-        n_steps, lane_steps = out.n_steps, stats.lane_steps
-        t[name] = wall / float(lane_steps) * width
+        t[name] = wall / float(stats.lane_steps) * width
+        if save:  # the share of the lanes' steps that advance a live trajectory
+            useful = float(np.sum(out.n_steps)) / float(stats.lane_steps)
     row = {k: v / width * 1e9 for k, v in t.items()}  # ns per lane and evaluation
     row["width"] = width
-    row["useful"] = float(np.sum(n_steps)) / float(lane_steps)
+    row["useful"] = useful
     row["rhs x6 / pool step"] = 6 * row["rhs"] / row["pool step"]
     c1, n1 = _first(crafts), _first(net)
     row["flops_rhs"] = count_flops(
