@@ -30,6 +30,7 @@ from ..search.refine import (
     gene_bounds,
 )
 from ..search.window import DateIslands
+from ..solve.devices import AUTO, backend
 from ..solve.static import Static
 from .ephemeris_data import load_ephemeris
 
@@ -409,10 +410,18 @@ def make_params(
     )
 
 
-def static_of(cfg: DictConfig, *, n_save: int | None = None) -> Static:
-    """The static evaluation layout of a config (``controller.*``, ``solver.*``)."""
+def static_of(cfg: DictConfig, *, n_save: int | None = None, rows: int | None = None) -> Static:
+    """The static evaluation layout of a config (``controller.*``, ``solver.*``).
+
+    rows: the genomes a caller evaluates per call (an optimiser's generation). Under
+    ``solver.bucket=auto`` the bucket is then the platform's or ``rows`` rounded up to a multiple
+    of the devices, whichever is smaller: a portfolio's generation of 256 genomes runs in a
+    bucket of 256 instead of 1024, with bitwise the same metrics (the pools are as wide, since a
+    CPU pool is 64 lanes for any share up to 2048) and 17 % less time per generation
+    (docs/performance.md, "Time to solution").
+    """
     so = cfg.solver
-    return Static(
+    static = Static(
         layout_of(cfg),
         int(n_save or so.n_save),
         int(so.max_steps),
@@ -422,6 +431,10 @@ def static_of(cfg: DictConfig, *, n_save: int | None = None) -> Static:
         bucket=so.bucket,
         sky=sky_of(cfg),
     )
+    if rows is None or so.bucket != AUTO:
+        return static
+    k = backend(int(so.devices))[1]
+    return dataclasses.replace(static, bucket=min(static.bucket, -(-int(rows) // k) * k))
 
 
 def spec_of(cfg: DictConfig) -> GenomeSpec:

@@ -14,7 +14,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from ..model.genome import GenomeError
-from .host import configure_cpu_devices
+from .host import configure_compile_cache, configure_cpu_devices
 from .schema import CASES, CONF_DIR, ConfigError, register_configs, validate
 
 # mode -> module whose main(cfg, run_dir) runs it (the names are schema.MODES; imported on use so
@@ -89,6 +89,7 @@ def _hydra_main(cfg: DictConfig) -> float | None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     # before JAX starts its CPU backend (SOMBRERO_CPU_DEVICES; default one device per core)
     configure_cpu_devices()
+    configure_compile_cache()  # ~/.cache/sombrero_jax/xla (SOMBRERO_COMPILE_CACHE=off: none)
     for noisy in ("jax", "matplotlib", "spiceypy"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     try:

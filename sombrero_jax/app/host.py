@@ -8,17 +8,27 @@ suite's conftest) call :func:`configure_cpu_devices` first; importing the packag
 leaves the count alone when the user already chose one (``JAX_NUM_CPU_DEVICES`` or
 ``--xla_force_host_platform_device_count`` in ``XLA_FLAGS``) or when the backend is already running;
 ``SOMBRERO_CPU_DEVICES=n`` overrides the default (n = 1: one device, one core).
+
+The CLI also keeps JAX's persistent compilation cache (:func:`configure_compile_cache`): the
+compiled evaluator and optimiser steps are written to ``~/.cache/sombrero_jax/xla`` (or
+``$XDG_CACHE_HOME/sombrero_jax/xla``; ``SOMBRERO_COMPILE_CACHE=PATH`` elsewhere,
+``SOMBRERO_COMPILE_CACHE=off`` not at all), so that a second run of the same configuration
+loads its programs instead of compiling them (~25 s of the main command's 4 min). JAX's own
+``JAX_COMPILATION_CACHE_DIR``, when set, is left in charge.
 """
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import jax
 
 from .schema import ConfigError
 
 ENV = "SOMBRERO_CPU_DEVICES"
+CACHE_ENV = "SOMBRERO_COMPILE_CACHE"
+CACHE_OFF = ("off", "0", "false", "no", "none")
 
 
 def usable_cores() -> int:
@@ -49,3 +59,33 @@ def configure_cpu_devices() -> int | None:
     except RuntimeError:  # the backend is already initialised: keep its devices
         return None
     return n
+
+
+def compile_cache_dir() -> Path | None:
+    """Where the CLI keeps compiled programs (None: SOMBRERO_COMPILE_CACHE=off)."""
+    raw = os.environ.get(CACHE_ENV, "").strip()
+    if raw.lower() in CACHE_OFF:
+        return None
+    if raw:
+        return Path(raw).expanduser()
+    base = Path(os.environ.get("XDG_CACHE_HOME") or "~/.cache").expanduser()
+    return base / "sombrero_jax" / "xla"
+
+
+def configure_compile_cache() -> Path | None:
+    """Point JAX's persistent compilation cache at :func:`compile_cache_dir`, every program
+    included (the many small ones add ~10 s to a run); returns the directory, or None (off, JAX's
+    own JAX_COMPILATION_CACHE_DIR in charge, or the directory cannot be created: then every run
+    compiles, as without a cache). The results are the same either way: a cached program is the
+    one the compiler would build (JAX keys it by the program, the compiler options, the backend
+    and its version)."""
+    path = compile_cache_dir()
+    if path is None or os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+        return None
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    return path

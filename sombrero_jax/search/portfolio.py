@@ -19,7 +19,7 @@ others survive, and a resumed portfolio draws what an uninterrupted one draws.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import Any, NamedTuple
 
 import jax
@@ -88,6 +88,11 @@ class Portfolio:
     def spec(self) -> GenomeSpec:
         return self.cma.spec
 
+    @property
+    def generation_rows(self) -> int:
+        """Genomes per generation, at most (the first generation's: K * lambda)."""
+        return self.instances * self.cma.popsize
+
     def popsize_at(self, runs: int) -> int:
         """lambda of each run while ``runs`` survive: the configured one, or (regrow) grown so
         that a generation stays ``instances * popsize`` samples."""
@@ -98,10 +103,6 @@ class Portfolio:
     def _evosax(self, runs: int | None = None):
         lam = self.popsize_at(self.instances if runs is None else runs)
         return evosax_cma(lam, self.cma.dims, self.cma.separable)
-
-    def _keys(self, state: PortfolioState, stream: int, g) -> jax.Array:
-        k = jax.random.fold_in(jax.random.fold_in(state.key, stream), g)
-        return jax.vmap(jax.random.fold_in, in_axes=(None, 0))(k, state.ids)
 
     def initial(self, state: PortfolioState) -> jax.Array:
         return jnp.zeros((0, self.cma.dims))
@@ -155,8 +156,7 @@ class Portfolio:
     ) -> tuple[jax.Array, PortfolioState]:
         """The surviving runs' samples, repaired, run after run: (K * lambda, L)."""
         es = self._evosax(len(state.ids))
-        keys = self._keys(state, ASK_STREAM, state.generation + 1)
-        x, states = _batched(es, "ask")(keys, state.es, state.es_params)
+        x, states = _ask(es, state.key, state.ids, state.generation + 1, state.es, state.es_params)
         genomes = self.cma.decode(x.reshape(-1, self.cma.dims), hyper.release, spec)
         return genomes, state._replace(es=states, last_x=x)
 
@@ -169,10 +169,7 @@ class Portfolio:
         g_rows = np.asarray(genomes).reshape(K, M, -1)
         rank = np.stack([self.cma.ranks(x[k], g_rows[k], fit[k]) for k in range(K)])
         g = state.generation + 1
-        keys = self._keys(state, TELL_STREAM, g)
-        states, _ = _batched(es, "tell")(
-            keys, jnp.asarray(x), jnp.asarray(rank), state.es, state.es_params
-        )
+        states = _tell(es, state.key, state.ids, g, x, rank, state.es, state.es_params)
         run_best = np.maximum(np.asarray(state.run_best), fit.max(axis=1))
         state = state._replace(
             es=states,
@@ -224,6 +221,28 @@ class Portfolio:
         template = self.init(jnp.zeros(2, dtype=jnp.uint32))
         template = self.halve(template, keep=k) if k < self.instances else template
         return state_from_arrays(template, arrays)
+
+
+def _run_keys(key: jax.Array, stream: int, g, ids: jax.Array) -> jax.Array:
+    """Run ids[k]'s key of generation g in ``stream``: fold_in(fold_in(fold_in(key, stream), g),
+    ids[k])."""
+    k = jax.random.fold_in(jax.random.fold_in(key, stream), g)
+    return jax.vmap(jax.random.fold_in, in_axes=(None, 0))(k, ids)
+
+
+@partial(jax.jit, static_argnums=0)
+def _ask(es, key, ids, g, states, params):
+    """Every surviving run's evosax ask of generation g, its keys drawn inside the one program
+    (per generation this is one dispatch instead of the eager key folds)."""
+    keys = _run_keys(key, ASK_STREAM, g, ids)
+    return jax.vmap(es.ask, in_axes=(0, 0, None))(keys, states, params)
+
+
+@partial(jax.jit, static_argnums=0)
+def _tell(es, key, ids, g, x, rank, states, params):
+    """Every surviving run's evosax tell of generation g (its samples x, their ranks)."""
+    keys = _run_keys(key, TELL_STREAM, g, ids)
+    return jax.vmap(es.tell, in_axes=(0, 0, 0, 0, None))(keys, x, rank, states, params)[0]
 
 
 @lru_cache(maxsize=32)

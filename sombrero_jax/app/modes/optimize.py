@@ -421,13 +421,14 @@ def setup(
     if warm_path is not None:  # a planar genome under mission.dynamics=3d: flown in 3D
         warm, warm_meta = load_genome(warm_path, spec.layout)
         warm_note = embedding_note(warm_path, warm_meta)
-    static = static_of(cfg)
+    n, G = int(evo.population_size), int(evo.generations)
+    strategy = (strategy_for or strategy_of)(cfg, spec)
+    # a strategy with a fixed generation size (the portfolios) is evaluated in buckets of it
+    static = static_of(cfg, rows=getattr(strategy, "generation_rows", None))
     # under a hard array limit the stage-1 window's lower edge is r(T_max) + screen_r_margin_AU
     params = make_params(cfg, rtol=evo.screen_rtol, atol=evo.screen_atol, screen=True)
     t_rank = float(cfg.mission.t_target_yr) - float(evo.screen_t_margin_yr)
     params = params._replace(t_target_yr=jnp.asarray(t_rank, dtype=jnp.float64))
-    n, G = int(evo.population_size), int(evo.generations)
-    strategy = (strategy_for or strategy_of)(cfg, spec)
     # continuation (fixed launch genes released, then narrowed back) and the launch hold (free C3 /
     # angle held at 0 first): cold starts only; a warm start already solves the constrained
     # problem. A resumed run keeps what it started with.
