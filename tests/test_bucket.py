@@ -188,3 +188,29 @@ def test_pool_without_save_grid_takes_the_same_steps(setup):
     assert np.all(np.isinf(without.grid))
     written = np.arange(static.n_save)[None, :] < with_grid.n_grid[:, None]
     assert written.sum() > 100 and np.all(np.isfinite(with_grid.grid[written]))
+
+
+def test_an_optimisers_generation_size_sets_the_auto_bucket_and_an_explicit_one_stays(
+    cfg_direct,
+):
+    """solver.bucket=auto with a caller's rows per call (a portfolio's generation): the
+    platform's 1024, or the rows rounded up to a multiple of the devices, whichever is smaller;
+    an explicit solver.bucket is kept. The optimiser builds its evaluator from its strategy's
+    generation size (portfolio: instances x lambda; the GA declares none)."""
+    from sombrero_jax import load_config
+    from sombrero_jax.app.adapters import strategy_of
+    from sombrero_jax.solve.devices import backend
+
+    k = backend()[1]
+    assert static_of(cfg_direct).bucket == 1024
+    assert static_of(cfg_direct, rows=256).bucket == 256
+    assert static_of(cfg_direct, rows=255).bucket == -(-255 // k) * k
+    assert static_of(cfg_direct, rows=5000).bucket == 1024
+    pinned = load_config("direct", ["solver.bucket=512"])
+    assert static_of(pinned, rows=256).bucket == 512
+    spec = spec_of(cfg_direct)
+    assert strategy_of(cfg_direct, spec).generation_rows == 4 * 64  # the direct default
+    jga = load_config("jga")
+    assert strategy_of(jga, spec_of(jga)).generation_rows == 8 * 32  # portfolio_wide
+    ga = load_config("direct", ["evolution/strategy=ga"])
+    assert not hasattr(strategy_of(ga, spec), "generation_rows")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -12,20 +13,27 @@ from sombrero_jax.app.files import read_csv
 from sombrero_jax.model.reference import CONVERGED
 
 
-def _run(args, cwd):
+def _run(args, cwd, env=None):
     return subprocess.run(
         [sys.executable, "-m", "sombrero_jax.run", *args],
         cwd=cwd,
         capture_output=True,
         text=True,
         timeout=600,
+        env=env,
     )
+
+
+def _cache_env(path) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}
+    return {**env, "SOMBRERO_COMPILE_CACHE": str(path)}
 
 
 @pytest.fixture(scope="module")
 def jga_run(tmp_path_factory):
+    """mode=simulate of the JGA case, compiling into an empty compilation cache."""
     d = tmp_path_factory.mktemp("cli")
-    p = _run(["+case=jga", "mode=simulate", f"hydra.run.dir={d}/run"], d)
+    p = _run(["+case=jga", "mode=simulate", f"hydra.run.dir={d}/run"], d, _cache_env(d / "xla"))
     assert p.returncode == 0, p.stderr
     return d / "run", p.stdout
 
@@ -61,6 +69,44 @@ def test_simulate_writes_summary_with_all_keys(jga_run):
     assert len(s["fitness_stages"]) == 5 and s["reached_5p2AU"] is True
     assert s["payload_kg"] == pytest.approx(CONVERGED["jga"]["payload_kg"], rel=3e-3)
     assert "payload" in stdout and "converged" in stdout and "3110" in stdout
+
+
+def test_a_second_run_loads_its_programs_from_the_compilation_cache_with_the_same_results(
+    jga_run,
+):
+    """The CLI keeps its compiled programs in SOMBRERO_COMPILE_CACHE; the same command again
+    reads them (no new entry) and writes the same summary, bitwise."""
+    run_dir, _ = jga_run
+    cache = run_dir.parent / "xla"
+    before = sorted(f.name for f in cache.iterdir())
+    assert any(n.startswith("jit_evaluate_core") for n in before)
+    p = _run(
+        ["+case=jga", "mode=simulate", f"hydra.run.dir={run_dir.parent}/again"],
+        run_dir.parent,
+        _cache_env(cache),
+    )
+    assert p.returncode == 0, p.stderr
+    assert sorted(f.name for f in cache.iterdir()) == before
+    again = run_dir.parent / "again" / "summary.json"
+    assert again.read_bytes() == (run_dir / "summary.json").read_bytes()
+
+
+def test_the_compilation_cache_goes_where_the_environment_says(monkeypatch, tmp_path):
+    from sombrero_jax.app import host
+
+    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR", raising=False)
+    monkeypatch.delenv(host.CACHE_ENV, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert host.compile_cache_dir() == tmp_path / "xdg" / "sombrero_jax" / "xla"
+    monkeypatch.setenv(host.CACHE_ENV, str(tmp_path / "mine"))
+    assert host.compile_cache_dir() == tmp_path / "mine"
+    for off in ("off", "OFF", "0", "none"):
+        monkeypatch.setenv(host.CACHE_ENV, off)
+        assert host.compile_cache_dir() is None and host.configure_compile_cache() is None
+    monkeypatch.setenv(host.CACHE_ENV, str(tmp_path / "mine"))
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "jax"))
+    assert host.configure_compile_cache() is None  # JAX's own setting is left in charge
+    assert not (tmp_path / "mine").exists()
 
 
 def test_simulate_writes_trajectory_csv_and_plots(jga_run):

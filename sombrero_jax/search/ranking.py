@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import jax.numpy as jnp
 import numpy as np
 
 from ..model.metrics import Metrics
@@ -13,8 +14,9 @@ def ranking_fitness(
     res: Metrics, *, t_target_yr: float, kind: str = "shaped", time_bonus_kg_per_yr: float = 2.0
 ) -> np.ndarray:
     """The value the GA ranks by, from evaluate_batch outputs (arrays of N): ``published`` is J
-    itself. Computed in numpy on the host (the driver reads the values there anyway; as eager
-    jax operations on arrays sharded over the CPU devices it cost ~9 ms per generation).
+    itself. The inputs are fetched to the host first: the same eager operations on arrays still
+    sharded over the CPU devices cost ~9 ms per generation. (They stay jax operations: XLA's
+    float64 division is not numpy's to the last bit, and the ranking decides the samples.)
 
     ``shaped`` keeps J wherever a trajectory reaches 200 AU in time, except for a small bonus
     ``time_bonus_kg_per_yr`` (kg of payload per year of margin, J units / 1000) and replaces
@@ -26,17 +28,20 @@ def ranking_fitness(
     The bonus is ~100x smaller than the payload-for-time exchange rate near 25 yr
     (~200 kg/yr), so it leaves the optimum where it was.
     """
-    J = np.asarray(res.fitness)
+    J = jnp.asarray(np.asarray(res.fitness))
     if kind == "published":
-        return J
+        return np.asarray(J)
     if kind != "shaped":
         raise ValueError(f"ranking kind {kind!r} is not one of 'published', 'shaped'")
-    stages = np.asarray(res.fitness_stages)
-    t200 = np.asarray(res.t_200AU_yr)
-    scored4 = (stages[:, 2] > 0.0) & np.asarray(res.hyperbolic) & np.isfinite(t200) & (t200 > 0.0)
-    t_safe = np.where(scored4, t200, 1.0)
-    j4 = np.where(scored4, np.minimum(t_target_yr / t_safe, 1.0), 0.0)
-    margin = np.clip(t_target_yr - t_safe, 0.0, t_target_yr)
-    bonus = np.where(scored4 & (t_safe <= t_target_yr), time_bonus_kg_per_yr * margin / 1000.0, 0.0)
+    stages = jnp.asarray(np.asarray(res.fitness_stages))
+    t200 = jnp.asarray(np.asarray(res.t_200AU_yr))
+    hyperbolic = jnp.asarray(np.asarray(res.hyperbolic))
+    scored4 = (stages[:, 2] > 0.0) & hyperbolic & jnp.isfinite(t200) & (t200 > 0.0)
+    t_safe = jnp.where(scored4, t200, 1.0)
+    j4 = jnp.where(scored4, jnp.minimum(t_target_yr / t_safe, 1.0), 0.0)
+    margin = jnp.clip(t_target_yr - t_safe, 0.0, t_target_yr)
+    bonus = jnp.where(
+        scored4 & (t_safe <= t_target_yr), time_bonus_kg_per_yr * margin / 1000.0, 0.0
+    )
     shaped = J - stages[:, 3] + j4 + bonus
-    return np.where(J > 0.0, shaped, 0.0)
+    return np.asarray(jnp.where(J > 0.0, shaped, 0.0))
