@@ -72,3 +72,30 @@ def test_ranking_config_is_validated():
         load_config("direct", ["evolution.ranking=best"])
     with pytest.raises(ConfigError, match=r"evolution\.time_bonus_kg_per_yr"):
         load_config("direct", ["evolution.time_bonus_kg_per_yr=-1"])
+
+
+def test_the_ranking_is_the_eager_jax_arithmetic_of_its_formula_to_the_last_bit():
+    """The optimiser's samples are ordered by these values, so their bits matter: the ranking is
+    the formula in XLA's float64 arithmetic (as on the device arrays the evaluator returns),
+    which differs from numpy's in the last bit of some quotients (XLA divides by a constant as a
+    multiplication by its reciprocal: the time bonus's / 1000 differs in ~0.4 % of the values)."""
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(3)
+    n = 4096
+    t = np.where(
+        rng.uniform(size=n) < 0.75, rng.uniform(15.0, 26.0, n), rng.uniform(26.0, 300.0, n)
+    )
+    stages = np.stack([rng.uniform(0.9, 1.0, n), np.ones(n), rng.uniform(0, 1, n)] * 2, 1)[:, :5]
+    J = stages.sum(axis=1)
+    hyper = rng.uniform(size=n) < 0.8
+    got = ranking_fitness(_res(J, stages, t, hyper), t_target_yr=T, time_bonus_kg_per_yr=2.0)
+    s, tt, h = jnp.asarray(stages), jnp.asarray(t), jnp.asarray(hyper)
+    scored4 = (s[:, 2] > 0.0) & h & jnp.isfinite(tt) & (tt > 0.0)
+    t_safe = jnp.where(scored4, tt, 1.0)
+    j4 = jnp.where(scored4, jnp.minimum(T / t_safe, 1.0), 0.0)
+    margin = jnp.clip(T - t_safe, 0.0, T)
+    bonus = jnp.where(scored4 & (t_safe <= T), 2.0 * margin / 1000.0, 0.0)
+    want = np.asarray(jnp.where(jnp.asarray(J) > 0.0, jnp.asarray(J) - s[:, 3] + j4 + bonus, 0.0))
+    np.testing.assert_array_equal(got, want)
+    assert isinstance(got, np.ndarray)

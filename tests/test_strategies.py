@@ -238,36 +238,46 @@ def test_a_surviving_run_draws_the_samples_it_would_draw_alone():
 
 
 def test_a_portfolio_generation_is_each_runs_own_evosax_step_on_its_documented_stream():
-    """ask and tell (one compiled program each per generation) against evosax called run by run
-    with the keys search/portfolio.py documents: fold_in(fold_in(fold_in(key, stream), g), id);
-    the same samples, genomes and updated states, bitwise."""
+    """ask and tell (one compiled program each per generation) against evosax with the keys
+    search/portfolio.py documents, fold_in(fold_in(fold_in(key, stream), g), id): the samples
+    and genomes of evosax's ask run by run, bitwise; the states of evosax's tell batched over
+    the runs (as the portfolio always ran it), bitwise, and run by run to rounding."""
     from sombrero_jax.search.cmaes import ASK_STREAM, TELL_STREAM, evosax_cma
 
     cma = CMAES(SPEC, popsize=6, sigma0=0.3, restarts="none")
     p = Portfolio(cma, instances=3, halve_at=(), budget=10**6)
     st = halve(_run_portfolio(p, 2)._replace(run_best=jnp.asarray([0.0, 2.0, 1.0])))
     es = evosax_cma(6, cma.dims, False)
-
-    def key(stream, g, run):
-        k = jax.random.fold_in(jax.random.fold_in(st.key, stream), g)
-        return jax.random.fold_in(k, run)
-
     g = int(st.generation) + 1
+
+    def key(stream, run):
+        return jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(st.key, stream), g), run)
+
     genomes, asked = p.ask(st, SPEC, HYPER)
     fit = smooth(genomes)
     told = p.tell(asked, genomes, fit)
+    ranks, afters, keys = [], [], []
     for row, run in enumerate(np.asarray(st.ids)):
         one = jax.tree.map(lambda a, r=row: a[r], st.es)
-        x, after_ask = es.ask(key(ASK_STREAM, g, run), one, st.es_params)
+        x, after_ask = es.ask(key(ASK_STREAM, run), one, st.es_params)
+        rows = slice(6 * row, 6 * row + 6)
         np.testing.assert_array_equal(np.asarray(asked.last_x[row]), np.asarray(x))
         np.testing.assert_array_equal(
-            np.asarray(genomes[6 * row : 6 * row + 6]), np.asarray(cma.decode(x, 0.0, SPEC))
+            np.asarray(genomes[rows]), np.asarray(cma.decode(x, 0.0, SPEC))
         )
-        f = np.asarray(fit)[6 * row : 6 * row + 6]
-        rank = cma.ranks(np.asarray(x), np.asarray(genomes[6 * row : 6 * row + 6]), f)
-        ref, _ = es.tell(key(TELL_STREAM, g, run), x, jnp.asarray(rank), after_ask, st.es_params)
+        ranks.append(cma.ranks(np.asarray(x), np.asarray(genomes[rows]), np.asarray(fit)[rows]))
+        afters.append(after_ask)
+        keys.append(key(TELL_STREAM, run))
+        ref, _ = es.tell(keys[-1], x, jnp.asarray(ranks[-1]), after_ask, st.es_params)
         for a, b in zip(jax.tree.leaves(ref), jax.tree.leaves(told.es)):
-            np.testing.assert_array_equal(np.asarray(b[row]), np.asarray(a))
+            np.testing.assert_allclose(np.asarray(b[row]), np.asarray(a), rtol=1e-12, atol=1e-15)
+    batched = jax.jit(jax.vmap(es.tell, in_axes=(0, 0, 0, 0, None)))
+    stacked = jax.tree.map(lambda *a: jnp.stack(a), *afters)
+    ref, _ = batched(
+        jnp.stack(keys), asked.last_x, jnp.asarray(np.stack(ranks)), stacked, st.es_params
+    )
+    for a, b in zip(jax.tree.leaves(ref), jax.tree.leaves(told.es)):
+        np.testing.assert_array_equal(np.asarray(b), np.asarray(a))
 
 
 def test_portfolio_runs_start_from_different_means_inside_the_box_and_a_seed_repeats():

@@ -392,8 +392,8 @@ class SolverConfig:
     lanes: Union[int, str] = _auto(f"(auto: {CPU.lanes} per CPU device, {GPU.lanes} per GPU)")
     devices: int = integer(0, 0, note="(devices a population is split over; 0 = all: CPU or GPU)")
     # genomes per compiled call: any population is padded to buckets, one compile per process
-    # (padding rows cost no integration; ~10 ms of buffers per call; solver.fast=false: chunks of
-    # <= 32). auto: 1024 on a CPU (least worst case of 512, 1024, 2048), lanes x devices on a GPU
+    # (padding rows cost no integration; solver.fast=false: chunks of <= 32). auto: 1024 on a CPU,
+    # lanes x devices on a GPU, or a portfolio's generation (256) where that is smaller
     bucket: Union[int, str] = _auto(f"(auto: {CPU.bucket} on a CPU, lanes x devices on a GPU)")
 
 
