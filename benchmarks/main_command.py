@@ -27,17 +27,11 @@ import sys
 import time
 from pathlib import Path
 
+from optimisers import _seeds as seeds_of  # the same --seeds syntax (a sibling script)
+
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results" / "main_command"
 OPTIMISATION = re.compile(r"after (\d+) generations and (\d+) evaluations, .*\(([\d.]+) s\)")
-
-
-def seeds_of(text: str) -> list[int]:
-    out = []
-    for part in text.split(","):
-        a, _, b = part.partition("-")
-        out += list(range(int(a), int(b or a) + 1))
-    return out
 
 
 def run_one(seed: int, run_dir: Path, cache: Path, extra: list[str]) -> dict:
