@@ -417,8 +417,8 @@ def static_of(cfg: DictConfig, *, n_save: int | None = None, rows: int | None = 
     ``solver.bucket=auto`` the bucket is then the platform's or ``rows`` rounded up to a multiple
     of the devices, whichever is smaller: a portfolio's generation of 256 genomes runs in a
     bucket of 256 instead of 1024, with bitwise the same metrics (the pools are as wide, since a
-    CPU pool is 64 lanes for any share up to 2048) and 17 % less time per generation
-    (docs/performance.md, "Time to solution").
+    CPU pool is 64 lanes for any share up to 2048) and ~17 % less evaluation time per
+    generation (docs/performance.md, "Time to solution").
     """
     so = cfg.solver
     static = Static(

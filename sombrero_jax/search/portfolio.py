@@ -19,7 +19,7 @@ others survive, and a resumed portfolio draws what an uninterrupted one draws.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache, partial
+from functools import partial
 from typing import Any, NamedTuple
 
 import jax
@@ -129,7 +129,7 @@ class Portfolio:
         k_init = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(
             jax.random.fold_in(key, RESTART_STREAM), ids
         )
-        states = _batched(es, "init")(k_init, means, params)
+        states = _init(es, k_init, means, params)
         if warm is not None:
             states = states.replace(
                 mean=states.mean.at[0].set(self.cma.encode(warm)),
@@ -245,13 +245,10 @@ def _tell(es, key, ids, g, x, rank, states, params):
     return jax.vmap(es.tell, in_axes=(0, 0, 0, 0, None))(keys, x, rank, states, params)[0]
 
 
-@lru_cache(maxsize=32)
-def _batched(es, method: str):
-    """evosax's ``init`` / ``ask`` / ``tell`` of ``es`` over the run axis, jitted once (the
-    params are shared)."""
-    f = getattr(es, method)
-    n_args = {"init": 3, "ask": 3, "tell": 5}[method]
-    return jax.jit(jax.vmap(f, in_axes=(0,) * (n_args - 1) + (None,)))
+@partial(jax.jit, static_argnums=0)
+def _init(es, keys, means, params):
+    """evosax's init of every run (its key, its mean; the params are shared)."""
+    return jax.vmap(es.init, in_axes=(0, 0, None))(keys, means, params)
 
 
 def halve(state: PortfolioState, keep: int | None = None) -> PortfolioState:

@@ -15,8 +15,9 @@ def ranking_fitness(
 ) -> np.ndarray:
     """The value the GA ranks by, from evaluate_batch outputs (arrays of N): ``published`` is J
     itself. The inputs are fetched to the host first: the same eager operations on arrays still
-    sharded over the CPU devices cost ~9 ms per generation. (They stay jax operations: XLA's
-    float64 division is not numpy's to the last bit, and the ranking decides the samples.)
+    sharded over the CPU devices cost ~6.5 ms per generation. (They stay jax operations: XLA
+    divides by a constant as a multiplication by its reciprocal, so numpy's quotients differ in
+    the last bit, and the ranking decides the samples.)
 
     ``shaped`` keeps J wherever a trajectory reaches 200 AU in time, except for a small bonus
     ``time_bonus_kg_per_yr`` (kg of payload per year of margin, J units / 1000) and replaces
@@ -28,14 +29,18 @@ def ranking_fitness(
     The bonus is ~100x smaller than the payload-for-time exchange rate near 25 yr
     (~200 kg/yr), so it leaves the optimum where it was.
     """
-    J = jnp.asarray(np.asarray(res.fitness))
+
+    def fetched(a):  # on the host, then one device
+        return jnp.asarray(np.asarray(a))
+
+    J = fetched(res.fitness)
     if kind == "published":
         return np.asarray(J)
     if kind != "shaped":
         raise ValueError(f"ranking kind {kind!r} is not one of 'published', 'shaped'")
-    stages = jnp.asarray(np.asarray(res.fitness_stages))
-    t200 = jnp.asarray(np.asarray(res.t_200AU_yr))
-    hyperbolic = jnp.asarray(np.asarray(res.hyperbolic))
+    stages, t200, hyperbolic = (
+        fetched(a) for a in (res.fitness_stages, res.t_200AU_yr, res.hyperbolic)
+    )
     scored4 = (stages[:, 2] > 0.0) & hyperbolic & jnp.isfinite(t200) & (t200 > 0.0)
     t_safe = jnp.where(scored4, t200, 1.0)
     j4 = jnp.where(scored4, jnp.minimum(t_target_yr / t_safe, 1.0), 0.0)
