@@ -118,6 +118,14 @@ class PoolOut(NamedTuple):
     n_accepted: jnp.ndarray  # (N,)
 
 
+# the save grid's write: each lane's next save_chunk points as one window of
+# (save_chunk, components) at (genome, save index), one index pair per lane (a scatter of single
+# points costs an index pair per point: 10-14 % of a lane-step more at 64 lanes)
+_WINDOW = jax.lax.ScatterDimensionNumbers(
+    update_window_dims=(1, 2), inserted_window_dims=(0,), scatter_dims_to_operand_dims=(0, 1)
+)
+
+
 class PoolStats(NamedTuple):
     lane_steps: jnp.ndarray  # lane-steps paid (iterations x width, summed over phases)
     iterations: jnp.ndarray
@@ -314,7 +322,8 @@ def integrate_population(
         )
 
     out = PoolOut(
-        grid=jnp.full((n, n_save, len(kind.grid)), jnp.inf),
+        # save_chunk rows of padding, so that a window starting at the last point stays in bounds
+        grid=jnp.full((n, n_save + save_chunk, len(kind.grid)), jnp.inf),
         n_grid=jnp.zeros(n, jnp.int32),
         t_final=jnp.zeros(n),
         y_final=jnp.zeros((n, kind.n_state)),
@@ -419,19 +428,30 @@ def integrate_population(
         # the saved components, lane-major so that the K x W x 6 values are written contiguously
         coeffs_k = tuple(jnp.take(q, grid_idx, axis=0).T[None] for q in coeffs)
 
-        def save_body(c):
-            grid, save_i, pend = c
+        def save_window(grid, save_i, pend):
+            """Write each lane's next save_chunk points from save_i as one window; the slots past
+            its pending ones get inf, which they already hold (points are written in order), and
+            a lane with none pending (or idle) writes to row N, which is dropped."""
             idx = save_i[None, :] + j  # (K, W)
             s = (grid_ts[jnp.minimum(idx, n_save - 1)] - lanes.t0[None, :]) * inv_h[None, :]
             vals = _interp(coeffs_k, s[..., None])  # (K, W, G)
-            rows = jnp.where(j < pend[None, :], lanes.gid[None, :], n)
-            grid = grid.at[rows, idx].set(vals, mode="drop")
+            vals = jnp.where((j < pend[None, :])[..., None], vals, jnp.inf)
+            start = jnp.stack([jnp.where(pend > 0, lanes.gid, n), save_i], axis=-1)  # (W, 2)
+            grid = jax.lax.scatter(
+                grid,
+                start,
+                vals.transpose(1, 0, 2),
+                _WINDOW,
+                mode=jax.lax.GatherScatterMode.FILL_OR_DROP,
+            )
             taken = jnp.minimum(pend, save_chunk)
             return grid, save_i + taken, pend - taken
 
         if save_grid:
+            # one window for every lane, then more only while a step spans more than a window
+            grid, save_i, rest = save_window(out.grid, lanes.save_i, pending)
             grid, save_i, _ = jax.lax.while_loop(
-                lambda c: jnp.any(c[2] > 0), save_body, (out.grid, lanes.save_i, pending)
+                lambda c: jnp.any(c[2] > 0), lambda c: save_window(*c), (grid, save_i, rest)
             )
         else:
             grid, save_i = out.grid, lanes.save_i + pending
@@ -511,4 +531,4 @@ def integrate_population(
         stop_live = widths[k + 1] if k + 1 < len(widths) else 1
         lanes, out, next_q, it, lane_steps = run_phase(lanes, out, next_q, stop_live)
         iters, paid = iters + it, paid + lane_steps
-    return out, PoolStats(lane_steps=paid, iterations=iters)
+    return out._replace(grid=out.grid[:, :n_save]), PoolStats(lane_steps=paid, iterations=iters)
