@@ -7,7 +7,8 @@ seeds, one run at a time on the whole machine.
 
 Each run is the real CLI in its own process, timed from its start to its exit (imports,
 compilation or the cache load, the optimisation, the report at solver.rtol and its plots); the
-payload is its summary.json's (re-simulated at rtol 1e-9). ``--cache warm`` (the default) runs
+payload is its summary.json's (re-simulated at rtol 1e-9; a report that is not feasible there,
+e.g. late, counts as 0 kg in the statistics). ``--cache warm`` (the default) runs
 every seed against one compilation cache under --out, filled first by a short run that is not
 counted, as a user's second and later runs are; ``--cache cold`` gives each run an empty cache,
 as a first run on a new machine. Prints a table and median / worst / best; ``--json`` writes
@@ -73,7 +74,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     if args.cache == "warm":  # the programs of the runs below, compiled once (not counted)
         run_one(0, args.out / "warmup", cache, [*args.set, "evolution.budget_evals=2560"])
     rows = []
-    print(f"{'seed':>4} {'wall s':>8} {'optimisation s':>15} {'payload kg':>11} {'t_200AU yr':>10}")
+    print(
+        f"{'seed':>4} {'wall s':>8} {'optimisation s':>15} {'payload kg':>11} {'t_200AU yr':>10} "
+        "feasible"
+    )
     for seed in seeds_of(args.seeds):
         if args.cache == "cold":
             shutil.rmtree(cache, ignore_errors=True)
@@ -82,15 +86,17 @@ def main(argv: list[str] | None = None) -> list[dict]:
         opt = f"{r['optimisation_s']:.1f}" if r["optimisation_s"] is not None else "-"
         print(
             f"{seed:>4} {r['wall_s']:>8.1f} {opt:>15} {r['payload_kg']:>11.1f} "
-            f"{r['t_200AU_yr']:>10.3f}",
+            f"{r['t_200AU_yr']:>10.3f} {'yes' if r['feasible'] else 'NO'}",
             flush=True,
         )
     walls = [r["wall_s"] for r in rows]
-    kg = [r["payload_kg"] for r in rows]
+    # a report that is not feasible at solver.rtol (e.g. late) delivers no payload: 0 kg here
+    kg = [r["payload_kg"] if r["feasible"] else 0.0 for r in rows]
     print(
         f"wall s: median {statistics.median(walls):.1f}, worst {max(walls):.1f}, "
         f"best {min(walls):.1f}; payload kg: median {statistics.median(kg):.1f}, "
-        f"worst {min(kg):.1f}, best {max(kg):.1f} ({len(rows)} seeds, cache {args.cache})"
+        f"worst {min(kg):.1f}, best {max(kg):.1f}, an infeasible report counted as 0 kg "
+        f"({sum(bool(r['feasible']) for r in rows)} of {len(rows)} feasible, cache {args.cache})"
     )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))

@@ -336,13 +336,14 @@ def test_ring_migration_sends_each_best_to_the_next_islands_worst():
 
 
 def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_overrides_it():
-    """direct: the CMA-ES portfolio (4 runs of lambda 64) at 640,000 evaluations; jga: the wide
-    portfolio (8 runs of lambda 32, three halvings) at the same budget (docs/optimiser.md); a
-    strategy group or name on the command line still wins over the case's choice."""
+    """direct: the CMA-ES portfolio (16 runs of lambda 16, four halvings) at 640,000 evaluations;
+    jga: the wide portfolio (8 runs of lambda 32, three halvings) at the same budget
+    (docs/optimiser.md); a strategy group or name on the command line still wins over the case's
+    choice."""
     direct, jga = load_config("direct", []).evolution, load_config("jga", []).evolution
     assert (direct.strategy, direct.budget_evals) == ("portfolio", 640_000)
-    assert (direct.cmaes.popsize, direct.portfolio.instances) == (64, 4)
-    assert list(direct.portfolio.halve_at) == [0.5, 0.75] and direct.portfolio.regrow
+    assert (direct.cmaes.popsize, direct.portfolio.instances) == (16, 16)
+    assert list(direct.portfolio.halve_at) == [0.2, 0.4, 0.6, 0.8] and direct.portfolio.regrow
     assert (jga.strategy, jga.budget_evals, jga.launch_hold_fraction) == ("portfolio", 640_000, 0.3)
     assert (jga.cmaes.popsize, jga.portfolio.instances) == (32, 8)
     assert list(jga.portfolio.halve_at) == [0.25, 0.5, 0.75] and jga.portfolio.regrow
@@ -397,14 +398,14 @@ def test_start_line_describes_each_strategys_settings():
     assert texts["islands"].startswith("4 islands of 128")
     assert texts["cmaes"] == "lambda 128 (no restarts)"
     assert texts["portfolio"] == (
-        "4 CMA-ES runs of lambda 64, the worse half dropped at 0.5, 0.75 of the budget, the "
-        "survivors' lambda grown to keep 256 samples per generation"
+        "16 CMA-ES runs of lambda 16, the worse half dropped at 0.2, 0.4, 0.6, 0.8 of the budget, "
+        "the survivors' lambda grown to keep 256 samples per generation"
     )
     assert texts["portfolio_wide"] == (
         "8 CMA-ES runs of lambda 32, the worse half dropped at 0.25, 0.5, 0.75 of the budget, "
         "the survivors' lambda grown to keep 256 samples per generation"
     )
-    assert texts["portfolio_kept"] == "4 CMA-ES runs of lambda 64, none dropped"
+    assert texts["portfolio_kept"] == "16 CMA-ES runs of lambda 16, none dropped"
 
 
 def test_launch_hold_fixes_free_c3_and_angle_at_zero_only():

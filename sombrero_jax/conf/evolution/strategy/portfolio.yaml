@@ -1,19 +1,22 @@
 # @package evolution
-# A portfolio of CMA-ES runs (search/portfolio.py), the default optimiser of +case=direct (10 of 10
-# seeds of the main command at >= 2,150 kg, docs/optimiser.md): evolution.portfolio.instances runs of
-# lambda = evolution.cmaes.popsize from random means, one batch per generation, the worse half
-# dropped at each share of the budget in evolution.portfolio.halve_at. Free C3 / launch angle are
-# held at 0 for the first 30 % of the budget, as for cmaes.
+# A portfolio of CMA-ES runs (search/portfolio.py), the default optimiser of +case=direct
+# (docs/optimiser.md): evolution.portfolio.instances runs of lambda = evolution.cmaes.popsize from
+# random means, one batch per generation, the worse half dropped at each share of the budget in
+# evolution.portfolio.halve_at: 16 runs of lambda 16, halved at 20, 40, 60 and 80 % (16 -> 8 ->
+# 4 -> 2 -> 1), which reached basin A on all ten held-out seeds 201-210 of the published setting,
+# where 4 runs of lambda 64 missed it in two. Free C3 / launch angle are held at 0 for the first
+# 30 % of the budget, as for cmaes.
 strategy: portfolio
 budget_evals: 640000
 continuation_fraction: 0.0
 launch_hold_fraction: 0.3
 cmaes:
-  popsize: 64
+  popsize: 16
 portfolio:
-  instances: 4
-  halve_at: [0.5, 0.75]
-  # the survivors' lambda grows at each halving (64 -> 128 -> 256) so that every generation keeps
-  # 256 samples: a generation's wall time is set by its slowest trajectory, so the main command
-  # takes 4 min 7 s instead of 6 min 26 s on 2 cores at the same payloads (docs/optimiser.md)
+  instances: 16
+  halve_at: [0.2, 0.4, 0.6, 0.8]
+  # the survivors' lambda grows at each halving (16 -> 32 -> ... -> 256) so that every generation
+  # keeps 256 samples: a generation's wall time is set by its slowest trajectory, so fewer, equally
+  # wide batches finish sooner (4 runs of lambda 64: 4 min 7 s instead of 6 min 26 s on 2 cores at
+  # the same payloads, docs/optimiser.md)
   regrow: true

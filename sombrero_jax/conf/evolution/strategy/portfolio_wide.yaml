@@ -1,6 +1,6 @@
 # @package evolution
-# The portfolio of portfolio.yaml (its budget, launch hold and regrow) with twice the runs at half
-# the lambda: 8 CMA-ES runs of lambda 32 from random means, the worse half dropped at 25 %, 50 %
+# The portfolio of portfolio.yaml (its budget, launch hold and regrow) with other runs:
+# 8 CMA-ES runs of lambda 32 from random means, the worse half dropped at 25 %, 50 %
 # and 75 % of the budget (8 -> 4 -> 2 -> 1), the survivors' lambda regrown to keep 256 samples per
 # generation. The default of +case=jga, where four runs of lambda 64 often all settle in a worse
 # basin (docs/optimiser.md).
