@@ -49,8 +49,8 @@ def main(argv: list[str] | None = None) -> dict:
             *args.set,
         ],
     )
-    times: dict[str, list[float]] = {k: [] for k in ("generation", "driver evaluate", "evaluate")}
-    times.update(ask=[], tell=[])
+    parts = ("generation", "driver evaluate", "evaluate", "ask", "tell")
+    times: dict[str, list[float]] = {k: [] for k in parts}
 
     def timed(name, f):
         def wrapped(*a, **k):

@@ -120,7 +120,7 @@ class PoolOut(NamedTuple):
 
 # the save grid's write: each lane's next save_chunk points as one window of
 # (save_chunk, components) at (genome, save index), one index pair per lane (a scatter of single
-# points costs an index pair per point: 10-14 % of a lane-step more at 64 lanes)
+# points, one index pair per point, made the pool ~9 % slower at 64 lanes: docs/performance.md)
 _WINDOW = jax.lax.ScatterDimensionNumbers(
     update_window_dims=(1, 2), inserted_window_dims=(0,), scatter_dims_to_operand_dims=(0, 1)
 )
@@ -425,7 +425,7 @@ def integrate_population(
         pending = jnp.where(keep & active, jnp.maximum(n_le - lanes.save_i, 0), 0)
         inv_h = 1.0 / jnp.where(h != 0.0, h, 1.0)
         j = jnp.arange(save_chunk, dtype=jnp.int32)[:, None]
-        # the saved components, lane-major so that the K x W x 6 values are written contiguously
+        # the saved components, (1, W, G): a lane's K points are one contiguous (K, G) window
         coeffs_k = tuple(jnp.take(q, grid_idx, axis=0).T[None] for q in coeffs)
 
         def save_window(grid, save_i, pend):
