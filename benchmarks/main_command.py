@@ -58,7 +58,14 @@ def run_one(seed: int, run_dir: Path, cache: Path, extra: list[str]) -> dict:
         payload_kg=summary.get("payload_kg"),
         feasible=summary.get("feasible"),
         t_200AU_yr=summary.get("t_200AU_yr"),
+        # the best genome was not feasible at solver.rtol: the report is of an archived one
+        fallback="reporting archived genome" in p.stdout,
     )
+
+
+def _num(x, width: int, fmt: str = ".1f") -> str:
+    """A number for the table, or '-' where there is none (no report, a bound orbit)."""
+    return f"{'-':>{width}}" if x is None else f"{x:>{width}{fmt}}"
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -76,17 +83,17 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows = []
     print(
         f"{'seed':>4} {'wall s':>8} {'optimisation s':>15} {'payload kg':>11} {'t_200AU yr':>10} "
-        "feasible"
+        "feasible fallback"
     )
     for seed in seeds_of(args.seeds):
         if args.cache == "cold":
             shutil.rmtree(cache, ignore_errors=True)
         r = run_one(seed, args.out / f"seed{seed}", cache, args.set)
         rows.append(r)
-        opt = f"{r['optimisation_s']:.1f}" if r["optimisation_s"] is not None else "-"
         print(
-            f"{seed:>4} {r['wall_s']:>8.1f} {opt:>15} {r['payload_kg']:>11.1f} "
-            f"{r['t_200AU_yr']:>10.3f} {'yes' if r['feasible'] else 'NO'}",
+            f"{seed:>4} {r['wall_s']:>8.1f} {_num(r['optimisation_s'], 15)} "
+            f"{_num(r['payload_kg'], 11)} {_num(r['t_200AU_yr'], 10, '.3f')} "
+            f"{'yes' if r['feasible'] else 'NO':>8} {'yes' if r['fallback'] else '':>8}",
             flush=True,
         )
     walls = [r["wall_s"] for r in rows]

@@ -280,6 +280,57 @@ def test_a_portfolio_generation_is_each_runs_own_evosax_step_on_its_documented_s
         np.testing.assert_array_equal(np.asarray(b), np.asarray(a))
 
 
+def test_the_host_side_encoding_of_the_ranking_is_xlas_bit_for_bit():
+    """The tell ranks its samples against genomes encoded in numpy (``encode_np``); XLA on CPU
+    divides by the scale as a multiplication by its reciprocal, and so must the numpy copy, or
+    the ranks (and a run's path) change in the last bit. A JAX upgrade that divides otherwise
+    fails here."""
+    cma = CMAES(SPEC, popsize=6, sigma0=0.3, restarts="none")
+    g = np.random.default_rng(5).uniform(-8.0, 8.0, (512, cma.dims))
+    np.testing.assert_array_equal(cma.encode_np(g), np.asarray(cma.encode(g)))
+    centre, scale = cma.frame
+    assert np.any((g - centre) / scale != cma.encode_np(g))  # the division itself differs
+
+
+def test_a_lazy_portfolio_decomposes_each_covariance_every_gap_generations_and_samples_from_it():
+    """lazy_decomposition: the gap is purecma's 0.5 / ((c_1 + c_mu) * D) generations with
+    evosax's rates (4 here); a generation that decomposes asks exactly what evosax asks; one
+    between keeps B, D and C as they were and draws its samples as evosax does from the last
+    decomposition (its key, its z, mean + sigma B diag(D) z); and the runs still climb
+    the smooth bump about as far as with a decomposition in every ask."""
+    from sombrero_jax.search.cmaes import ASK_STREAM, evosax_cma
+
+    cma = CMAES(SPEC, popsize=6, sigma0=0.3, restarts="none")
+    lazy = Portfolio(cma, instances=3, halve_at=(), budget=10**6, lazy_decomposition=True)
+    eager = Portfolio(cma, instances=3, halve_at=(), budget=10**6)
+    es = evosax_cma(6, cma.dims, False)
+    rates = float(es.default_params.c_1) + float(es.default_params.c_mu)
+    assert lazy.decomposition_gap() == int(0.5 / (rates * cma.dims)) == 4
+    assert eager.decomposition_gap() == 1
+    st = lazy.init(jax.random.PRNGKey(1))
+    for g in range(1, 7):  # generations 1 and 5 decompose
+        genomes, asked = lazy.ask(st, SPEC, HYPER)
+        ref_genomes, ref = eager.ask(st, SPEC, HYPER)
+        if g in (1, 5):
+            np.testing.assert_array_equal(np.asarray(genomes), np.asarray(ref_genomes))
+            for a, b in zip(jax.tree.leaves(asked.es), jax.tree.leaves(ref.es)):
+                np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        else:
+            assert np.any(np.asarray(genomes) != np.asarray(ref_genomes))
+            for name in ("B", "D", "C"):
+                np.testing.assert_array_equal(getattr(asked.es, name), getattr(st.es, name))
+            k = jax.random.fold_in(jax.random.fold_in(st.key, ASK_STREAM), g)
+            for row in range(3):  # evosax's sampling (Eqs. 38-40) with the stored B and D
+                one = jax.tree.map(lambda a, r=row: np.asarray(a[r]), st.es)
+                z = np.asarray(jax.random.normal(jax.random.fold_in(k, row), (6, cma.dims)))
+                x = one.mean + one.std * (z @ np.diag(one.D).T) @ one.B.T
+                np.testing.assert_allclose(asked.last_x[row], x, rtol=1e-12, atol=1e-12)
+        st = lazy.tell(asked, genomes, smooth(genomes))
+    best_lazy = float(_run_portfolio(lazy, 60).best_fitness)
+    best_eager = float(_run_portfolio(eager, 60).best_fitness)
+    assert best_lazy > 99.0 and abs(best_lazy - best_eager) < 0.5
+
+
 def test_portfolio_runs_start_from_different_means_inside_the_box_and_a_seed_repeats():
     p = Portfolio(CMAES(SPEC, popsize=4, restarts="none"), instances=4)
     m = np.asarray(p.init(jax.random.PRNGKey(1)).es.mean)
@@ -336,14 +387,15 @@ def test_ring_migration_sends_each_best_to_the_next_islands_worst():
 
 
 def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_overrides_it():
-    """direct: the CMA-ES portfolio (16 runs of lambda 16, four halvings) at 640,000 evaluations;
-    jga: the wide portfolio (8 runs of lambda 32, three halvings) at the same budget
-    (docs/optimiser.md); a strategy group or name on the command line still wins over the case's
-    choice."""
+    """direct: the CMA-ES portfolio (16 runs of lambda 16, four halvings, lazy decompositions) at
+    640,000 evaluations; jga: the wide portfolio (8 runs of lambda 32, three halvings, a
+    decomposition in every ask) at the same budget (docs/optimiser.md); a strategy group or name
+    on the command line still wins over the case's choice."""
     direct, jga = load_config("direct", []).evolution, load_config("jga", []).evolution
     assert (direct.strategy, direct.budget_evals) == ("portfolio", 640_000)
     assert (direct.cmaes.popsize, direct.portfolio.instances) == (16, 16)
     assert list(direct.portfolio.halve_at) == [0.2, 0.4, 0.6, 0.8] and direct.portfolio.regrow
+    assert direct.portfolio.lazy_decomposition and not jga.portfolio.lazy_decomposition
     assert (jga.strategy, jga.budget_evals, jga.launch_hold_fraction) == ("portfolio", 640_000, 0.3)
     assert (jga.cmaes.popsize, jga.portfolio.instances) == (32, 8)
     assert list(jga.portfolio.halve_at) == [0.25, 0.5, 0.75] and jga.portfolio.regrow
@@ -399,13 +451,17 @@ def test_start_line_describes_each_strategys_settings():
     assert texts["cmaes"] == "lambda 128 (no restarts)"
     assert texts["portfolio"] == (
         "16 CMA-ES runs of lambda 16, the worse half dropped at 0.2, 0.4, 0.6, 0.8 of the budget, "
-        "the survivors' lambda grown to keep 256 samples per generation"
+        "the survivors' lambda grown to keep 256 samples per generation, covariances decomposed "
+        "every 9 generations at lambda 16"
     )
     assert texts["portfolio_wide"] == (
         "8 CMA-ES runs of lambda 32, the worse half dropped at 0.25, 0.5, 0.75 of the budget, "
         "the survivors' lambda grown to keep 256 samples per generation"
     )
-    assert texts["portfolio_kept"] == "16 CMA-ES runs of lambda 16, none dropped"
+    assert texts["portfolio_kept"] == (
+        "16 CMA-ES runs of lambda 16, none dropped, covariances decomposed every 9 generations at "
+        "lambda 16"
+    )
 
 
 def test_launch_hold_fixes_free_c3_and_angle_at_zero_only():

@@ -436,6 +436,43 @@ def test_a_best_genome_inside_its_limit_at_solver_rtol_gives_way_to_a_feasible_o
     assert _metrics(cfg, genome)["payload_kg"] == s["payload_kg"] == out["payload_kg"]
 
 
+def test_a_best_genome_late_at_solver_rtol_gives_way_to_a_feasible_one_without_a_limit(
+    tmp_path, capsys
+):
+    """No array limit: a screening error that hides a late arrival (the first late genome scored
+    9 at the screening tolerance) makes an infeasible best; the report is of the best archived
+    genome, which arrives in time at solver.rtol."""
+    cfg = _direct(
+        "mode=optimize",
+        "evolution/strategy=ga",
+        "evolution.population_size=8",
+        "evolution.generations=2",
+        "evolution.progress=false",
+        "seed=1",
+        f"init.genome={published_genome_path('direct')}",
+    )
+    t_target = float(cfg.mission.t_target_yr)
+
+    def first_late(genomes, m):
+        if rec.faked:
+            return [any(np.array_equal(g, f) for f in rec.faked) for g in genomes]
+        late = np.isfinite(np.asarray(m.t_200AU_yr)) & (np.asarray(m.t_200AU_yr) > t_target)
+        return late & (np.cumsum(late) == 1)
+
+    rec = _Recorder(first_late)
+    out = optimize.main(cfg, tmp_path, evaluate=rec)
+    assert len(rec.faked) >= 1
+    late = _metrics(cfg, rec.faked[0])
+    assert late["t_200AU_yr"] > t_target and late["fitness"] < 4.0
+    assert out["reported_fallback"] is True
+    assert "reporting archived genome" in capsys.readouterr().out
+    s = out["summary"]
+    assert s["feasible"] and s["t_200AU_yr"] <= t_target
+    genome, meta = load_genome(tmp_path / "best_genome.json")
+    assert meta["reported_fallback"]["best_infeasible_reason"].startswith("late")
+    assert _metrics(cfg, genome)["payload_kg"] == s["payload_kg"] == out["payload_kg"]
+
+
 def test_the_archive_keeps_the_best_distinct_screening_feasible_genomes():
     """The report's fallback candidates: J >= 4 at the screening tolerance only, distinct, best
     first, at most archive_size; a batch with nothing feasible (an infeasible warm start) leaves
@@ -466,7 +503,7 @@ def test_with_no_candidate_feasible_at_solver_rtol_the_run_reports_no_payload(tm
     assert rec.faked and out["reported_fallback"] is False and out["payload_kg"] is None
     s = out["summary"]
     assert not s["feasible"] and s["below_thermal_limit"] and s["r_closest_AU"] < s["r_T_max_AU"]
-    assert "no hard-limit payload" in capsys.readouterr().out
+    assert "no payload" in capsys.readouterr().out
 
 
 # --- the collector ------------------------------------------------------------------------------

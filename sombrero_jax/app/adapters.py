@@ -531,6 +531,7 @@ def strategy_of(cfg: DictConfig, spec: GenomeSpec):
         instances=int(evo.portfolio.instances),
         halve_at=tuple(float(f) for f in evo.portfolio.halve_at),
         regrow=bool(evo.portfolio.regrow),
+        lazy_decomposition=bool(evo.portfolio.lazy_decomposition),
         budget=budget_of(evo),
     )
 

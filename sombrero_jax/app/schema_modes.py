@@ -62,14 +62,18 @@ class PortfolioConfig:
     """evolution.strategy=portfolio: ``instances`` CMA-ES runs of evolution.cmaes.popsize each
     (its sigma0, separable and penalty_weight; no restarts), from random means, evaluated in one
     batch; at each share of the budget in ``halve_at`` the worse half is dropped
-    (search/portfolio.py)."""
+    (search/portfolio.py). The defaults are conf/evolution/strategy/portfolio.yaml's, the
+    direct case's."""
 
-    instances: int = integer(4, 2, max=64)
+    instances: int = integer(16, 2, max=64)
     # shares of the budget, increasing; each halves the surviving runs
-    halve_at: list[float] = bounded([0.5, 0.75], 0.0, 1.0, each=True)
+    halve_at: list[float] = bounded([0.2, 0.4, 0.6, 0.8], 0.0, 1.0, each=True)
     # grow the survivors' lambda at each halving so that a generation keeps its size (the same
     # evaluations in fewer, equally wide batches: faster on the wall clock; false = lambda stays)
     regrow: bool = True
+    # renew each run's covariance decomposition only every few generations, by purecma's lazy
+    # gap (search/portfolio.py), instead of in every ask; false = every ask (evosax's CMA-ES)
+    lazy_decomposition: bool = True
 
 
 @rule(PortfolioConfig)

@@ -152,11 +152,18 @@ class CMAES:
         centre, scale = (jnp.asarray(a) for a in self.frame)
         return (jnp.asarray(genomes) - centre) / scale
 
+    def encode_np(self, genomes: np.ndarray) -> np.ndarray:
+        """:meth:`encode` in numpy, for the host-side ranking of every tell, without its ~0.2 ms
+        of eager dispatch per call. XLA on CPU divides by an array as a multiplication by its
+        reciprocal, so this does too: the same bits (``tests/test_strategies.py``)."""
+        centre, scale = self.frame
+        return (np.asarray(genomes, dtype=np.float64) - centre) * (1.0 / scale)
+
     def ranks(self, x: np.ndarray, genomes, fit: np.ndarray) -> np.ndarray:
         """Distinct ranks (0 = best, what evosax minimises) of samples x (M, L) whose repaired
         genomes scored ``fit`` (M,): ``fit - penalty_weight * |x - x_repaired|^2``, ties broken
         by sample order (the samples are i.i.d.)."""
-        penalty = np.sum((x - np.asarray(self.encode(genomes))) ** 2, axis=1)
+        penalty = np.sum((x - self.encode_np(genomes)) ** 2, axis=-1)
         value = fit - self.penalty_weight * penalty
         order = np.lexsort((np.arange(fit.size), -value))
         rank = np.empty(fit.size)

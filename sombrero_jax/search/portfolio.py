@@ -11,6 +11,13 @@ Why: a run's basin is decided early and by rounding-level differences (docs/opti
 one long run reaches the best basin in some seeds and not in others. Several short starts raise
 the odds that one of them does, and halving spends the budget on those that did.
 
+Lazy decomposition (``lazy_decomposition``): evosax decomposes every run's covariance (an
+``eigh`` of D x D) in every ask. As CMA-ES implementations commonly do (Hansen's purecma /
+pycma), the decomposition can instead be renewed only every
+``max(1, floor(0.5 / ((c_1 + c_mu) * D)))`` generations, the samples of the generations between
+drawn from the last one: B and D of a covariance a few generations old. With D = 145 and lambda
+16 that is every 9th generation; at lambda 128 and more, every generation.
+
 Random streams: run k (its index among the K started, ``ids[k]``) draws generation g's samples
 from ``fold_in(fold_in(fold_in(key, ASK), g), k)``, so a run draws the same samples whichever
 others survive, and a resumed portfolio draws what an uninterrupted one draws.
@@ -71,6 +78,9 @@ class Portfolio:
     # wall time is set by its slowest trajectory, so smaller batches cost nearly as much); the
     # evosax state is kept and the learning rates follow the new lambda
     regrow: bool = False
+    # renew the covariance decompositions every decomposition_gap() generations (full CMA-ES
+    # only), not in every ask
+    lazy_decomposition: bool = False
 
     generational = False
 
@@ -82,7 +92,20 @@ class Portfolio:
         if self.regrow:
             batch = self.instances * self.cma.popsize
             what += f", the survivors' lambda grown to keep {batch} samples per generation"
+        if self.lazy_decomposition and not self.cma.separable:
+            gap = self.decomposition_gap()
+            what += f", covariances decomposed every {gap} generations at lambda {self.cma.popsize}"
         return what
+
+    def decomposition_gap(self, runs: int | None = None) -> int:
+        """Generations between two decompositions of a run's covariance while ``runs`` survive
+        (1 = every ask): purecma's lazy gap of 0.5 * lambda / ((c_1 + c_mu) * D) evaluations,
+        in whole generations of lambda, with evosax's learning rates of that lambda."""
+        if not self.lazy_decomposition or self.cma.separable:
+            return 1
+        params = self._evosax(runs).default_params
+        rate = (float(params.c_1) + float(params.c_mu)) * self.cma.dims
+        return max(1, int(0.5 / rate))
 
     @property
     def spec(self) -> GenomeSpec:
@@ -155,8 +178,11 @@ class Portfolio:
         self, state: PortfolioState, spec: GenomeSpec, hyper: Hyper
     ) -> tuple[jax.Array, PortfolioState]:
         """The surviving runs' samples, repaired, run after run: (K * lambda, L)."""
-        es = self._evosax(len(state.ids))
-        x, states = _ask(es, state.key, state.ids, state.generation + 1, state.es, state.es_params)
+        K = len(state.ids)
+        es = self._evosax(K)
+        g = int(state.generation) + 1
+        ask = _ask if (g - 1) % self.decomposition_gap(K) == 0 else _ask_lazy
+        x, states = ask(es, state.key, state.ids, g, state.es, state.es_params)
         genomes = self.cma.decode(x.reshape(-1, self.cma.dims), hyper.release, spec)
         return genomes, state._replace(es=states, last_x=x)
 
@@ -236,6 +262,19 @@ def _ask(es, key, ids, g, states, params):
     (per generation this is one dispatch instead of the eager key folds)."""
     keys = _run_keys(key, ASK_STREAM, g, ids)
     return jax.vmap(es.ask, in_axes=(0, 0, None))(keys, states, params)
+
+
+@partial(jax.jit, static_argnums=0)
+def _ask_lazy(es, key, ids, g, states, params):
+    """:func:`_ask` from each run's last decomposition (its state's B and D) instead of a new one:
+    z ~ N(0, I), the samples mean + sigma * B diag(D) z, on the same keys; the state unchanged."""
+    keys = _run_keys(key, ASK_STREAM, g, ids)
+
+    def one(k, st):
+        z = jax.random.normal(k, (es.population_size, es.num_dims))
+        return st.mean + st.std * ((z * st.D) @ st.B.T)
+
+    return jax.vmap(one)(keys, states), states
 
 
 @partial(jax.jit, static_argnums=0)

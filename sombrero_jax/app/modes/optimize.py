@@ -22,10 +22,10 @@ the checkpoint format are app/modes/optimize_state.py's.
 Screening margins: the strategy ranks at evolution.screen_rtol against mission.t_target_yr -
 evolution.screen_t_margin_yr and, under spacecraft.array.limit=hard, against a perihelion floor of
 r(T_max) + evolution.screen_r_margin_AU; the report re-simulates at solver.rtol against the true
-t_target_yr and r(T_max). Under a hard limit the driver also keeps the ARCHIVE_SIZE best distinct
-screening-feasible genomes: should the best still end inside r(T_max) (or fail otherwise) at
-solver.rtol, the report is of the best of them that is feasible there, and of none (flagged
-infeasible) when no one is (app/modes/hard_limit.py).
+t_target_yr and r(T_max). The driver also keeps the ARCHIVE_SIZE best distinct screening-feasible
+genomes: should the best still arrive late, end inside r(T_max) or fail otherwise at solver.rtol,
+the report is of the best of them that is feasible there, and of none (flagged infeasible, no
+payload) when no one is (app/modes/fallback.py).
 """
 
 from __future__ import annotations
@@ -65,8 +65,8 @@ from ..plots import plot_history
 from ..report import print_summary, write_report
 from ..schema import ConfigError
 from ..sweep import choose_warm_start
-from .hard_limit import ARCHIVE_SIZE, reported_fallback
-from .hard_limit import archived as _archived
+from .fallback import ARCHIVE_SIZE, reported_fallback
+from .fallback import archived as _archived
 from .optimize_state import (
     CHECKPOINT,
     HISTORY_COLUMNS,
@@ -346,6 +346,11 @@ def _inject(
     return rs._replace(search=state, best=best, evals=rs.evals + charged, archive=archive), e
 
 
+# the generation's operator settings in one dispatch (eagerly, its ~15 array operations cost
+# ~2 ms per generation, docs/performance.md)
+_hyper_at = jax.jit(ev.hyper_at)
+
+
 def generation(ctx: RunContext, rs: RunState) -> RunState:
     """The next generation: its continuation step (when the band narrows there), ask, evaluate the
     genomes asked for, tell; prints the progress line, adds the history row, checkpoints every
@@ -356,7 +361,7 @@ def generation(ctx: RunContext, rs: RunState) -> RunState:
         w = float(ev.release_at(ctx.schedule, g))
         if w < rs.release:
             rs = _continuation_step(ctx, rs, g, w)
-    hyper = ev.hyper_at(ctx.schedule, g)
+    hyper = _hyper_at(ctx.schedule, g)
     offspring, pending = ctx.strategy.ask(rs.search, spec_at(ctx, g), hyper)
     fit, extra = _evaluate(ctx, offspring)
     dt = time.perf_counter() - t
@@ -464,7 +469,7 @@ def setup(
         hold_until=round(float(evo.launch_hold_fraction) * G) + 1 if hold_spec else 0,
         memetic=_memetic_problem(cfg) if int(evo.memetic.every_evals) > 0 else None,
         r_floor_AU=screen_floor_AU(cfg),
-        archive_size=ARCHIVE_SIZE if array_of(cfg).hard and cfg.mode == "optimize" else 0,
+        archive_size=ARCHIVE_SIZE if cfg.mode == "optimize" else 0,
     )
 
     free = [name for name, f in zip(LAUNCH_GENES, spec.fixed) if not f]
@@ -581,10 +586,10 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
     """best_genome.json, history.csv/png, (evolution.report) the report at the converged tolerance
     and (refine.top_k > 0, not interrupted) the refinement; returns the run's numbers.
 
-    Under a hard array limit, a best genome that is not feasible at solver.rtol (e.g. it ends
-    inside r(T_max) there) gives way to the best archived genome that is: best_genome.json and the
-    report are of that one (``reported_fallback``); with none feasible the report is of the best,
-    flagged infeasible, and ``payload_kg`` is None."""
+    A best genome that is not feasible at solver.rtol (it arrives late there, or ends inside
+    r(T_max)) gives way to the best archived genome that is: best_genome.json and the report are
+    of that one (``reported_fallback``); with none feasible the report is of the best, flagged
+    infeasible, and ``payload_kg`` is None."""
     cfg, run_dir, state = ctx.cfg, ctx.run_dir, rs.search
     wall = elapsed(ctx, rs)
     print(
@@ -625,7 +630,7 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
                     f"the best genome is not feasible at rtol {cfg.solver.rtol:g} ({why}), nor is "
                     f"any of the {0 if rs.archive is None else len(rs.archive.rank)} archived "
                     "screening-feasible genomes: the report is of an infeasible trajectory, no "
-                    "hard-limit payload",
+                    "payload",
                     flush=True,
                 )
             else:

@@ -23,7 +23,7 @@ from ...search.strategy import STRATEGIES
 from ...solve.static import Static
 from ..files import atomic_write
 from ..schema import ConfigError, dotted_items, validate
-from .hard_limit import Archive, archive_arrays, archive_from_arrays
+from .fallback import Archive, archive_arrays, archive_from_arrays
 
 CHECKPOINT = "checkpoint.npz"
 HISTORY_COLUMNS = (
@@ -97,7 +97,7 @@ class RunContext(NamedTuple):
     # AU, under a hard array limit: the perihelion floor ranked against, r(T_max) +
     # evolution.screen_r_margin_AU (NaN without one)
     r_floor_AU: float = math.nan
-    archive_size: int = 0  # ARCHIVE_SIZE under a hard array limit (mode=optimize), else 0
+    archive_size: int = 0  # ARCHIVE_SIZE in mode=optimize, else 0
 
 
 class RunState(NamedTuple):

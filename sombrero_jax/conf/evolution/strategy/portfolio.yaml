@@ -20,3 +20,6 @@ portfolio:
   # wide batches finish sooner (4 runs of lambda 64: 4 min 7 s instead of 6 min 26 s on 2 cores at
   # the same payloads, docs/optimiser.md)
   regrow: true
+  # each run's covariance decomposed every few generations (purecma's lazy gap: every 9th at
+  # lambda 16, every 4th at 32, 2nd at 64, every one at 128 and 256) instead of in every ask
+  lazy_decomposition: true

@@ -12,3 +12,6 @@ cmaes:
 portfolio:
   instances: 8
   halve_at: [0.25, 0.5, 0.75]
+  # a decomposition in every ask: the JGA case's results (docs/optimiser.md) were measured so;
+  # portfolio.yaml's lazy decomposition is measured on the direct case only
+  lazy_decomposition: false

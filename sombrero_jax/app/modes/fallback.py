@@ -1,13 +1,16 @@
-"""optimize mode under a hard array limit (spacecraft.array.limit=hard): the archive of the best
-distinct screening-feasible genomes and the report's fallback to them.
+"""optimize mode's report fallback: the archive of the best distinct screening-feasible genomes,
+and the report of the best of them when the strategy's best is not feasible at solver.rtol.
 
-The strategy ranks at evolution.screen_rtol against a perihelion floor of r(T_max) +
-evolution.screen_r_margin_AU; the report re-simulates at solver.rtol against r(T_max). Beside
-the strategy's own state, the driver (app/modes/optimize.py) keeps the ARCHIVE_SIZE best distinct
-screening-feasible genomes (:func:`archived`): should the best still end inside r(T_max) (or fail
-otherwise) at solver.rtol, the report is of the best of them that is feasible there
-(:func:`reported_fallback`), and of none (flagged infeasible) when no one is. A checkpoint stores
-the archive as optional arrays (:func:`archive_arrays`, :func:`archive_from_arrays`).
+The strategy ranks at evolution.screen_rtol, against mission.t_target_yr -
+evolution.screen_t_margin_yr and (spacecraft.array.limit=hard) a perihelion floor of r(T_max) +
+evolution.screen_r_margin_AU; the report re-simulates at solver.rtol against t_target_yr and
+r(T_max). A genome whose screening error exceeds a margin (a late arrival at solver.rtol, or a
+perihelion inside r(T_max)) would be reported infeasible. So beside the strategy's own state the
+driver (app/modes/optimize.py) keeps the ARCHIVE_SIZE best distinct screening-feasible genomes
+(:func:`archived`): should the best not be feasible at solver.rtol, the report is of the best of
+them that is (:func:`reported_fallback`), and of none (flagged infeasible, no payload) when no
+one is. A checkpoint stores the archive as optional arrays (:func:`archive_arrays`,
+:func:`archive_from_arrays`).
 """
 
 from __future__ import annotations
@@ -24,14 +27,14 @@ from ..adapters import make_params
 if TYPE_CHECKING:
     from .optimize_state import RunContext, RunState
 
-# under a hard array limit: the best distinct screening-feasible genomes kept as the report's
-# fallback candidates (a checkpoint stores them as these optional arrays)
+# the best distinct screening-feasible genomes kept as the report's fallback candidates (a
+# checkpoint stores them as these optional arrays)
 ARCHIVE_SIZE = 16
 _ARCHIVE_FIELDS = ("archive_genomes", "archive_rank", "archive_extra")
 
 
 class Archive(NamedTuple):
-    """The best distinct screening-feasible genomes, best first (under a hard array limit)."""
+    """The best distinct screening-feasible genomes, best first."""
 
     genomes: np.ndarray  # (K, L)
     rank: np.ndarray  # (K,) ranking values at the screening tolerance
@@ -45,7 +48,7 @@ def archive_arrays(archive: Archive | None) -> dict[str, np.ndarray]:
 
 def archive_from_arrays(a: dict[str, np.ndarray]) -> Archive | None:
     """The archive a checkpoint's arrays hold; None where they hold none."""
-    if all(f in a for f in _ARCHIVE_FIELDS):  # optional: runs under a hard array limit
+    if all(f in a for f in _ARCHIVE_FIELDS):  # optional: not in the checkpoints of other modes
         return Archive(*(np.array(a[f], dtype=np.float64) for f in _ARCHIVE_FIELDS))
     return None
 
@@ -86,9 +89,9 @@ def archived(
 
 
 def reported_fallback(ctx: RunContext, rs: RunState) -> tuple[int, Metrics] | None:
-    """Under a hard array limit: the archive's genomes evaluated at solver.rtol against r(T_max)
-    (the report's parameters) and the index of the best (highest J) that is feasible there; None
-    when none is (or there is no archive)."""
+    """The archive's genomes evaluated at solver.rtol against t_target_yr and r(T_max) (the
+    report's parameters) and the index of the best (highest J) that is feasible there; None when
+    none is (or there is no archive)."""
     arc = rs.archive
     if arc is None or not len(arc.rank):
         return None
