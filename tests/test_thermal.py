@@ -436,18 +436,20 @@ def test_a_best_genome_inside_its_limit_at_solver_rtol_gives_way_to_a_feasible_o
     assert _metrics(cfg, genome)["payload_kg"] == s["payload_kg"] == out["payload_kg"]
 
 
+@pytest.mark.parametrize("report", [True, False])
 def test_a_best_genome_late_at_solver_rtol_gives_way_to_a_feasible_one_without_a_limit(
-    tmp_path, capsys
+    report, tmp_path, capsys
 ):
     """No array limit: a screening error that hides a late arrival (the first late genome scored
-    9 at the screening tolerance) makes an infeasible best; the report is of the best archived
-    genome, which arrives in time at solver.rtol."""
+    9 at the screening tolerance) makes an infeasible best; best_genome.json (and the report,
+    when there is one) is of the best archived genome, which arrives in time at solver.rtol."""
     cfg = _direct(
         "mode=optimize",
         "evolution/strategy=ga",
         "evolution.population_size=8",
         "evolution.generations=2",
         "evolution.progress=false",
+        f"evolution.report={str(report).lower()}",
         "seed=1",
         f"init.genome={published_genome_path('direct')}",
     )
@@ -466,11 +468,15 @@ def test_a_best_genome_late_at_solver_rtol_gives_way_to_a_feasible_one_without_a
     assert late["t_200AU_yr"] > t_target and late["fitness"] < 4.0
     assert out["reported_fallback"] is True
     assert "reporting archived genome" in capsys.readouterr().out
-    s = out["summary"]
-    assert s["feasible"] and s["t_200AU_yr"] <= t_target
     genome, meta = load_genome(tmp_path / "best_genome.json")
+    assert not np.array_equal(genome, rec.faked[0])
     assert meta["reported_fallback"]["best_infeasible_reason"].startswith("late")
-    assert _metrics(cfg, genome)["payload_kg"] == s["payload_kg"] == out["payload_kg"]
+    again = _metrics(cfg, genome)
+    assert again["fitness"] >= 4.0 and again["t_200AU_yr"] <= t_target
+    assert (tmp_path / "summary.json").exists() == report
+    if report:
+        s = out["summary"]
+        assert s["feasible"] and again["payload_kg"] == s["payload_kg"] == out["payload_kg"]
 
 
 def test_the_archive_keeps_the_best_distinct_screening_feasible_genomes():

@@ -22,14 +22,15 @@ import numpy as np
 
 from ...model.fitness import FEASIBLE_J
 from ...model.metrics import Metrics
-from ..adapters import make_params
+from ..adapters import array_of, make_params
+from ..report import infeasible_reason
 
 if TYPE_CHECKING:
     from .optimize_state import RunContext, RunState
 
 # the best distinct screening-feasible genomes kept as the report's fallback candidates (a
 # checkpoint stores them as these optional arrays)
-ARCHIVE_SIZE = 16
+ARCHIVE_SIZE = 32
 _ARCHIVE_FIELDS = ("archive_genomes", "archive_rank", "archive_extra")
 
 
@@ -102,3 +103,16 @@ def reported_fallback(ctx: RunContext, rs: RunState) -> tuple[int, Metrics] | No
     if not feasible.any():
         return None
     return int(np.argmax(np.where(feasible, J, -np.inf))), m
+
+
+def feasible_at_solver_rtol(ctx: RunContext, genome: np.ndarray) -> tuple[bool, str | None]:
+    """Whether one genome is feasible at solver.rtol (the report's parameters, through the run's
+    own compiled evaluator) and, when not, why: the check of a run without a report
+    (evolution.report=false), whose best genome is then the one the report would be of."""
+    m = ctx.evaluate(ctx.static, make_params(ctx.cfg), jnp.asarray(genome)[None])
+    one = Metrics(*(np.asarray(x)[0] for x in m))
+    J = float(one.fitness) if np.isfinite(one.fitness) else 0.0
+    if J >= FEASIBLE_J and not bool(one.below_thermal_limit):
+        return True, None
+    return False, infeasible_reason(one, array_of(ctx.cfg).T_max_C)
+

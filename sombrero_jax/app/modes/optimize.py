@@ -65,7 +65,7 @@ from ..plots import plot_history
 from ..report import print_summary, write_report
 from ..schema import ConfigError
 from ..sweep import choose_warm_start
-from .fallback import ARCHIVE_SIZE, reported_fallback
+from .fallback import ARCHIVE_SIZE, feasible_at_solver_rtol, reported_fallback
 from .fallback import archived as _archived
 from .optimize_state import (
     CHECKPOINT,
@@ -619,12 +619,16 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
         "wall_s": wall,
         "fitness": J,
     }
-    if evo.report:
-        summary = write_report(cfg, best, run_dir)
-        fallback = None
-        if ctx.archive_size > 0 and not summary["feasible"]:
+    fallback = None
+    summary = write_report(cfg, best, run_dir) if evo.report else None
+    if ctx.archive_size > 0:
+        feasible, why = (
+            (summary["feasible"], summary["infeasible_reason"])
+            if summary is not None
+            else feasible_at_solver_rtol(ctx, best)
+        )
+        if not feasible:
             fallback = reported_fallback(ctx, rs)
-            why = summary["infeasible_reason"]
             if fallback is None:
                 print(
                     f"the best genome is not feasible at rtol {cfg.solver.rtol:g} ({why}), nor is "
@@ -649,13 +653,14 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
                     ctx, rs, best, best_payload, J, rank_reported, interrupted,
                     reported_fallback={"archive_index": i, "best_infeasible_reason": why},
                 )  # fmt: skip
-                summary = write_report(cfg, best, run_dir)
+                if summary is not None:
+                    summary = write_report(cfg, best, run_dir)
                 out.update(fitness_screen=J, payload_screen_kg=best_payload)
+        out["reported_fallback"] = fallback is not None
+    if summary is not None:
         print_summary(summary, cfg.case, reference=False)
         payload = summary["payload_kg"] if summary["feasible"] or not ctx.archive_size else None
         out.update(fitness=summary["fitness"], payload_kg=payload, summary=summary)
-        if ctx.archive_size > 0:
-            out["reported_fallback"] = fallback is not None
         if payload is not None and math.isfinite(best_payload) and best_payload != 0:
             out["payload_rel_diff_screen"] = payload / best_payload - 1.0
             print(
