@@ -115,4 +115,3 @@ def feasible_at_solver_rtol(ctx: RunContext, genome: np.ndarray) -> tuple[bool, 
     if J >= FEASIBLE_J and not bool(one.below_thermal_limit):
         return True, None
     return False, infeasible_reason(one, array_of(ctx.cfg).T_max_C)
-
