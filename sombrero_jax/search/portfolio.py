@@ -26,7 +26,7 @@ others survive, and a resumed portfolio draws what an uninterrupted one draws.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
+from functools import lru_cache, partial
 from typing import Any, NamedTuple
 
 import jax
@@ -103,9 +103,7 @@ class Portfolio:
         in whole generations of lambda, with evosax's learning rates of that lambda."""
         if not self.lazy_decomposition or self.cma.separable:
             return 1
-        params = self._evosax(runs).default_params
-        rate = (float(params.c_1) + float(params.c_mu)) * self.cma.dims
-        return max(1, int(0.5 / rate))
+        return _lazy_gap(self, self.instances if runs is None else runs)
 
     @property
     def spec(self) -> GenomeSpec:
@@ -247,6 +245,15 @@ class Portfolio:
         template = self.init(jnp.zeros(2, dtype=jnp.uint32))
         template = self.halve(template, keep=k) if k < self.instances else template
         return state_from_arrays(template, arrays)
+
+
+@lru_cache(maxsize=64)
+def _lazy_gap(p: Portfolio, runs: int) -> int:
+    """:meth:`Portfolio.decomposition_gap` (cached: evosax's default params cost ~2 ms of eager
+    operations, and every ask asks)."""
+    params = p._evosax(runs).default_params
+    rate = (float(params.c_1) + float(params.c_mu)) * p.cma.dims
+    return max(1, int(0.5 / rate))
 
 
 def _run_keys(key: jax.Array, stream: int, g, ids: jax.Array) -> jax.Array:
