@@ -89,6 +89,16 @@ def archived(
     return Archive(g[idx], f[idx], e[idx])
 
 
+def _at_solver_rtol(ctx: RunContext, genomes) -> tuple[Metrics, np.ndarray, np.ndarray]:
+    """Genomes (K, L) evaluated with the report's parameters (solver.rtol, t_target_yr,
+    r(T_max)) through the run's own compiled evaluator: their metrics, J (0 where not finite)
+    and whether each is feasible there."""
+    m = ctx.evaluate(ctx.static, make_params(ctx.cfg), jnp.asarray(genomes))
+    m = Metrics(*(np.asarray(x) for x in m))
+    J = np.where(np.isfinite(m.fitness), m.fitness, 0.0)
+    return m, J, (J >= FEASIBLE_J) & ~m.below_thermal_limit
+
+
 def reported_fallback(ctx: RunContext, rs: RunState) -> tuple[int, Metrics] | None:
     """The archive's genomes evaluated at solver.rtol against t_target_yr and r(T_max) (the
     report's parameters) and the index of the best (highest J) that is feasible there; None when
@@ -96,22 +106,18 @@ def reported_fallback(ctx: RunContext, rs: RunState) -> tuple[int, Metrics] | No
     arc = rs.archive
     if arc is None or not len(arc.rank):
         return None
-    m = ctx.evaluate(ctx.static, make_params(ctx.cfg), jnp.asarray(arc.genomes))
-    m = Metrics(*(np.asarray(x) for x in m))
-    J = np.where(np.isfinite(m.fitness), m.fitness, 0.0)
-    feasible = (J >= FEASIBLE_J) & ~m.below_thermal_limit
+    m, J, feasible = _at_solver_rtol(ctx, arc.genomes)
     if not feasible.any():
         return None
     return int(np.argmax(np.where(feasible, J, -np.inf))), m
 
 
 def feasible_at_solver_rtol(ctx: RunContext, genome: np.ndarray) -> tuple[bool, str | None]:
-    """Whether one genome is feasible at solver.rtol (the report's parameters, through the run's
-    own compiled evaluator) and, when not, why: the check of a run without a report
-    (evolution.report=false), whose best genome is then the one the report would be of."""
-    m = ctx.evaluate(ctx.static, make_params(ctx.cfg), jnp.asarray(genome)[None])
-    one = Metrics(*(np.asarray(x)[0] for x in m))
-    J = float(one.fitness) if np.isfinite(one.fitness) else 0.0
-    if J >= FEASIBLE_J and not bool(one.below_thermal_limit):
+    """Whether one genome is feasible at solver.rtol (as :func:`reported_fallback` judges the
+    archive) and, when not, why: the check of a run without a report (evolution.report=false),
+    whose best genome is then the one the report would be of."""
+    m, _, feasible = _at_solver_rtol(ctx, np.asarray(genome)[None])
+    if feasible[0]:
         return True, None
+    one = Metrics(*(x[0] for x in m))
     return False, infeasible_reason(one, array_of(ctx.cfg).T_max_C)

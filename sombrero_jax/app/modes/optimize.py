@@ -346,8 +346,8 @@ def _inject(
     return rs._replace(search=state, best=best, evals=rs.evals + charged, archive=archive), e
 
 
-# the generation's operator settings in one dispatch (eagerly, its ~15 array operations cost
-# ~2 ms per generation, docs/performance.md)
+# the generation's operator settings in one dispatch (eagerly, ~15 array operations: 0.12 ms
+# against 0.015 ms per generation)
 _hyper_at = jax.jit(ev.hyper_at)
 
 
