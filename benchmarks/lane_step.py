@@ -29,6 +29,7 @@ figures are a floor for the arithmetic, not for the cycles.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import sys
@@ -109,13 +110,15 @@ def profile_width(width: int, repeats: int, n_pop: int = 1024, seed: int = 0) ->
     y0 = y0.T
     net = lane_net(static.layout, g.T)
     opts = {"xla_cpu_prefer_vector_width": 512}  # as solve/batch.py compiles the evaluator
+    form = static.power_form  # P(r) as the evaluator computes it (r^-1.5 alone at kappa = 1.5)
+    rhs = functools.partial(rhs_lanes, form=form)
 
     def compiled(f, *a):
         return jax.jit(f).lower(*a).compile(opts)
 
     def loop_rhs(y):
         def body(_, y):
-            f = jnp.stack(rhs_lanes(tuple(y), crafts, net, jnp.zeros(width)))
+            f = jnp.stack(rhs_lanes(tuple(y), crafts, net, jnp.zeros(width), form))
             return y + 1e-12 * f
 
         return jax.lax.fori_loop(0, K_EVALS, body, y)
@@ -130,13 +133,13 @@ def profile_width(width: int, repeats: int, n_pop: int = 1024, seed: int = 0) ->
     def loop_tanh(h):
         return jax.lax.fori_loop(0, K_EVALS, lambda _, h: jnp.tanh(h) + 0.5, h)
 
-    f0 = jnp.stack(rhs_lanes(tuple(y0), crafts, net, jnp.zeros(width)))
+    f0 = jnp.stack(rhs_lanes(tuple(y0), crafts, net, jnp.zeros(width), form))
     h0 = jnp.full(width, 1e-3)
 
     def loop_stages(y):
         def body(_, c):
             y, f = c
-            ks, f1 = lane_pool._stages(y, f, jnp.zeros(width), h0, crafts, net)
+            ks, f1 = lane_pool._stages(y, f, jnp.zeros(width), h0, crafts, net, rhs)
             return y + 1e-12 * ks[:, -1], f1
 
         return jax.lax.fori_loop(0, K_EVALS // 6, body, (y, f0))[0]
@@ -154,7 +157,14 @@ def profile_width(width: int, repeats: int, n_pop: int = 1024, seed: int = 0) ->
 
         def pool(p, gs, save=save):
             return lane_pool.integrate_population(
-                static.layout, static.n_save, static.max_steps, p, gs, width=width, save_grid=save
+                static.layout,
+                static.n_save,
+                static.max_steps,
+                p,
+                gs,
+                width=width,
+                save_grid=save,
+                power_form=form,
             )
 
         run = compiled(pool, params, genomes)
@@ -169,10 +179,12 @@ def profile_width(width: int, repeats: int, n_pop: int = 1024, seed: int = 0) ->
     row["rhs x6 / pool step"] = 6 * row["rhs"] / row["pool step"]
     c1, n1 = _first(crafts), _first(net)
     row["flops_rhs"] = count_flops(
-        lambda y: jnp.stack(rhs_lanes(tuple(y), c1, n1, jnp.zeros(1))), y0[:, :1]
+        lambda y: jnp.stack(rhs(tuple(y), c1, n1, jnp.zeros(1))), y0[:, :1]
     )
     row["flops_stages"] = count_flops(
-        lambda y, f: lane_pool._stages(y, f, jnp.zeros(1), h0[:1], c1, n1)[0], y0[:, :1], f0[:, :1]
+        lambda y, f: lane_pool._stages(y, f, jnp.zeros(1), h0[:1], c1, n1, rhs)[0],
+        y0[:, :1],
+        f0[:, :1],
     )
     return row
 

@@ -430,6 +430,8 @@ def static_of(cfg: DictConfig, *, n_save: int | None = None, rows: int | None = 
         devices=int(so.devices),
         bucket=so.bucket,
         sky=sky_of(cfg),
+        # r^-1.5 alone where the config's exponent is the default (docs/performance.md)
+        power_form="kappa=1.5" if float(cfg.spacecraft.kappa) == 1.5 else "general",
     )
     if rows is None or so.bucket != AUTO:
         return static

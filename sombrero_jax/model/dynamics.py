@@ -259,9 +259,21 @@ def mlp_lanes(net: LaneNet, inputs):
     return h
 
 
-def power_rel(r, craft: Craft):
-    """min((1 AU / r)^kappa, cap): r^-1.5 by sqrt for the default kappa, exp/log otherwise."""
+# the forms of P(r) / P0 a compiled program can hold (Static.power_form): "general" for any
+# traced kappa; "kappa=1.5" only r^-1.5, without the exp / log that a select between the two
+# evaluates anyway (~11 % of a lane-step; docs/performance.md)
+POWER_FORMS = ("general", "kappa=1.5")
+
+
+def power_rel(r, craft: Craft, form: str = "general"):
+    """min((1 AU / r)^kappa, cap): r^-1.5 by sqrt for the default kappa, exp/log otherwise.
+    form "kappa=1.5": r^-1.5 alone, and NaN (a failed evaluation, never a silently wrong power)
+    for a lane whose kappa is not 1.5; its values are those of "general" bit for bit."""
     r15 = 1.0 / (r * jnp.sqrt(r))
+    if form == "kappa=1.5":
+        return jnp.minimum(jnp.where(craft.kappa == 1.5, r15, jnp.nan), craft.cap_rel)
+    if form != "general":
+        raise ValueError(f"power form {form!r} is not one of {POWER_FORMS}")
     general = jnp.exp(-craft.kappa * jnp.log(r))
     return jnp.minimum(jnp.where(craft.kappa == 1.5, r15, general), craft.cap_rel)
 
@@ -274,9 +286,9 @@ def materialise(*xs):
     return tuple(stacked[i] for i in range(len(xs)))
 
 
-def _steer_lanes(y, craft: Craft, net: LaneNet, t=None):
+def _steer_lanes(y, craft: Craft, net: LaneNet, t=None, form: str = "general"):
     """Everything the controller and thruster decide at the lane states y (9 x B) at the lane
-    times t (B, TU; only the phasing inputs read it)."""
+    times t (B, TU; only the phasing inputs read it); form: power_rel's."""
     x, yy, vx, vy, m, ang = y[0], y[1], y[2], y[3], y[4], y[6]
     r2 = x * x + yy * yy
     r = jnp.sqrt(r2)
@@ -290,7 +302,7 @@ def _steer_lanes(y, craft: Craft, net: LaneNet, t=None):
     o = mlp_lanes(net, inputs)
     e, demand = output_law(o[0], o[1])  # theta = -pi e
     u = jnp.minimum(demand, 1.0)
-    p_rel = power_rel(r, craft)
+    p_rel = power_rel(r, craft, form)
     on = (r <= craft.r_cut) & (m >= craft.m_floor) & (p_rel >= craft.p_min_rel)
     throttle = jnp.where(on, u, 0.0)
     return dict(
@@ -299,11 +311,11 @@ def _steer_lanes(y, craft: Craft, net: LaneNet, t=None):
 
 
 def thrust_lanes(
-    y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None
+    y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None, form="general"
 ) -> Thrust:
     """`thrust` at lane states y (9 x B) and times t (B); Thrust fields have shape B (inputs
-    (n_inputs, *B))."""
-    s = _steer_lanes(y, craft, net, t)
+    (n_inputs, *B)); form: power_rel's."""
+    s = _steer_lanes(y, craft, net, t, form)
     return Thrust(
         jnp.stack(s["inputs"]),
         -jnp.pi * s["e"],
@@ -314,11 +326,13 @@ def thrust_lanes(
     )
 
 
-def rhs_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None) -> tuple:
+def rhs_lanes(
+    y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None, form="general"
+) -> tuple:
     """dy/dt of the lane states y (9 x B) at the lane times t (B, TU; read by the phasing inputs
-    only) as a tuple of 9 arrays of shape B."""
+    only) as a tuple of 9 arrays of shape B; form: power_rel's (POWER_FORMS)."""
     x, yy, vx, vy, m = y[0], y[1], y[2], y[3], y[4]
-    s = _steer_lanes(y, craft, net, t)
+    s = _steer_lanes(y, craft, net, t, form)
     r, r2, v, f = s["r"], s["r2"], s["v"], s["f"]
     sin_a, c = fastmath.sincos(jnp.pi * s["e"])  # theta = -pi e: sin(theta) = -sin_a
     f, sin_a, c = materialise(f, sin_a, c)

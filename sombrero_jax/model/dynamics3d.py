@@ -196,6 +196,11 @@ _LIB = _Math(jnp.arctan2, _sincos_lib, _power_rel_lib, lambda *xs: xs, False)
 _FAST = _Math(fastmath.atan2, fastmath.sincos, power_rel, materialise, True)
 
 
+def _fast(form: str) -> _Math:
+    """The lane kernels' functions with power_rel's form (model/dynamics.py POWER_FORMS)."""
+    return _FAST._replace(power_rel=lambda r, craft: power_rel(r, craft, form))
+
+
 def _steer(y, craft: Craft, raw: Callable, n_inputs: int, t, math: _Math, law=None) -> dict:
     """Controller inputs, steering and thrust magnitude at the state y (a sequence of 11 arrays
     of a common shape). raw: inputs (sequence) -> the three raw network outputs; law: demand ->
@@ -334,20 +339,23 @@ def rhs3d(t: float | jnp.ndarray, y: jnp.ndarray, args: tuple[Craft, Controller]
 # --- the fast right-hand side (lane axes trailing, as model/dynamics.py rhs_lanes) ----------
 
 
-def thrust3d_lanes(y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None):
+def thrust3d_lanes(
+    y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None, form="general"
+):
     """thrust3d at lane states y (11 x B) and times t (B): Thrust3D fields of shape B (inputs
-    (n_inputs, *B), direction (3, *B))."""
-    s = _steer(y, craft, _raw_lanes(net), net.weights[0].shape[1], t, _FAST)
+    (n_inputs, *B), direction (3, *B)); form: power_rel's."""
+    s = _steer(y, craft, _raw_lanes(net), net.weights[0].shape[1], t, _fast(form))
     return _thrust3d(y, craft, s)
 
 
 def rhs3d_lanes(
-    y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None
+    y: jnp.ndarray | Sequence[jnp.ndarray], craft: Craft, net: LaneNet, t=None, form="general"
 ) -> tuple:
     """dy/dt of the lane states y (11 x B) at the lane times t (B, TU; read by the phasing inputs
-    only) as a tuple of 11 arrays of shape B; the network is a LaneNet of a Layout3D."""
+    only) as a tuple of 11 arrays of shape B; the network is a LaneNet of a Layout3D; form:
+    power_rel's."""
     return _derivative(
-        y, craft, _steer(y, craft, _raw_lanes(net), net.weights[0].shape[1], t, _FAST)
+        y, craft, _steer(y, craft, _raw_lanes(net), net.weights[0].shape[1], t, _fast(form))
     )
 
 

@@ -95,15 +95,16 @@ def _hermite_state(t0, t1, y0, y1, d0, d1, s):
     return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
 
 
-def _grid_thrust(ts, ys, craft: Craft, ctrl, fast: bool):
-    """Thrust (N) at every save-grid state (n, 9) (or (n, 11): the 3D state) at its time ts (n,)."""
+def _grid_thrust(ts, ys, craft: Craft, ctrl, fast: bool, power_form: str = "general"):
+    """Thrust (N) at every save-grid state (n, 9) (or (n, 11): the 3D state) at its time ts (n,);
+    power_form: the fast kernels' (model/dynamics.py POWER_FORMS)."""
     three_d = ys.shape[-1] == N_STATE_3D
     if not fast:
         th = thrust3d if three_d else thrust
         return jax.vmap(lambda t, y: th(y, craft, ctrl, t))(ts, ys).thrust_N
     net = net_of_controller(ctrl)
     net = LaneNet(tuple(w[..., None] for w in net.weights), tuple(b[..., None] for b in net.biases))
-    return (thrust3d_lanes if three_d else thrust_lanes)(ys.T, craft, net, ts).thrust_N
+    return (thrust3d_lanes if three_d else thrust_lanes)(ys.T, craft, net, ts, power_form).thrust_N
 
 
 class Metrics(NamedTuple):
@@ -275,8 +276,12 @@ def compute_metrics(
     out: Outcome,
     *,
     fast: bool = False,
+    power_form: str = "general",
 ) -> Metrics:
     """All reported quantities of one individual (SI / AU / yr), plus the fitness.
+
+    fast: the save grid's thrust through the lane kernels, with P(r) in power_form
+    (model/dynamics.py POWER_FORMS; the published path's library calls otherwise).
 
     ts, ys: the save grid up to the end of the thrust phase, then the final state,
     then inf padding (diffrax's SaveAt(ts=..., t1=True) layout). ys of 11 components: the 3D
@@ -303,7 +308,12 @@ def compute_metrics(
 
     # section 2: thrust diagnostics on the grid and at the interpolated perihelion
     th_grid = _grid_thrust(
-        jnp.where(valid, ts, ts[0]), jnp.where(valid[:, None], ys, ys[0]), craft, ctrl, fast
+        jnp.where(valid, ts, ts[0]),
+        jnp.where(valid[:, None], ys, ys[0]),
+        craft,
+        ctrl,
+        fast,
+        power_form,
     )
     th_p = th_p_fn(peri.y_p, craft, ctrl, peri.t_p)
     thrust_grid = jnp.where(valid, th_grid, 0.0)

@@ -49,7 +49,7 @@ from .devices import split_devices, tuning
 from .diffrax_path import evaluate_one
 from .diffrax_path3d import evaluate_one_3d
 from .lane_pool import integrate_population, kind_of
-from .static import Static, check_sky
+from .static import Static, check_power_form, check_sky
 
 # the published path (a vmap: every row, padding included, runs as long as the slowest one)
 # evaluates chunks of min(bucket, PUBLISHED_BUCKET) rows. Measured (2 cores, shared): N = 21,
@@ -102,7 +102,9 @@ def _metrics_rows(static: Static, params: ModelParams, genomes, out, n_valid, ba
         ctrl = Controller.from_genome(static.layout, genome)
         r_out = ev[2] if ev.shape[0] > 2 else None  # sky=real JGA: 5.2 AU before an encounter
         outcome = Outcome(ev[0], ev[1], ok, n_steps, n_acc, n_steps - n_acc, event_r_out=r_out)
-        return compute_metrics(params, genome, craft, ctrl, ts, ys, outcome, fast=True)
+        return compute_metrics(
+            params, genome, craft, ctrl, ts, ys, outcome, fast=True, power_form=static.power_form
+        )
 
     rows = (
         genomes,
@@ -142,7 +144,14 @@ def _evaluate_pool(static: Static, params: ModelParams, genomes, n_valid, platfo
     share, its n_valid), so its while loops stop on its own lanes."""
     width = pool_width(static, genomes.shape[0], platform)
     out, stats = integrate_population(
-        static.layout, static.n_save, static.max_steps, params, genomes, n_valid, width=width
+        static.layout,
+        static.n_save,
+        static.max_steps,
+        params,
+        genomes,
+        n_valid,
+        width=width,
+        power_form=static.power_form,
     )
     batch = tuning(platform).metrics_batch
     return _metrics_rows(static, params, genomes, out, n_valid, batch), stats.lane_steps[None]
@@ -240,6 +249,7 @@ def evaluate_batch_stats(
     population size); tracers (a caller's jit / vmap) take the same steps in jax.numpy, with the
     core's body inlined into the caller's program (a nested jit may not carry compiler options).
     """
+    check_power_form(static, params)
     traced = isinstance(genomes, jax.core.Tracer)
     if core is None:
         core = _evaluate_traced if traced else evaluate_core

@@ -26,6 +26,7 @@ once, instead of spinning to max_steps; its fitness is 0 either way.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import TYPE_CHECKING, NamedTuple
 
 import diffrax
@@ -272,6 +273,7 @@ def integrate_population(
     tail_widths: tuple[int, ...] | None = None,
     save_chunk: int = 8,
     save_grid: bool = True,
+    power_form: str = "general",
 ) -> tuple[PoolOut, PoolStats]:
     """Thrust phases of genomes (N, L); returns (PoolOut, PoolStats).
 
@@ -282,8 +284,10 @@ def integrate_population(
     of that width, and so on. Each width compiles one more copy of the step (~5 s); the default
     is one tail pool of width / 4. save_grid=False skips the save grid (PoolOut.grid stays inf,
     n_grid counts the points it would hold): benchmarks/lane_step.py measures what saving costs.
+    power_form: the right-hand side's P(r) (model/dynamics.py POWER_FORMS; Static.power_form).
     """
     kind = kind_of(layout)
+    rhs = partial(kind.rhs, form=power_form)
     n_pos, grid_idx = kind.n_pos, np.asarray(kind.grid)
     n = genomes.shape[0]
     n_valid = jnp.int32(n) if n_valid is None else jnp.minimum(jnp.asarray(n_valid, jnp.int32), n)
@@ -298,7 +302,7 @@ def integrate_population(
     crafts, y0s = jax.vmap(kind.make_craft, in_axes=(None, 0))(params, genomes)
     genes_all = genomes.T  # (L, N)
     y0s = y0s.T  # (S, N)
-    f0s = jnp.stack(kind.rhs(y0s, crafts, lane_net(layout, genes_all), jnp.zeros(n)))
+    f0s = jnp.stack(rhs(y0s, crafts, lane_net(layout, genes_all), jnp.zeros(n)))
     ev0s = _event_values(params, jnp.zeros(n), tuple(y0s[:n_pos]), crafts.launch_jd)
     queue = dict(y=y0s, f=f0s, ev=ev0s, genes=genes_all, craft=crafts)
     n_ev = ev0s.shape[0]
@@ -339,7 +343,7 @@ def integrate_population(
         h = lanes.t1 - lanes.t0
         y0 = lanes.y
         ks, f1 = _stages(
-            y0, lanes.f, lanes.t0, lanes.t1, lanes.craft, lane_net(layout, lanes.genes), kind.rhs
+            y0, lanes.f, lanes.t0, lanes.t1, lanes.craft, lane_net(layout, lanes.genes), rhs
         )
         y1 = y0 + _dot_rows(_A[-1], ks)  # the 5th-order solution (where f1 was evaluated: FSAL)
         y_err = _dot_rows(_B_ERR, ks)

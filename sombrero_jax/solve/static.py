@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import jax
+
+from ..model.dynamics import POWER_FORMS
 from ..model.genome import N_MISSION, Layout
 from .devices import AUTO, CPU, backend, check_setting, resolve
 
@@ -32,6 +35,11 @@ class Static:
     (solve/devices.py:resolve; the backend starts if it had not). A Static therefore always holds
     integers, and an auto Static equals (and is the same jit key as) the one with the integers it
     resolved to: 128 and 1024 on a CPU.
+
+    power_form: how the fast path's programs compute P(r) / P0 = r^-kappa (model/dynamics.py
+    POWER_FORMS): "general" for any kappa, or "kappa=1.5", r^-1.5 alone, ~11 % faster per
+    lane-step with bitwise the same metrics at kappa = 1.5 (app/adapters.py:static_of picks it
+    for spacecraft.kappa = 1.5; evaluate_batch refuses parameters with another kappa).
     """
 
     layout: Layout = Layout()
@@ -42,8 +50,13 @@ class Static:
     devices: int = 0
     bucket: int = DEFAULT_BUCKET  # or "auto"
     sky: str = "ideal"
+    power_form: str = "general"
 
     def __post_init__(self) -> None:
+        if self.power_form not in POWER_FORMS:
+            raise ValueError(
+                f"Static(power_form={self.power_form!r}): must be one of {POWER_FORMS}"
+            )
         check_setting("lanes", self.lanes)
         check_setting("bucket", self.bucket)
         lanes, bucket = self.lanes, self.bucket
@@ -59,6 +72,22 @@ class Static:
             )
         if self.layout.inputs == "phasing" and self.sky != "real":
             raise ValueError("Static: a controller.inputs=phasing layout needs sky='real'")
+
+
+def check_power_form(static: Static, params) -> None:
+    """Refuse concrete parameters whose kappa the program's power form cannot evaluate (traced
+    ones pass: the program then gives NaN power, a failed evaluation, for such a kappa)."""
+    if static.power_form != "kappa=1.5":
+        return
+    try:
+        kappa = float(params.kappa)
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return
+    if kappa != 1.5:
+        raise ValueError(
+            f"Static(power_form='kappa=1.5') with ModelParams.kappa = {kappa}: "
+            "build both from the same config (spacecraft.kappa), or use power_form='general'"
+        )
 
 
 def check_sky(static: Static, params) -> None:
