@@ -35,7 +35,7 @@ import math
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -582,6 +582,60 @@ def _save_best(
     )
 
 
+class _Reported(NamedTuple):
+    """The genome a run reports: its screening payload (nan: not feasible) and J, its ranking
+    value, its report at solver.rtol (None without evolution.report), and the archive index it
+    was taken from (None: the strategy's best)."""
+
+    genome: np.ndarray
+    payload_screen_kg: float
+    J: float
+    rank: float
+    summary: dict | None
+    fallback: int | None
+
+
+def _fall_back_if_late(ctx: RunContext, rs: RunState, rep: _Reported, interrupted) -> _Reported:
+    """rep, or (the archive on, rep infeasible at solver.rtol: late, or inside r(T_max)) the
+    best archived genome that is feasible there, with best_genome.json and the report rewritten
+    for it. With none feasible, rep (its report flagged infeasible)."""
+    cfg = ctx.cfg
+    if ctx.archive_size <= 0:
+        return rep
+    if rep.summary is not None:
+        feasible, why = rep.summary["feasible"], rep.summary["infeasible_reason"]
+    else:
+        feasible, why = feasible_at_solver_rtol(ctx, rep.genome)
+    if feasible:
+        return rep
+    fallback = reported_fallback(ctx, rs)
+    arc = rs.archive
+    if fallback is None:
+        print(
+            f"the best genome is not feasible at rtol {cfg.solver.rtol:g} ({why}), nor is "
+            f"any of the {0 if arc is None else len(arc.rank)} archived "
+            "screening-feasible genomes: the report is of an infeasible trajectory, no "
+            "payload",
+            flush=True,
+        )
+        return rep
+    i, _ = fallback
+    genome = np.asarray(arc.genomes[i])
+    payload, J = (float(x) for x in arc.extra[i])
+    rank = float(arc.rank[i])
+    print(
+        f"the best genome is not feasible at rtol {cfg.solver.rtol:g} ({why}): "
+        f"reporting archived genome {i + 1} of {len(arc.rank)}, the best feasible there",
+        flush=True,
+    )
+    _save_best(
+        ctx, rs, genome, payload, J, rank, interrupted,
+        reported_fallback={"archive_index": i, "best_infeasible_reason": why},
+    )  # fmt: skip
+    summary = write_report(cfg, genome, ctx.run_dir) if rep.summary is not None else None
+    return _Reported(genome, payload, J, rank, summary, i)
+
+
 def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
     """best_genome.json, history.csv/png, (evolution.report) the report at the converged tolerance
     and (refine.top_k > 0, not interrupted) the refinement; returns the run's numbers.
@@ -606,7 +660,6 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
         best_payload if J >= FEASIBLE_J else math.nan
     )  # no payload reaches 200 AU in time
     rank = float(state.best_fitness)
-    rank_reported = rank  # the ranking value of the genome the report is of
     _save_best(ctx, rs, best, best_payload, J, rank, interrupted)
     _write_history(run_dir, rs.history, cfg.case)
     out = {
@@ -619,43 +672,22 @@ def finish(ctx: RunContext, rs: RunState, interrupted: bool) -> dict:
         "wall_s": wall,
         "fitness": J,
     }
-    fallback = None
-    summary = write_report(cfg, best, run_dir) if evo.report else None
+    reported = _fall_back_if_late(
+        ctx,
+        rs,
+        _Reported(
+            best,
+            best_payload,
+            J,
+            rank,
+            write_report(cfg, best, run_dir) if evo.report else None,
+            fallback=None,
+        ),
+        interrupted,
+    )
+    best, best_payload, J, rank_reported, summary, fallback = reported
     if ctx.archive_size > 0:
-        feasible, why = (
-            (summary["feasible"], summary["infeasible_reason"])
-            if summary is not None
-            else feasible_at_solver_rtol(ctx, best)
-        )
-        if not feasible:
-            fallback = reported_fallback(ctx, rs)
-            if fallback is None:
-                print(
-                    f"the best genome is not feasible at rtol {cfg.solver.rtol:g} ({why}), nor is "
-                    f"any of the {0 if rs.archive is None else len(rs.archive.rank)} archived "
-                    "screening-feasible genomes: the report is of an infeasible trajectory, no "
-                    "payload",
-                    flush=True,
-                )
-            else:
-                i, _ = fallback
-                arc = rs.archive
-                best = np.asarray(arc.genomes[i])
-                best_payload, J = (float(x) for x in arc.extra[i])
-                rank_reported = float(arc.rank[i])
-                print(
-                    f"the best genome is not feasible at rtol {cfg.solver.rtol:g} ({why}): "
-                    f"reporting archived genome {i + 1} of {len(arc.rank)}, the best feasible "
-                    "there",
-                    flush=True,
-                )
-                _save_best(
-                    ctx, rs, best, best_payload, J, rank_reported, interrupted,
-                    reported_fallback={"archive_index": i, "best_infeasible_reason": why},
-                )  # fmt: skip
-                if summary is not None:
-                    summary = write_report(cfg, best, run_dir)
-                out.update(fitness_screen=J, payload_screen_kg=best_payload)
+        out.update(fitness_screen=J, payload_screen_kg=best_payload)
         out["reported_fallback"] = fallback is not None
     if summary is not None:
         print_summary(summary, cfg.case, reference=False)
