@@ -1,16 +1,17 @@
 """Two or more evaluator layouts side by side in one process: alternating calls, paired ratios.
 
     python benchmarks/static_ab.py --variant power_form=general --variant power_form=kappa=1.5
-    python benchmarks/static_ab.py --variant lanes=128 --variant lanes=64 --size 1024 --rounds 15
+    python benchmarks/static_ab.py --size 256 --variant bucket=256,power_form=general \
+        --variant bucket=256,power_form=kappa=1.5 --rounds 40    # an optimiser's generation
 
 On a shared machine whose speed drifts by tens of percent within a minute, one process per
 variant (benchmarks/throughput.py) compares codes only over many alternating runs. Here every
-variant (a ``Static`` field set with ``--variant field=value``) is compiled in the same process,
-then the timed calls alternate, variant after variant, ``--rounds`` times, so drift reaches
-all variants alike. The table gives each variant's median trajectories/s, and the median over
-rounds of its time relative to the first variant (the paired ratio; < 1 is faster). The
-population is benchmarks/throughput.py's (seeded), at the screening tolerance; every variant's
-metrics are hashed, so the table also says whether they are bitwise the same.
+variant (``Static`` fields set with ``--variant field=value[,field=value]``) is compiled in the
+same process, then the timed calls alternate, variant after variant, ``--rounds`` times, so
+drift reaches all variants alike. The table gives each variant's median trajectories/s, and the
+median over rounds of its time relative to the first variant (the paired ratio; < 1 is faster).
+The population is benchmarks/throughput.py's (seeded), at the screening tolerance; every
+variant's metrics are hashed, so the table also says whether they are bitwise the same.
 """
 
 from __future__ import annotations
@@ -60,10 +61,13 @@ def main(argv=None) -> list[dict]:
     fields = {f.name: f for f in dataclasses.fields(Static)}
     statics = []
     for v in args.variant:
-        name, _, text = v.partition("=")
-        if name not in fields:
-            p.error(f"--variant {v!r}: {name!r} is not a Static field ({', '.join(fields)})")
-        statics.append(dataclasses.replace(base, **{name: _value(fields[name], text)}))
+        changes = {}
+        for item in v.split(","):
+            name, _, text = item.partition("=")
+            if name not in fields:
+                p.error(f"--variant {v!r}: {name!r} is not a Static field ({', '.join(fields)})")
+            changes[name] = _value(fields[name], text)
+        statics.append(dataclasses.replace(base, **changes))
     params = make_params(cfg, rtol=cfg.evolution.screen_rtol, atol=cfg.evolution.screen_atol)
     genomes = jnp.asarray(benchmark_population(args.size, args.seed, args.case))
 
@@ -90,7 +94,7 @@ def main(argv=None) -> list[dict]:
         f"(python benchmarks/static_ab.py {' '.join(argv if argv is not None else sys.argv[1:])})"
     )
     print(
-        f"{'variant':28s} {'traj/s median':>14s} {'min / max':>17s} {'paired ratio':>13s} "
+        f"{'variant':40s} {'traj/s median':>14s} {'min / max':>17s} {'paired ratio':>13s} "
         f"{'first call s':>13s}  metrics"
     )
     for i, v in enumerate(args.variant):
@@ -100,7 +104,7 @@ def main(argv=None) -> list[dict]:
             dict(variant=v, rate_median=float(np.median(rate)), ratio=ratio, digest=digests[i])
         )
         print(
-            f"{v:28s} {np.median(rate):14,.0f} {rate.min():8,.0f} / {rate.max():6,.0f} "
+            f"{v:40s} {np.median(rate):14,.0f} {rate.min():8,.0f} / {rate.max():6,.0f} "
             f"{ratio:13.3f} {compile_s[i]:13.1f}  {digests[i]}"
         )
     return rows
