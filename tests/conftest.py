@@ -3,10 +3,12 @@ so that the (slow) JAX compiles are shared across tests."""
 
 from __future__ import annotations
 
+import gc
 import importlib.util
 import sys
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 
@@ -16,6 +18,26 @@ from sombrero_jax.solve.batch import evaluate_batch
 
 # as the CLI does: one XLA CPU device per core, before the backend starts
 configure_cpu_devices()
+
+# Every compiled XLA CPU program maps each of its kernels into memory (three regions a kernel),
+# and the jit caches keep every program of the run: the whole suite in one process had 36,000
+# mappings at 80 % of its tests, and one run crashed in a compile at 97 % (a segfault inside
+# XLA), as a process does at the kernel's limit of 65,530 (vm.max_map_count). Past this many,
+# a finished test module's cached programs are released (they compile again where needed).
+MAPPINGS_RELEASE_AT = 40_000
+
+
+def _mappings() -> int:
+    maps = Path("/proc/self/maps")
+    return sum(1 for _ in maps.open()) if maps.exists() else 0
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_programs_near_the_mapping_limit():
+    yield
+    if _mappings() > MAPPINGS_RELEASE_AT:
+        jax.clear_caches()
+        gc.collect()
 
 
 @pytest.fixture(scope="session")

@@ -16,7 +16,13 @@ from sombrero_jax import load_config, load_genome
 from sombrero_jax.app.adapters import make_params, static_of
 from sombrero_jax.app.schema import published_genome_path
 from sombrero_jax.model import dynamics3d as d3
-from sombrero_jax.model.dynamics import lane_net, make_craft, rhs_lanes, thrust_lanes
+from sombrero_jax.model.dynamics import (
+    lane_net,
+    make_craft,
+    power_rel,
+    rhs_lanes,
+    thrust_lanes,
+)
 from sombrero_jax.model.genome import embed_planar_genome, layout_3d_of
 from sombrero_jax.solve.batch import evaluate_batch
 from sombrero_jax.solve.static import Static
@@ -69,11 +75,16 @@ def test_the_kappa_1_5_form_is_the_general_form_bit_for_bit(lanes):
         (rhs_lanes, (y, craft, net, t)),
         (d3.rhs3d_lanes, (y3, craft3, net3, t)),
     ):
-        general = np.asarray(jnp.stack(form_fn(*args, "general")))
-        fast = np.asarray(jnp.stack(form_fn(*args, FORM)))
+        general, fast = (
+            np.asarray(jax.jit(lambda *a, f=form, fn=form_fn: jnp.stack(fn(*a, f)))(*args))
+            for form in ("general", FORM)
+        )
         assert np.all(np.isfinite(general))
         np.testing.assert_array_equal(fast, general)
-    th_g, th_f = thrust_lanes(y, craft, net, t, "general"), thrust_lanes(y, craft, net, t, FORM)
+    th_g, th_f = (
+        jax.jit(lambda *a, f=form: thrust_lanes(*a, f))(y, craft, net, t)
+        for form in ("general", FORM)
+    )
     np.testing.assert_array_equal(np.asarray(th_f.thrust_N), np.asarray(th_g.thrust_N))
     assert np.ptp(np.asarray(th_g.power_W)) > 0.0  # the states span a range of powers
 
@@ -81,13 +92,13 @@ def test_the_kappa_1_5_form_is_the_general_form_bit_for_bit(lanes):
 def test_another_kappa_is_the_general_power_law_and_nan_in_the_kappa_1_5_form(lanes):
     _, craft, net, _, _, y, _ = lanes
     craft = craft._replace(kappa=jnp.full_like(craft.kappa, 1.4), cap_rel=jnp.inf + craft.kappa)
-    th = thrust_lanes(y, craft, net, None, "general")
+    th = jax.jit(lambda *a: thrust_lanes(*a, None, "general"))(y, craft, net)
     r = np.hypot(np.asarray(y[0]), np.asarray(y[1]))
     np.testing.assert_allclose(np.asarray(th.power_W), np.asarray(craft.P0) * r**-1.4, rtol=1e-14)
-    fast = np.asarray(jnp.stack(rhs_lanes(y, craft, net, None, FORM)))
+    fast = np.asarray(jax.jit(lambda *a: jnp.stack(rhs_lanes(*a, None, FORM)))(y, craft, net))
     assert np.isnan(fast[2:6]).all()  # the thrust terms: the evaluation fails, it is not wrong
     with pytest.raises(ValueError, match="power form"):
-        rhs_lanes(y, craft, net, None, "r15")
+        power_rel(jnp.ones(2), craft, "r15")
 
 
 def test_static_of_picks_the_form_from_spacecraft_kappa():
