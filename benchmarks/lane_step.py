@@ -118,7 +118,7 @@ def profile_width(width: int, repeats: int, n_pop: int = 1024, seed: int = 0) ->
 
     def loop_rhs(y):
         def body(_, y):
-            f = jnp.stack(rhs_lanes(tuple(y), crafts, net, jnp.zeros(width), form))
+            f = jnp.stack(rhs(tuple(y), crafts, net, jnp.zeros(width)))
             return y + 1e-12 * f
 
         return jax.lax.fori_loop(0, K_EVALS, body, y)
@@ -133,7 +133,7 @@ def profile_width(width: int, repeats: int, n_pop: int = 1024, seed: int = 0) ->
     def loop_tanh(h):
         return jax.lax.fori_loop(0, K_EVALS, lambda _, h: jnp.tanh(h) + 0.5, h)
 
-    f0 = jnp.stack(rhs_lanes(tuple(y0), crafts, net, jnp.zeros(width), form))
+    f0 = jnp.stack(rhs(tuple(y0), crafts, net, jnp.zeros(width)))
     h0 = jnp.full(width, 1e-3)
 
     def loop_stages(y):

@@ -32,8 +32,8 @@ FORM = "kappa=1.5"
 
 @pytest.fixture(scope="module")
 def lanes():
-    """(params, planar craft, net, 3D craft, net, 64 planar lane states (9, 64), the same
-    lifted into 3D (11, 64)), lanes of the published direct genome."""
+    """(planar craft, net, 3D craft, net, 64 planar lane states (9, 64), the same lifted into 3D
+    (11, 64)), lanes of the published direct genome."""
     cfg = load_config("direct")
     static, params = static_of(cfg), make_params(cfg)
     g = load_genome(published_genome_path("direct"))[0]
@@ -57,19 +57,19 @@ def lanes():
         ]
     )
 
-    def spread(tree, lead):
-        return jax.tree.map(lambda a: jnp.broadcast_to(a, jnp.shape(a) + (w,)) if lead else a, tree)
+    def spread(tree):
+        return jax.tree.map(lambda a: jnp.broadcast_to(a, jnp.shape(a) + (w,)), tree)
 
     craft, _ = make_craft(params, jnp.asarray(g))
     craft3, _ = d3.make_craft3d(params, g3)
     net = lane_net(static.layout, jnp.broadcast_to(jnp.asarray(g)[:, None], (g.shape[0], w)))
     net3 = lane_net(layout3, jnp.broadcast_to(g3[:, None], (g3.shape[0], w)))
     y3 = jax.vmap(d3.embed_state, in_axes=1, out_axes=1)(jnp.asarray(y))
-    return params, spread(craft, True), net, spread(craft3, True), net3, jnp.asarray(y), y3
+    return spread(craft), net, spread(craft3), net3, jnp.asarray(y), y3
 
 
 def test_the_kappa_1_5_form_is_the_general_form_bit_for_bit(lanes):
-    _, craft, net, craft3, net3, y, y3 = lanes
+    craft, net, craft3, net3, y, y3 = lanes
     t = jnp.linspace(0.0, 10.0, y.shape[1])
     for form_fn, args in (
         (rhs_lanes, (y, craft, net, t)),
@@ -90,7 +90,7 @@ def test_the_kappa_1_5_form_is_the_general_form_bit_for_bit(lanes):
 
 
 def test_another_kappa_is_the_general_power_law_and_nan_in_the_kappa_1_5_form(lanes):
-    _, craft, net, _, _, y, _ = lanes
+    craft, net, _, _, y, _ = lanes
     craft = craft._replace(kappa=jnp.full_like(craft.kappa, 1.4), cap_rel=jnp.inf + craft.kappa)
     th = jax.jit(lambda *a: thrust_lanes(*a, None, "general"))(y, craft, net)
     r = np.hypot(np.asarray(y[0]), np.asarray(y[1]))

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import jax
-
 from ..model.dynamics import POWER_FORMS
 from ..model.genome import N_MISSION, Layout
 from .devices import AUTO, CPU, backend, check_setting, resolve
@@ -81,7 +79,7 @@ def check_power_form(static: Static, params) -> None:
         return
     try:
         kappa = float(params.kappa)
-    except (TypeError, jax.errors.ConcretizationTypeError):
+    except TypeError:  # a tracer (jax's ConcretizationTypeError is a TypeError)
         return
     if kappa != 1.5:
         raise ValueError(
