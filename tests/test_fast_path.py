@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -194,3 +195,24 @@ def test_bad_device_count_is_named(tmp_path):
         cwd=ROOT,
     )
     assert res.returncode != 0 and "SOMBRERO_CPU_DEVICES" in res.stderr
+
+
+def test_a_device_count_that_comes_too_late_is_warned_about():
+    """Once evosax has started JAX's backend with one CPU device, asking for two warns (and names
+    the cause) instead of silently running the population on one core."""
+    code = (
+        "import warnings, evosax.algorithms, jax\n"
+        "from sombrero_jax import configure_cpu_devices\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always')\n"
+        "    got = configure_cpu_devices()\n"
+        "print(got, len(jax.devices()), [str(x.message) for x in w])\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("JAX_NUM_CPU_DEVICES", "XLA_FLAGS")}
+    env["SOMBRERO_CPU_DEVICES"] = "2"
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith("None 1 ")
+    assert "already runs with 1 device(s)" in res.stdout and "evosax" in res.stdout

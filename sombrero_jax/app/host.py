@@ -6,7 +6,8 @@ uses more than one core. The device count must be fixed before JAX starts its
 CPU backend, so the entry points (the CLI's ``main``, the benchmarks, the test
 suite's conftest) call :func:`configure_cpu_devices` first; importing the package does not. It
 leaves the count alone when the user already chose one (``JAX_NUM_CPU_DEVICES`` or
-``--xla_force_host_platform_device_count`` in ``XLA_FLAGS``) or when the backend is already running;
+``--xla_force_host_platform_device_count`` in ``XLA_FLAGS``) or when the backend is already running
+(with a warning where that leaves fewer devices than asked for);
 ``SOMBRERO_CPU_DEVICES=n`` overrides the default (n = 1: one device, one core).
 
 The CLI also keeps JAX's persistent compilation cache (:func:`configure_compile_cache`): the
@@ -20,6 +21,7 @@ loads its programs instead of compiling them (~25 s of the main command's 4 min)
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import jax
@@ -57,8 +59,24 @@ def configure_cpu_devices() -> int | None:
     try:
         jax.config.update("jax_num_cpu_devices", n)
     except RuntimeError:  # the backend is already initialised: keep its devices
+        _warn_if_fewer(n)
         return None
     return n
+
+
+def _warn_if_fewer(n: int) -> None:
+    """A running CPU backend with fewer devices than asked for: say so, since the population
+    then runs on fewer cores (evosax's algorithms start the backend when they are imported)."""
+    if jax.default_backend() != "cpu" or len(jax.devices()) >= n:
+        return
+    warnings.warn(
+        f"{ENV}: JAX's CPU backend already runs with {len(jax.devices())} device(s), so the "
+        f"{n} asked for cannot be set; call configure_cpu_devices() before the first JAX "
+        "computation and before importing sombrero_jax.search's strategies (evosax starts the "
+        "backend at import)",
+        RuntimeWarning,
+        stacklevel=2,
+    )
 
 
 def compile_cache_dir() -> Path | None:
