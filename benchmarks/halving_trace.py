@@ -4,6 +4,10 @@ recording every run's best genome when a halving step is due and at the end of t
 
     python benchmarks/halving_trace.py --seed 3
     python benchmarks/halving_trace.py --seed 1 --set 'evolution.portfolio.halve_at=[0.2,0.4,0.6]'
+    python benchmarks/halving_trace.py --seed 3 --keep-worse-at 2  # 2nd halving: the worse half
+
+``--keep-worse-at k`` makes the k-th halving keep the runs it would drop (the others as usual): a
+run's samples do not depend on which others survive, so this shows where the dropped runs go.
 
 The run takes the same path as the CLI's (the recording only reads the genomes and J told to the
 strategy). Afterwards each recorded genome is re-simulated at rtol 1e-9 and printed per halving:
@@ -58,6 +62,23 @@ def _recording_tell(portfolio_cls, finite_fitness, snaps: list[dict]):
     return tell
 
 
+def _worse_half_at(halve, k: int):
+    """The portfolio's halve, except that its k-th call keeps the runs it would have dropped."""
+    calls = [0]
+
+    def worse(state, keep=None):
+        if keep is not None:  # a checkpoint's template, not a halving step
+            return halve(state, keep)
+        calls[0] += 1
+        if calls[0] != k:
+            return halve(state, keep)
+        out = halve(state._replace(run_best=-state.run_best), keep)  # the worst J first
+        rows = np.searchsorted(np.asarray(state.ids), np.asarray(out.ids))  # ids ascend
+        return out._replace(run_best=state.run_best[rows])
+
+    return worse
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--seed", type=int, default=3)
@@ -65,6 +86,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--out", type=Path, default=OUT, help="the run's directory goes under here")
     ap.add_argument("--json", type=Path, default=None, help="write the records here")
     ap.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE", help="config overrides")
+    ap.add_argument("--keep-worse-at", type=int, default=0, metavar="K", help="flip halving K")
     args = ap.parse_args(argv)
     configure_cpu_devices()  # before anything starts JAX's backend (evosax does at import)
 
@@ -76,6 +98,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
     snaps: list[dict] = []
     pf.Portfolio.tell = _recording_tell(pf.Portfolio, pf.finite_fitness, snaps)
+    if args.keep_worse_at:
+        pf.halve = _worse_half_at(pf.halve, args.keep_worse_at)
     run_dir = args.out / f"{args.case}_s{args.seed}"
     sys.argv = [
         "sombrero_jax.run",
