@@ -48,7 +48,7 @@ def test_optimize_with_refinement_stage_never_loses_payload(tmp_path):
 
 def test_default_budget_reaches_a_feasible_trajectory(tmp_path):
     """The README's default run (+case=direct, seed 0: the portfolio, 640,000 evaluations, launch
-    genes free and held at 0 for the first 30 %) reaches J >= 4 (about 4 minutes on 2 cores)."""
+    genes free and held at 0 for the first 10 %) reaches J >= 4 (about 4 minutes on 2 cores)."""
     cfg = load_config("direct", [])
     out = optimize.main(cfg, tmp_path)
     assert out["fitness"] >= 4.0

@@ -387,8 +387,8 @@ def test_ring_migration_sends_each_best_to_the_next_islands_worst():
 
 
 def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_overrides_it():
-    """direct: the CMA-ES portfolio (16 runs of lambda 16, four halvings, lazy decompositions) at
-    640,000 evaluations; jga: the wide portfolio (8 runs of lambda 32, three halvings, a
+    """direct: the CMA-ES portfolio (16 runs of lambda 16, four halvings, lazy decompositions, the
+    launch hold 10 %) at 640,000 evaluations; jga: the wide portfolio (8 runs of lambda 32, three halvings, a
     decomposition in every ask) at the same budget (docs/optimiser.md); a strategy group or name
     on the command line still wins over the case's choice."""
     direct, jga = load_config("direct", []).evolution, load_config("jga", []).evolution
@@ -396,6 +396,7 @@ def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_o
     assert (direct.cmaes.popsize, direct.portfolio.instances) == (16, 16)
     assert list(direct.portfolio.halve_at) == [0.2, 0.4, 0.6, 0.8] and direct.portfolio.regrow
     assert direct.portfolio.lazy_decomposition and not jga.portfolio.lazy_decomposition
+    assert direct.launch_hold_fraction == 0.1  # the free launch genes released early
     assert (jga.strategy, jga.budget_evals, jga.launch_hold_fraction) == ("portfolio", 640_000, 0.3)
     assert (jga.cmaes.popsize, jga.portfolio.instances) == (32, 8)
     assert list(jga.portfolio.halve_at) == [0.25, 0.5, 0.75] and jga.portfolio.regrow

@@ -1,5 +1,6 @@
 # @package evolution
-# The portfolio of portfolio.yaml (its budget, launch hold and regrow) with other runs:
+# The portfolio of portfolio.yaml (its budget and regrow) with other runs and the launch hold of
+# its measurements (30 %; the direct case's 10 % was measured on the direct case only):
 # 8 CMA-ES runs of lambda 32 from random means, the worse half dropped at 25 %, 50 %
 # and 75 % of the budget (8 -> 4 -> 2 -> 1), the survivors' lambda regrown to keep 256 samples per
 # generation. The default of +case=jga, where four runs of lambda 64 often all settle in a worse
@@ -7,6 +8,7 @@
 defaults:
   - portfolio
   - _self_
+launch_hold_fraction: 0.3
 cmaes:
   popsize: 32
 portfolio:

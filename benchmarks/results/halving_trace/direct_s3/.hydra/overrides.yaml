@@ -1,0 +1,2 @@
+- +case=direct
+- seed=3
