@@ -1,2 +1,0 @@
-- +case=direct
-- seed=3
