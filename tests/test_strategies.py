@@ -388,9 +388,10 @@ def test_ring_migration_sends_each_best_to_the_next_islands_worst():
 
 def test_each_case_defaults_to_the_strategy_that_won_its_benchmark_and_the_cli_overrides_it():
     """direct: the CMA-ES portfolio (16 runs of lambda 16, four halvings, lazy decompositions, the
-    launch hold 10 %) at 640,000 evaluations; jga: the wide portfolio (8 runs of lambda 32, three halvings, a
-    decomposition in every ask) at the same budget (docs/optimiser.md); a strategy group or name
-    on the command line still wins over the case's choice."""
+    launch hold 10 %) at 640,000 evaluations; jga: the wide portfolio (8 runs of lambda 32, three
+    halvings, a decomposition in every ask, the launch hold 30 %) at the same budget
+    (docs/optimiser.md); a strategy group or name on the command line still wins over the case's
+    choice."""
     direct, jga = load_config("direct", []).evolution, load_config("jga", []).evolution
     assert (direct.strategy, direct.budget_evals) == ("portfolio", 640_000)
     assert (direct.cmaes.popsize, direct.portfolio.instances) == (16, 16)

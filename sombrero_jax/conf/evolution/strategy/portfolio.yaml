@@ -6,7 +6,7 @@
 # 4 -> 2 -> 1), which reached basin A on all ten held-out seeds 201-210 of the published setting,
 # where 4 runs of lambda 64 missed it in two. Free C3 / launch angle are held at 0 for the first
 # 10 % of the budget (30 % until 2026-12-25: over seeds 1-10 of the main command, on one host,
-# 8 of 10 seeds then end on basin A's upper level instead of 4-5; docs/optimiser.md).
+# 8 of 10 seeds then end on basin A's upper level instead of 5; docs/optimiser.md).
 strategy: portfolio
 budget_evals: 640000
 continuation_fraction: 0.0
